@@ -1,0 +1,121 @@
+"""The virtual-obstacle potential-field law, written once.
+
+Shehata & Schlattmann, "Potential field multi-objective optimization for robot
+path planning using genetic algorithm", section 3.1, equations 1-4.
+
+Every function here is plain scalar Python using :mod:`math` alone, so that the
+runtime can call it directly and :mod:`vopf_study` can compile the very same
+functions with numba (see ``vopf_study.law``). The rules for the places where
+the paper is silent are stated in ``docs/model.md``:
+
+* ``rho_i`` is the distance from the robot's centre to the *surface* of disc
+  ``i`` (centre distance minus radius); eq. 2 acts iff ``rho_i <= rho0``, along
+  the unit vector from the disc's centre to the robot.
+* The virtual obstacle acts only when some obstacle is within ``rho0``; its
+  distance is ``rho_vo = (|q_g - q_r| + min_i rho_i) / 2`` (eq. 4); it acts iff
+  ``rho_vo <= rho0``, with the force of eq. 3 along the unit vector from the
+  robot toward the goal.
+* Every distance that divides is clamped at :data:`RHO_FLOOR`, so every force is
+  finite; a direction that is undefined (robot on a disc's centre, robot on the
+  goal) contributes no force.
+
+Units: positions and distances in metres; forces in the paper's units
+(``zeta`` multiplies metres, ``eta`` multiplies metres**-3).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+RHO_FLOOR = 1e-6  # [m] smallest distance that divides; bounds |f| by eta * 1e18
+RHO0_DEFAULT = 2.0  # [m] distance of influence rho_o, the paper's assumption 1)
+ZETA_DEFAULT = 1.0  # attraction gain zeta of eq. 1
+
+
+def attraction(qx: float, qy: float, gx: float, gy: float, zeta: float) -> tuple[float, float]:
+    """Eq. 1: ``F_att = zeta * (q_g - q_r)``."""
+    return zeta * (gx - qx), zeta * (gy - qy)
+
+
+def repulsion(
+    qx: float, qy: float, ox: float, oy: float, radius: float, eta: float, rho0: float
+) -> tuple[float, float, float]:
+    """Eq. 2 for one disc obstacle of centre ``(ox, oy)`` and ``radius`` [m].
+
+    Returns ``(fx, fy, rho)`` with ``rho`` the unclamped surface distance [m]
+    (negative when the robot's centre is inside the disc).
+    """
+    dx = qx - ox
+    dy = qy - oy
+    centre = math.sqrt(dx * dx + dy * dy)
+    rho = centre - radius
+    if rho > rho0 or centre < RHO_FLOOR:
+        return 0.0, 0.0, rho
+    r = rho if rho > RHO_FLOOR else RHO_FLOOR
+    magnitude = eta * (1.0 / r - 1.0 / rho0) / (r * r)
+    return magnitude * dx / centre, magnitude * dy / centre, rho
+
+
+def virtual_force(
+    qx: float,
+    qy: float,
+    gx: float,
+    gy: float,
+    rho_min: float,
+    lam: float,
+    eta: float,
+    rho0: float,
+) -> tuple[float, float]:
+    """Eqs. 3-4: the virtual obstacle behind the robot, scaled by ``lam``.
+
+    ``rho_min`` is the smallest surface distance to a real obstacle [m]. The
+    force points from the robot toward the goal.
+    """
+    if rho_min > rho0:
+        return 0.0, 0.0
+    dx = gx - qx
+    dy = gy - qy
+    to_goal = math.sqrt(dx * dx + dy * dy)
+    nearest = rho_min if rho_min > RHO_FLOOR else RHO_FLOOR
+    rho_vo = 0.5 * (to_goal + nearest)  # eq. 4
+    if rho_vo > rho0 or to_goal < RHO_FLOOR:
+        return 0.0, 0.0
+    scaled = lam * rho_vo
+    magnitude = eta * (1.0 / scaled - 1.0 / rho0) / (scaled * scaled)
+    return magnitude * dx / to_goal, magnitude * dy / to_goal
+
+
+def net_force(
+    qx: float,
+    qy: float,
+    gx: float,
+    gy: float,
+    obstacles: Sequence[Sequence[float]],  # rows (x, y, radius) [m]; or an (n, 3) array
+    lam: float,
+    eta: float,
+    zeta: float,
+    rho0: float,
+    virtual: bool,
+) -> tuple[float, float, float]:
+    """Sum of eqs. 1-3 at ``(qx, qy)``, unvalidated; the law's one composition.
+
+    Returns ``(fx, fy, rho_min)``, ``rho_min`` the smallest unclamped surface
+    distance [m] (``inf`` with no obstacles). :mod:`vopf_study` compiles this
+    same function, with :func:`attraction`, :func:`repulsion` and
+    :func:`virtual_force` compiled in turn.
+    """
+    fx, fy = attraction(qx, qy, gx, gy, zeta)
+    rho_min = math.inf
+    for i in range(len(obstacles)):
+        row = obstacles[i]
+        rx, ry, rho = repulsion(qx, qy, row[0], row[1], row[2], eta, rho0)
+        fx += rx
+        fy += ry
+        if rho < rho_min:
+            rho_min = rho
+    if virtual:
+        vx, vy = virtual_force(qx, qy, gx, gy, rho_min, lam, eta, rho0)
+        fx += vx
+        fy += vy
+    return fx, fy, rho_min

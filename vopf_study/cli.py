@@ -1,0 +1,103 @@
+"""The ``vopf`` command line.
+
+Each subcommand is a function ``_cmd_NAME(args) -> int`` registered in
+:func:`build_parser`. Errors a user can fix (bad files, bad arguments, a full
+disk) print one line ``vopf: error: ...`` and exit 2, without a traceback; set
+``VOPF_TRACEBACK=1`` to see one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+
+from vopf_runtime import __version__
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    """Section 3.2: sweep lam on the figure 2 test case; print lam* and F per robot."""
+    from .objectives import ObjectiveSpec
+    from .scenes import paper_figure2
+    from .sweeps import lambda_grid, lambda_sweep
+
+    scene = paper_figure2()
+    spec = ObjectiveSpec(window=args.window)
+    lam = lambda_grid(args.n_lambda)
+    print(f"section 3.2 sweep: figure 2 test case, step {args.step} m, eta {args.eta}, "
+          f"{lam.size} values of lam in (0, 1), window of d: {args.window}")  # fmt: skip
+    print(f"{'diameter [m]':>12} {'lambda*':>8} {'F*':>8} {'d':>8} {'alphapath':>9} "
+          f"{'min_safe [m]':>12} {'reached':>8}")  # fmt: skip
+    for diameter in args.diameter:
+        radius = diameter / 2.0
+        res = lambda_sweep(
+            scene, step=args.step, robot_radius=radius, margin=args.margin_factor * radius,
+            eta=args.eta, lam=lam, spec=spec,
+        )  # fmt: skip
+        b = res.best
+        if b is None:
+            print(f"{diameter:12.3g} {'-':>8} (no value of lam reaches the goal)")
+            continue
+        print(f"{diameter:12.3g} {res.lam[b]:8.3f} {res.F[b]:8.4f} {res.d[b]:8.4f} "
+              f"{res.alphapath[b]:9.4f} {res.min_safe[b]:12.4f} "
+              f"{int(res.reached.sum()):>4}/{res.lam.size}")  # fmt: skip
+    return 0
+
+
+def _positive_float(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0; got {text!r}") from None
+    if not (x > 0 and x < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0; got {text!r}")
+    return x
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="vopf", description="Tune and deploy virtual-obstacle potential-field planners."
+    )
+    parser.add_argument("--version", action="version", version=f"vopf {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("sweep", help="section 3.2: the lam sweep on the figure 2 test case")
+    p.add_argument("--diameter", type=_positive_float, action="append",
+                   help="robot diameter [m]; repeatable (default: 0.3 and 0.4)")  # fmt: skip
+    p.add_argument("--step", type=_positive_float, default=0.1, help="step size [m] (0.1)")
+    p.add_argument("--eta", type=_positive_float, default=1.0, help="repulsion gain (1)")
+    p.add_argument("--margin-factor", type=_positive_float, default=1.0,
+                   help="safety margin as a multiple of the radius (1)")  # fmt: skip
+    p.add_argument("--n-lambda", type=int, default=99, help="values of lam in (0, 1) (99)")
+    p.add_argument("--window", choices=["influence", "a-to-b", "path"], default="influence",
+                   help="positions that d sums over (influence)")  # fmt: skip
+    p.set_defaults(func=_cmd_sweep, diameter_default=[0.3, 0.4])
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "diameter", "unset") is None:
+        args.diameter = args.diameter_default
+    try:
+        return int(args.func(args))
+    except KeyboardInterrupt:
+        print("vopf: interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, OSError) as exc:
+        if os.environ.get("VOPF_TRACEBACK"):
+            raise
+        print(f"vopf: error: {_describe(exc)}", file=sys.stderr)
+        return 2
+
+
+def _describe(exc: BaseException) -> str:
+    if isinstance(exc, OSError) and exc.filename is not None:
+        return f"{exc.filename}: {exc.strerror or exc}"
+    return str(exc)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,38 @@
+"""The runtime's force law, compiled with numba: one law, two speeds.
+
+Nothing here restates an equation. Each function is the very function of
+:mod:`vopf_runtime.law`, compiled with ``numba.njit(cache=True)``; the
+composition :func:`vopf_runtime.law.net_force` is compiled with its callees
+rebound to their compiled twins, so the kernel and the runtime run one source.
+"""
+
+from __future__ import annotations
+
+import types
+from collections.abc import Callable
+from typing import Any
+
+from numba import njit
+
+from vopf_runtime import law as _law
+
+__all__ = ["attraction", "net_force", "repulsion", "virtual_force"]
+
+
+def _compile_with(fn: Callable[..., Any], **callees: Any) -> Any:
+    """Compile ``fn`` with the global names in ``callees`` bound to compiled functions."""
+    scope = dict(fn.__globals__)
+    scope.update(callees)
+    twin = types.FunctionType(fn.__code__, scope, fn.__name__, fn.__defaults__, fn.__closure__)
+    twin.__qualname__ = fn.__qualname__
+    twin.__module__ = fn.__module__
+    twin.__doc__ = fn.__doc__
+    return njit(cache=True)(twin)
+
+
+attraction = njit(cache=True)(_law.attraction)
+repulsion = njit(cache=True)(_law.repulsion)
+virtual_force = njit(cache=True)(_law.virtual_force)
+net_force = _compile_with(
+    _law.net_force, attraction=attraction, repulsion=repulsion, virtual_force=virtual_force
+)

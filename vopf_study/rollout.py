@@ -1,0 +1,255 @@
+"""Public, validating wrappers around the jitted rollout and batch kernels.
+
+:func:`simulate` runs one rollout and returns its path; :func:`evaluate_batch`
+rolls out many parameter sets over one or several scenes in one parallel call
+and returns per-candidate objectives and statuses as arrays.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from vopf_runtime import _checks
+from vopf_runtime.law import RHO0_DEFAULT, ZETA_DEFAULT
+
+from . import kernel
+from .objectives import SEC_3_2, ObjectiveSpec, PathObjectives, check_margin, path_objectives
+from .scenes import Scene
+
+STATUS_NAMES = kernel.STATUS_NAMES
+MAX_STEPS_DEFAULT = 2000
+
+
+@dataclass(frozen=True, eq=False)
+class Rollout:
+    """One rollout: ``path`` (n, 2) [m], the start first; ``status``; ``clearance``.
+
+    ``clearance[k]`` is the smallest surface distance from ``path[k]`` to an
+    obstacle [m] (``inf`` without obstacles).
+    """
+
+    path: np.ndarray
+    clearance: np.ndarray
+    status: str
+
+    @property
+    def n_moves(self) -> int:
+        return int(self.path.shape[0] - 1)
+
+    @property
+    def length(self) -> float:
+        """Path length [m]."""
+        return float(np.hypot(*np.diff(self.path, axis=0).T).sum())
+
+    @property
+    def reached(self) -> bool:
+        return self.status == "reached"
+
+    def objectives(
+        self,
+        *,
+        robot_radius: float,
+        margin: float,
+        spec: ObjectiveSpec = SEC_3_2,
+        rho0: float = RHO0_DEFAULT,
+    ) -> PathObjectives:
+        """The paper's objectives of this path (see :func:`path_objectives`)."""
+        return path_objectives(
+            self.path, self.clearance, robot_radius=robot_radius, margin=margin, spec=spec, rho0=rho0
+        )
+
+
+def obstacle_array(where: str, obstacles: Any) -> np.ndarray:
+    """Validate ``(x, y, radius)`` triples or an (n, 3) array into a C-contiguous array."""
+    if isinstance(obstacles, np.ndarray):
+        arr = np.asarray(obstacles, dtype=np.float64)
+        if arr.size == 0:
+            return np.zeros((0, 3))
+        if arr.ndim != 2 or arr.shape[1] != 3:
+            raise ValueError(
+                f"{where}: `obstacles` must be an (n, 3) array of (x, y, radius); "
+                f"got shape {arr.shape}"
+            )
+        bad = np.argwhere(~np.isfinite(arr))
+        if bad.size:
+            i, c = bad[0]
+            raise ValueError(
+                f"{where}: `obstacles[{i}][{c}]` must be a finite number; got {arr[i, c]!r}"
+            )
+        neg = np.flatnonzero(arr[:, 2] < 0)
+        if neg.size:
+            raise ValueError(
+                f"{where}: `obstacles[{neg[0]}]` radius must be >= 0; got {arr[neg[0], 2]!r}"
+            )
+        return np.ascontiguousarray(arr)
+    return np.array(_checks.discs(where, "obstacles", obstacles), dtype=np.float64).reshape(-1, 3)
+
+
+def _common(
+    where: str, robot_radius: float, zeta: float, rho0: float, max_steps: int
+) -> tuple[float, float, float, int]:
+    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)):
+        raise ValueError(f"{where}: `max_steps` must be an integer >= 1; got {max_steps!r}")
+    if max_steps < 1:
+        raise ValueError(f"{where}: `max_steps` must be an integer >= 1; got {max_steps!r}")
+    return (
+        _checks.non_negative(where, "robot_radius", robot_radius),
+        _checks.non_negative(where, "zeta", zeta),
+        _checks.positive(where, "rho0", rho0),
+        int(max_steps),
+    )
+
+
+def simulate(
+    start: Sequence[float],
+    goal: Sequence[float],
+    obstacles: Any,
+    lam: float,
+    eta: float,
+    step: float,
+    *,
+    robot_radius: float = 0.0,
+    zeta: float = ZETA_DEFAULT,
+    rho0: float = RHO0_DEFAULT,
+    virtual: bool = True,
+    max_steps: int = MAX_STEPS_DEFAULT,
+) -> Rollout:
+    """Roll the robot from ``start`` toward ``goal`` under the virtual-obstacle field.
+
+    Each move has length ``step`` [m] along F/|F| (eqs. 1-4), but the last,
+    which lands on the goal once it is within one step. Ends ``"reached"``,
+    ``"collision"`` (the robot disc of ``robot_radius`` [m] overlaps an
+    obstacle; that position last), ``"stalled"`` (|F| is 0 or not finite) or
+    ``"max_steps"``. Raises ``ValueError`` naming a bad argument, or a start
+    that already overlaps an obstacle.
+    """
+    where = "simulate()"
+    sx, sy = _checks.point(where, "start", start)
+    gx, gy = _checks.point(where, "goal", goal)
+    obs = obstacle_array(where, obstacles)
+    lam = _checks.positive(where, "lam", lam)
+    eta = _checks.non_negative(where, "eta", eta)
+    step = _checks.positive(where, "step", step)
+    robot_radius, zeta, rho0, max_steps = _common(where, robot_radius, zeta, rho0, max_steps)
+    if obs.shape[0]:
+        rho = np.hypot(obs[:, 0] - sx, obs[:, 1] - sy) - obs[:, 2]
+        i = int(np.argmin(rho))
+        if rho[i] < robot_radius:
+            raise ValueError(
+                f"{where}: `start` {(sx, sy)} overlaps obstacle {i} {tuple(obs[i])}: "
+                f"surface distance {rho[i]:.6g} m < robot_radius {robot_radius:.6g} m"
+            )
+    path = np.empty((max_steps + 1, 2))
+    clearance = np.empty(max_steps + 1)
+    n, status = kernel.rollout(
+        sx, sy, gx, gy, obs, lam, eta, step, robot_radius, zeta, rho0, bool(virtual), max_steps,
+        path, clearance,
+    )  # fmt: skip
+    return Rollout(path[:n].copy(), clearance[:n].copy(), STATUS_NAMES[status])
+
+
+@dataclass(frozen=True, eq=False)
+class BatchResult:
+    """Per (candidate, scene) arrays of shape (m, k) from :func:`evaluate_batch`.
+
+    ``status`` holds indices into :data:`STATUS_NAMES`; ``moves`` the number of
+    moves; ``length`` the path length [m]; ``min_safe`` the smallest eq. 5 value [m].
+    """
+
+    d: np.ndarray
+    alphapath: np.ndarray
+    min_safe: np.ndarray
+    status: np.ndarray
+    moves: np.ndarray
+    length: np.ndarray
+
+    @property
+    def reached(self) -> np.ndarray:
+        return self.status == kernel.REACHED
+
+
+@dataclass(frozen=True, eq=False)
+class PackedScenes:
+    """Scenes laid out for the kernel: obstacles concatenated, with offsets."""
+
+    obstacles: np.ndarray  # (N, 3) [m]
+    offsets: np.ndarray  # (k + 1,) int64
+    starts: np.ndarray  # (k, 2) [m]
+    goals: np.ndarray  # (k, 2) [m]
+
+    @classmethod
+    def of(cls, scenes: Scene | Sequence[Scene]) -> PackedScenes:
+        if isinstance(scenes, Scene):
+            scenes = [scenes]
+        if len(scenes) == 0:
+            raise ValueError("evaluate_batch(): `scenes` must hold at least one scene; got none")
+        arrays = [s.obstacle_array() for s in scenes]
+        offsets = np.zeros(len(arrays) + 1, dtype=np.int64)
+        offsets[1:] = np.cumsum([a.shape[0] for a in arrays])
+        return cls(
+            np.ascontiguousarray(np.concatenate(arrays, axis=0).reshape(-1, 3)),
+            offsets,
+            np.array([s.start for s in scenes], dtype=np.float64),
+            np.array([s.goal for s in scenes], dtype=np.float64),
+        )
+
+    @property
+    def n_scenes(self) -> int:
+        return int(self.starts.shape[0])
+
+
+def evaluate_batch(
+    params: Any,
+    scenes: Scene | Sequence[Scene] | PackedScenes,
+    *,
+    robot_radius: float,
+    margin: float,
+    spec: ObjectiveSpec = SEC_3_2,
+    zeta: float = ZETA_DEFAULT,
+    rho0: float = RHO0_DEFAULT,
+    virtual: bool = True,
+    max_steps: int = MAX_STEPS_DEFAULT,
+) -> BatchResult:
+    """Roll out every row (lam, eta, step) of ``params`` on every scene, in parallel.
+
+    One jitted, ``prange``-parallel call; no Python object per rollout. A
+    candidate with lam <= 0, eta < 0 or step <= 0 raises ``ValueError``.
+    """
+    where = "evaluate_batch()"
+    p = np.ascontiguousarray(params, dtype=np.float64)
+    if p.ndim == 1 and p.shape == (3,):
+        p = p.reshape(1, 3)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(
+            f"{where}: `params` must be an (m, 3) array of (lam, eta, step); got shape {p.shape}"
+        )
+    if not np.all(np.isfinite(p)):
+        i, c = np.argwhere(~np.isfinite(p))[0]
+        raise ValueError(f"{where}: `params[{i}][{c}]` must be finite; got {p[i, c]!r}")
+    for c, name, ok in ((0, "lam", p[:, 0] > 0), (1, "eta", p[:, 1] >= 0), (2, "step", p[:, 2] > 0)):
+        if not np.all(ok):
+            i = int(np.flatnonzero(~ok)[0])
+            expected = ">= 0" if name == "eta" else "> 0"
+            raise ValueError(
+                f"{where}: `params[{i}]` {name} must be {expected}; got {p[i, c]!r}"
+            )
+    packed = scenes if isinstance(scenes, PackedScenes) else PackedScenes.of(scenes)
+    robot_radius, zeta, rho0, max_steps = _common(where, robot_radius, zeta, rho0, max_steps)
+    margin = check_margin(where, margin, spec)
+    shape = (p.shape[0], packed.n_scenes)
+    out_d = np.empty(shape)
+    out_alpha = np.empty(shape)
+    out_min_safe = np.empty(shape)
+    out_status = np.empty(shape, dtype=np.int8)
+    out_moves = np.empty(shape, dtype=np.int64)
+    out_length = np.empty(shape)
+    kernel.evaluate_batch(
+        p, packed.obstacles, packed.offsets, packed.starts, packed.goals, robot_radius, margin,
+        zeta, rho0, bool(virtual), max_steps, *spec.kernel_args(),
+        out_d, out_alpha, out_min_safe, out_status, out_moves, out_length,
+    )  # fmt: skip
+    return BatchResult(out_d, out_alpha, out_min_safe, out_status, out_moves, out_length)
