@@ -31,6 +31,10 @@ from collections.abc import Sequence
 RHO_FLOOR = 1e-6  # [m] smallest distance that divides; bounds |f| by eta * 1e18
 RHO0_DEFAULT = 2.0  # [m] distance of influence rho_o, the paper's assumption 1)
 ZETA_DEFAULT = 1.0  # attraction gain zeta of eq. 1
+GOAL_TOLERANCE = 1e-9  # relative: |q_g - q_r| <= step * (1 + tol) is within one step
+
+# Outcomes of :func:`advance`, the step rule.
+MOVED, ARRIVED, STALLED = 0, 1, 2
 
 
 def attraction(qx: float, qy: float, gx: float, gy: float, zeta: float) -> tuple[float, float]:
@@ -119,3 +123,22 @@ def net_force(
         fx += vx
         fy += vy
     return fx, fy, rho_min
+
+
+def advance(
+    qx: float, qy: float, gx: float, gy: float, fx: float, fy: float, step: float
+) -> tuple[float, float, int]:
+    """The step rule: one move of length ``step`` [m] along F/|F|.
+
+    Returns ``(x, y, outcome)``: onto the goal with :data:`ARRIVED` when it is
+    within one step; else, if |F| is 0 or not finite, the same position with
+    :data:`STALLED`; else ``q + step * F / |F|`` with :data:`MOVED`.
+    """
+    dx = gx - qx
+    dy = gy - qy
+    if math.sqrt(dx * dx + dy * dy) <= step * (1.0 + GOAL_TOLERANCE):
+        return gx, gy, ARRIVED
+    norm = math.sqrt(fx * fx + fy * fy)
+    if not (norm > 0.0 and norm < math.inf):
+        return qx, qy, STALLED
+    return qx + step * fx / norm, qy + step * fy / norm, MOVED

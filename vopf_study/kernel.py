@@ -12,7 +12,10 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .law import net_force
+from vopf_runtime.law import ARRIVED
+from vopf_runtime.law import STALLED as STALLED_MOVE
+
+from .law import advance, net_force
 
 REACHED, COLLISION, STALLED, MAX_STEPS = 0, 1, 2, 3
 STATUS_NAMES = ("reached", "collision", "stalled", "max_steps")
@@ -21,8 +24,6 @@ STATUS_NAMES = ("reached", "collision", "stalled", "max_steps")
 WINDOW_INFLUENCE, WINDOW_A_TO_B, WINDOW_PATH = 0, 1, 2
 # Turn terms: eq. 7 (squared) or eqs. 9-11 (penalised, section 3.4).
 TURN_SQUARED, TURN_PENALISED = 0, 1
-
-GOAL_TOLERANCE = 1e-9  # relative: |goal - q| <= step * (1 + tol) counts as within one step
 
 
 @njit(cache=True)
@@ -39,7 +40,6 @@ def rollout(
     qy = sy
     n = 0
     arrived = False
-    reach = step * (1.0 + GOAL_TOLERANCE)
     for moves in range(max_steps + 1):
         fx, fy, rho_min = net_force(qx, qy, gx, gy, obstacles, lam, eta, zeta, rho0, virtual)
         path[n, 0] = qx
@@ -52,18 +52,10 @@ def rollout(
             return n, REACHED
         if moves == max_steps:
             return n, MAX_STEPS
-        dx = gx - qx
-        dy = gy - qy
-        if math.sqrt(dx * dx + dy * dy) <= reach:
-            qx = gx
-            qy = gy
-            arrived = True
-            continue
-        norm = math.sqrt(fx * fx + fy * fy)
-        if not (norm > 0.0 and norm < math.inf):
+        qx, qy, outcome = advance(qx, qy, gx, gy, fx, fy, step)
+        if outcome == STALLED_MOVE:
             return n, STALLED
-        qx += step * fx / norm
-        qy += step * fy / norm
+        arrived = outcome == ARRIVED
     return n, MAX_STEPS  # unreachable: the loop returns at moves == max_steps
 
 

@@ -16,7 +16,7 @@ from numba import njit
 
 from vopf_runtime import law as _law
 
-__all__ = ["attraction", "net_force", "repulsion", "virtual_force"]
+__all__ = ["advance", "attraction", "net_force", "repulsion", "virtual_force"]
 
 
 def _compile_with(fn: Callable[..., Any], **callees: Any) -> Any:
@@ -30,6 +30,7 @@ def _compile_with(fn: Callable[..., Any], **callees: Any) -> Any:
     return njit(cache=True)(twin)
 
 
+advance = njit(cache=True)(_law.advance)
 attraction = njit(cache=True)(_law.attraction)
 repulsion = njit(cache=True)(_law.repulsion)
 virtual_force = njit(cache=True)(_law.virtual_force)

@@ -59,7 +59,12 @@ class Rollout:
     ) -> PathObjectives:
         """The paper's objectives of this path (see :func:`path_objectives`)."""
         return path_objectives(
-            self.path, self.clearance, robot_radius=robot_radius, margin=margin, spec=spec, rho0=rho0
+            self.path,
+            self.clearance,
+            robot_radius=robot_radius,
+            margin=margin,
+            spec=spec,
+            rho0=rho0,
         )
 
 
@@ -230,13 +235,15 @@ def evaluate_batch(
     if not np.all(np.isfinite(p)):
         i, c = np.argwhere(~np.isfinite(p))[0]
         raise ValueError(f"{where}: `params[{i}][{c}]` must be finite; got {p[i, c]!r}")
-    for c, name, ok in ((0, "lam", p[:, 0] > 0), (1, "eta", p[:, 1] >= 0), (2, "step", p[:, 2] > 0)):
+    for c, name, ok in (
+        (0, "lam", p[:, 0] > 0),
+        (1, "eta", p[:, 1] >= 0),
+        (2, "step", p[:, 2] > 0),
+    ):
         if not np.all(ok):
             i = int(np.flatnonzero(~ok)[0])
             expected = ">= 0" if name == "eta" else "> 0"
-            raise ValueError(
-                f"{where}: `params[{i}]` {name} must be {expected}; got {p[i, c]!r}"
-            )
+            raise ValueError(f"{where}: `params[{i}]` {name} must be {expected}; got {p[i, c]!r}")
     packed = scenes if isinstance(scenes, PackedScenes) else PackedScenes.of(scenes)
     robot_radius, zeta, rho0, max_steps = _common(where, robot_radius, zeta, rho0, max_steps)
     margin = check_margin(where, margin, spec)

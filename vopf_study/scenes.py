@@ -206,5 +206,9 @@ def paper_figure1() -> Scene:
 def paper_figure2(offset: float = 0.1) -> Scene:
     """Figure 2 test case: figure 1 with the obstacle offset by ``offset`` [m] to (1.5, 1.1)."""
     return Scene(
-        "paper-figure-2", PAPER_START, PAPER_GOAL, ((1.5, 1.0 + offset, 0.0),), meta={"offset": offset}
+        "paper-figure-2",
+        PAPER_START,
+        PAPER_GOAL,
+        ((1.5, 1.0 + offset, 0.0),),
+        meta={"offset": offset},
     )
