@@ -49,7 +49,7 @@ def point(where: str, name: str, value: Any) -> tuple[float, float]:
     except TypeError:
         raise ValueError(f"{where}: `{name}` must be a point (x, y); got {value!r}") from None
     if n != 2:
-        raise ValueError(f"{where}: `{name}` must be a point (x, y) of 2 numbers; got {n} values")
+        raise ValueError(f"{where}: `{name}` must be a point (x, y) of 2 numbers; got {value!r}")
     return finite(where, f"{name}[0]", value[0]), finite(where, f"{name}[1]", value[1])
 
 
@@ -73,7 +73,7 @@ def discs(where: str, name: str, value: Any) -> tuple[tuple[float, float, float]
             ) from None
         if n != 3:
             raise ValueError(
-                f"{where}: `{name}[{i}]` must be a disc (x, y, radius) of 3 numbers; got {n} values"
+                f"{where}: `{name}[{i}]` must be a disc (x, y, radius) of 3 numbers; got {row!r}"
             )
         x = finite(where, f"{name}[{i}][0]", row[0])
         y = finite(where, f"{name}[{i}][1]", row[1])

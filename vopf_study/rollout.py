@@ -83,12 +83,12 @@ def obstacle_array(where: str, obstacles: Any) -> np.ndarray:
         if bad.size:
             i, c = bad[0]
             raise ValueError(
-                f"{where}: `obstacles[{i}][{c}]` must be a finite number; got {arr[i, c]!r}"
+                f"{where}: `obstacles[{i}][{c}]` must be a finite number; got {float(arr[i, c])!r}"
             )
         neg = np.flatnonzero(arr[:, 2] < 0)
         if neg.size:
             raise ValueError(
-                f"{where}: `obstacles[{neg[0]}]` radius must be >= 0; got {arr[neg[0], 2]!r}"
+                f"{where}: `obstacles[{neg[0]}]` radius must be >= 0; got {float(arr[neg[0], 2])!r}"
             )
         return np.ascontiguousarray(arr)
     return np.array(_checks.discs(where, "obstacles", obstacles), dtype=np.float64).reshape(-1, 3)
@@ -145,7 +145,7 @@ def simulate(
         i = int(np.argmin(rho))
         if rho[i] < robot_radius:
             raise ValueError(
-                f"{where}: `start` {(sx, sy)} overlaps obstacle {i} {tuple(obs[i])}: "
+                f"{where}: `start` {(sx, sy)} overlaps obstacle {i} {tuple(obs[i].tolist())}: "
                 f"surface distance {rho[i]:.6g} m < robot_radius {robot_radius:.6g} m"
             )
     path = np.empty((max_steps + 1, 2))
@@ -234,7 +234,7 @@ def evaluate_batch(
         )
     if not np.all(np.isfinite(p)):
         i, c = np.argwhere(~np.isfinite(p))[0]
-        raise ValueError(f"{where}: `params[{i}][{c}]` must be finite; got {p[i, c]!r}")
+        raise ValueError(f"{where}: `params[{i}][{c}]` must be finite; got {float(p[i, c])!r}")
     for c, name, ok in (
         (0, "lam", p[:, 0] > 0),
         (1, "eta", p[:, 1] >= 0),
@@ -243,7 +243,9 @@ def evaluate_batch(
         if not np.all(ok):
             i = int(np.flatnonzero(~ok)[0])
             expected = ">= 0" if name == "eta" else "> 0"
-            raise ValueError(f"{where}: `params[{i}]` {name} must be {expected}; got {p[i, c]!r}")
+            raise ValueError(
+                f"{where}: `params[{i}]` {name} must be {expected}; got {float(p[i, c])!r}"
+            )
     packed = scenes if isinstance(scenes, PackedScenes) else PackedScenes.of(scenes)
     robot_radius, zeta, rho0, max_steps = _common(where, robot_radius, zeta, rho0, max_steps)
     margin = check_margin(where, margin, spec)

@@ -121,14 +121,17 @@ def scene_from_json(data: Any, *, where: str = "scene") -> Scene:
     meta = data.get("meta", {})
     if not isinstance(meta, Mapping):
         raise SceneError(f"{where}: `meta` must be an object; got {meta!r}")
-    return Scene(
-        name=data["name"],
-        start=data["start"],
-        goal=data["goal"],
-        obstacles=data["obstacles"],
-        reference_path_length=data.get("reference_path_length"),
-        meta=dict(meta),
-    )
+    try:
+        return Scene(
+            name=data["name"],
+            start=data["start"],
+            goal=data["goal"],
+            obstacles=data["obstacles"],
+            reference_path_length=data.get("reference_path_length"),
+            meta=dict(meta),
+        )
+    except SceneError as exc:
+        raise SceneError(f"{where}: {exc}") from None
 
 
 def load_scenes(path: str | os.PathLike[str]) -> list[Scene]:
