@@ -90,38 +90,58 @@ def virtual_force(
     return magnitude * dx / to_goal, magnitude * dy / to_goal
 
 
+def field(
+    qx: float,
+    qy: float,
+    gx: float,
+    gy: float,
+    obstacles: Sequence[Sequence[float]],
+    lam: float,
+    eta: float,
+    zeta: float,
+    rho0: float,
+    virtual: bool,
+) -> tuple[float, float, float, float, float]:
+    """Eqs. 1-3 at ``(qx, qy)``, unvalidated: the law's one composition.
+
+    Returns ``(fx, fy, rx, ry, rho_min)``: the total force, its repulsive part
+    (eq. 2 summed over the obstacles, in their order) and the smallest unclamped
+    surface distance [m] (``inf`` with no obstacles). :mod:`vopf_study` compiles
+    this same function, with :func:`attraction`, :func:`repulsion` and
+    :func:`virtual_force` compiled in turn.
+    """
+    ax, ay = attraction(qx, qy, gx, gy, zeta)
+    rx = 0.0
+    ry = 0.0
+    rho_min = math.inf
+    for i in range(len(obstacles)):
+        row = obstacles[i]
+        ox, oy, rho = repulsion(qx, qy, row[0], row[1], row[2], eta, rho0)
+        rx += ox
+        ry += oy
+        if rho < rho_min:
+            rho_min = rho
+    vx = 0.0
+    vy = 0.0
+    if virtual:
+        vx, vy = virtual_force(qx, qy, gx, gy, rho_min, lam, eta, rho0)
+    return ax + rx + vx, ay + ry + vy, rx, ry, rho_min
+
+
 def net_force(
     qx: float,
     qy: float,
     gx: float,
     gy: float,
-    obstacles: Sequence[Sequence[float]],  # rows (x, y, radius) [m]; or an (n, 3) array
+    obstacles: Sequence[Sequence[float]],
     lam: float,
     eta: float,
     zeta: float,
     rho0: float,
     virtual: bool,
 ) -> tuple[float, float, float]:
-    """Sum of eqs. 1-3 at ``(qx, qy)``, unvalidated; the law's one composition.
-
-    Returns ``(fx, fy, rho_min)``, ``rho_min`` the smallest unclamped surface
-    distance [m] (``inf`` with no obstacles). :mod:`vopf_study` compiles this
-    same function, with :func:`attraction`, :func:`repulsion` and
-    :func:`virtual_force` compiled in turn.
-    """
-    fx, fy = attraction(qx, qy, gx, gy, zeta)
-    rho_min = math.inf
-    for i in range(len(obstacles)):
-        row = obstacles[i]
-        rx, ry, rho = repulsion(qx, qy, row[0], row[1], row[2], eta, rho0)
-        fx += rx
-        fy += ry
-        if rho < rho_min:
-            rho_min = rho
-    if virtual:
-        vx, vy = virtual_force(qx, qy, gx, gy, rho_min, lam, eta, rho0)
-        fx += vx
-        fy += vy
+    """:func:`field` without the repulsive part: ``(fx, fy, rho_min)``."""
+    fx, fy, _, _, rho_min = field(qx, qy, gx, gy, obstacles, lam, eta, zeta, rho0, virtual)
     return fx, fy, rho_min
 
 

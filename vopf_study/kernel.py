@@ -3,6 +3,11 @@
 The kernels validate nothing and allocate only scratch space; the public,
 validating wrappers are in :mod:`vopf_study.rollout` and
 :mod:`vopf_study.objectives`. Status codes are :data:`STATUS_NAMES` indices.
+
+The rollout senses, computes the field, optionally steers out of a local
+minimum, and moves (docs/model.md, docs/validation.md). With a spatial index
+(:mod:`vopf_study.index`) it visits only the obstacles near the robot, in their
+original order, so that its path is bit-for-bit the path of the plain loop.
 """
 
 from __future__ import annotations
@@ -12,10 +17,24 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from vopf_runtime.escape import EVENTS, STATE_SIZE
 from vopf_runtime.law import ARRIVED
 from vopf_runtime.law import STALLED as STALLED_MOVE
+from vopf_runtime.sensing import DISC, FULL, LIDAR
 
-from .law import advance, net_force
+from ._cache import invalidate_stale_kernels
+from .law import (
+    advance,
+    beam_directions,
+    escape_reset,
+    field,
+    lidar_ranges,
+    scan_start,
+    steer,
+    surface_distance,
+)
+
+invalidate_stale_kernels()
 
 REACHED, COLLISION, STALLED, MAX_STEPS = 0, 1, 2, 3
 STATUS_NAMES = ("reached", "collision", "stalled", "max_steps")
@@ -25,38 +44,180 @@ WINDOW_INFLUENCE, WINDOW_A_TO_B, WINDOW_PATH = 0, 1, 2
 # Turn terms: eq. 7 (squared) or eqs. 9-11 (penalised, section 3.4).
 TURN_SQUARED, TURN_PENALISED = 0, 1
 
+LOOSE = 1.0 + 1e-9  # squared-distance pre-filters keep every borderline obstacle
+
+
+@njit(cache=True)
+def nearest_surface(qx, qy, obstacles):
+    """Smallest surface distance from ``(qx, qy)`` to any obstacle [m]; inf if none.
+
+    The same arithmetic as :func:`vopf_runtime.law.repulsion`, so the value is
+    bit-for-bit the one the plain loop finds.
+    """
+    best = math.inf
+    for i in range(obstacles.shape[0]):
+        dx = qx - obstacles[i, 0]
+        dy = qy - obstacles[i, 1]
+        r = obstacles[i, 2]
+        c2 = dx * dx + dy * dy
+        if best < math.inf:
+            reach = best + r
+            if reach >= 0.0 and c2 > reach * reach * LOOSE:
+                continue  # farther than the best so far: no square root
+        rho = math.sqrt(c2) - r
+        if rho < best:
+            best = rho
+    return best
+
+
+@njit(cache=True)
+def _cell_range(qx, qy, grid_meta, nb_start):
+    """Slice of the neighbourhood list of the cell holding ``(qx, qy)`` (clamped to the grid)."""
+    x0 = grid_meta[0]
+    y0 = grid_meta[1]
+    h = grid_meta[2]
+    nx = int(grid_meta[3])
+    ny = int(grid_meta[4])
+    fx = (qx - x0) / h
+    fy = (qy - y0) / h
+    ix = 0 if not fx > 0.0 else (nx - 1 if fx >= nx - 1 else int(fx))
+    iy = 0 if not fy > 0.0 else (ny - 1 if fy >= ny - 1 else int(fy))
+    c = iy * nx + ix
+    return nb_start[c], nb_start[c + 1]
+
+
+@njit(cache=True)
+def _gather(qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, out):
+    """Copy into ``out`` the obstacles whose surface may lie within ``reach``, in order.
+
+    Returns ``(k, nearest)``: how many, and the exact smallest surface distance
+    among them (inf if none). Without the index every obstacle is a candidate.
+    """
+    if use_index:
+        lo, hi = _cell_range(qx, qy, grid_meta, nb_start)
+    else:
+        lo, hi = 0, obstacles.shape[0]
+    k = 0
+    nearest = math.inf
+    for t in range(lo, hi):
+        i = nb_items[t] if use_index else t
+        dx = qx - obstacles[i, 0]
+        dy = qy - obstacles[i, 1]
+        r = obstacles[i, 2]
+        lim = reach + r
+        c2 = dx * dx + dy * dy
+        if c2 > lim * lim * LOOSE:
+            continue
+        rho = math.sqrt(c2) - r
+        if rho < nearest:
+            nearest = rho
+        out[k, 0] = obstacles[i, 0]
+        out[k, 1] = obstacles[i, 1]
+        out[k, 2] = r
+        k += 1
+    return k, nearest
+
 
 @njit(cache=True)
 def rollout(
     sx, sy, gx, gy, obstacles, lam, eta, step, robot_radius, zeta, rho0, virtual, max_steps,
-    path, clearance,
+    sensor, sensor_range, beams, resolution, escape, escape_params,
+    use_index, grid_meta, nb_start, nb_items, path, clearance,
 ):  # fmt: skip
-    """Fill ``path[:n]`` and ``clearance[:n]``; return ``(n, status)``.
+    """Fill ``path[:n]`` and ``clearance[:n]``; return ``(n, status, escapes)``.
 
-    ``clearance[k]`` is the smallest surface distance rho_min at position k [m]
-    (``inf`` without obstacles). The step rule is in ``docs/model.md``.
+    ``clearance[k]`` is the true smallest surface distance at position k [m]
+    (``inf`` without obstacles), whatever the robot senses. ``sensor`` is FULL,
+    DISC or LIDAR (:mod:`vopf_runtime.sensing`); ``escape`` switches on the
+    boundary-following escape of :mod:`vopf_runtime.escape`.
     """
+    n_obs = obstacles.shape[0]
+    reach = rho0 if rho0 > robot_radius else robot_radius  # nothing farther acts or collides
+    plain = sensor == FULL and not use_index
+    cap = n_obs if n_obs > beams else beams
+    near = np.empty((n_obs if n_obs > 0 else 1, 3))
+    sensed = np.empty((cap if cap > 0 else 1, 3))
+    ranges = np.empty(beams if sensor == LIDAR else 1)
+    ux = np.empty(ranges.size)
+    uy = np.empty(ranges.size)
+    full_scan = beams * resolution >= 2.0 * math.pi * (1.0 - 1e-12)
+    if sensor == LIDAR and full_scan:
+        beam_directions(0.0, resolution, ux, uy)  # a full circle starts at 0 whatever the heading
+    state = np.zeros(STATE_SIZE)
+    escape_reset(state, math.hypot(gx - sx, gy - sy))
     qx = sx
     qy = sy
+    hx = gx - sx  # heading: the last move's direction, at first toward the goal
+    hy = gy - sy
     n = 0
     arrived = False
     for moves in range(max_steps + 1):
-        fx, fy, rho_min = net_force(qx, qy, gx, gy, obstacles, lam, eta, zeta, rho0, virtual)
+        if plain:
+            fx, fy, rx, ry, rho_min = field(
+                qx, qy, gx, gy, obstacles, lam, eta, zeta, rho0, virtual
+            )
+            true_clear = rho_min
+            sensed_clear = rho_min
+        else:
+            k, true_clear = _gather(
+                qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, near
+            )
+            if not true_clear <= reach and n_obs > 0:
+                true_clear = nearest_surface(qx, qy, obstacles)
+            if sensor == FULL:
+                fx, fy, rx, ry, _ = field(qx, qy, gx, gy, near[:k], lam, eta, zeta, rho0, virtual)
+                sensed_clear = true_clear
+            elif sensor == DISC:
+                m = 0
+                for i in range(k):
+                    if surface_distance(qx, qy, near[i, 0], near[i, 1], near[i, 2]) <= sensor_range:
+                        sensed[m, 0] = near[i, 0]
+                        sensed[m, 1] = near[i, 1]
+                        sensed[m, 2] = near[i, 2]
+                        m += 1
+                fx, fy, rx, ry, sensed_clear = field(
+                    qx, qy, gx, gy, sensed[:m], lam, eta, zeta, rho0, virtual
+                )
+            else:
+                start = 0.0
+                if not full_scan:
+                    start = scan_start(math.atan2(hy, hx), beams, resolution)
+                    beam_directions(start, resolution, ux, uy)
+                cast = sensor_range if sensor_range < reach else reach
+                lidar_ranges(qx, qy, near, k, start, resolution, cast, ux, uy, ranges)
+                m = 0
+                for b in range(beams):
+                    t = ranges[b]
+                    if t <= cast:
+                        sensed[m, 0] = qx + t * ux[b]
+                        sensed[m, 1] = qy + t * uy[b]
+                        sensed[m, 2] = 0.0
+                        m += 1
+                fx, fy, rx, ry, sensed_clear = field(
+                    qx, qy, gx, gy, sensed[:m], lam, eta, zeta, rho0, virtual
+                )
         path[n, 0] = qx
         path[n, 1] = qy
-        clearance[n] = rho_min
+        clearance[n] = true_clear
         n += 1
-        if rho_min < robot_radius:
-            return n, COLLISION
+        if true_clear < robot_radius:
+            return n, COLLISION, int(state[EVENTS])
         if arrived:
-            return n, REACHED
+            return n, REACHED, int(state[EVENTS])
         if moves == max_steps:
-            return n, MAX_STEPS
+            return n, MAX_STEPS, int(state[EVENTS])
+        if escape:
+            fx, fy = steer(state, escape_params, qx, qy, gx, gy, fx, fy, rx, ry, sensed_clear, step)
+        px = qx
+        py = qy
         qx, qy, outcome = advance(qx, qy, gx, gy, fx, fy, step)
         if outcome == STALLED_MOVE:
-            return n, STALLED
+            return n, STALLED, int(state[EVENTS])
         arrived = outcome == ARRIVED
-    return n, MAX_STEPS  # unreachable: the loop returns at moves == max_steps
+        if qx != px or qy != py:
+            hx = qx - px
+            hy = qy - py
+    return n, MAX_STEPS, int(state[EVENTS])  # unreachable: the loop returns at moves == max_steps
 
 
 @njit(cache=True)
@@ -132,12 +293,16 @@ def objectives(
 def evaluate_batch(
     params, obstacles, offsets, starts, goals, robot_radius, margin, zeta, rho0, virtual,
     max_steps, penalty, scale, window, turn, sharp_factor, inside_tolerance, inside_gain,
-    out_d, out_alpha, out_min_safe, out_status, out_moves, out_length,
+    sensor, sensor_range, beams, resolution, escape, escape_params,
+    use_index, grid_meta, nb_start, start_offsets, nb_items, nb_offsets,
+    out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
 ):  # fmt: skip
     """Roll out every (candidate, scene) pair in parallel; fill the ``out_*`` arrays.
 
     ``params`` is (m, 3): lam, eta, step. Scene j's obstacles are
-    ``obstacles[offsets[j]:offsets[j + 1]]``. Outputs are (m, k).
+    ``obstacles[offsets[j]:offsets[j + 1]]``; its index (:mod:`vopf_study.index`) is
+    ``grid_meta[j]``, ``nb_start[start_offsets[j]:start_offsets[j + 1]]`` and
+    ``nb_items[nb_offsets[j]:nb_offsets[j + 1]]``. Outputs are (m, k).
     """
     m = params.shape[0]
     k = starts.shape[0]
@@ -146,10 +311,14 @@ def evaluate_batch(
         j = t % k
         path = np.empty((max_steps + 1, 2))
         clearance = np.empty(max_steps + 1)
-        n, status = rollout(
+        n, status, escapes = rollout(
             starts[j, 0], starts[j, 1], goals[j, 0], goals[j, 1],
             obstacles[offsets[j]:offsets[j + 1]], params[i, 0], params[i, 1], params[i, 2],
-            robot_radius, zeta, rho0, virtual, max_steps, path, clearance,
+            robot_radius, zeta, rho0, virtual, max_steps,
+            sensor, sensor_range, beams, resolution, escape, escape_params,
+            use_index, grid_meta[j], nb_start[start_offsets[j]:start_offsets[j + 1]],
+            nb_items[nb_offsets[j]:nb_offsets[j + 1]],
+            path, clearance,
         )  # fmt: skip
         d, alpha, min_safe = objectives(
             path, clearance, n, robot_radius, margin, rho0, penalty, scale, window, turn,
@@ -164,3 +333,4 @@ def evaluate_batch(
         out_status[i, j] = status
         out_moves[i, j] = n - 1
         out_length[i, j] = length
+        out_escapes[i, j] = escapes

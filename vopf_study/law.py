@@ -1,4 +1,4 @@
-"""The runtime's force law, compiled with numba: one law, two speeds.
+"""The runtime's force law, sensing and escape, compiled with numba: one law, two speeds.
 
 Nothing here restates an equation. Each function is the very function of
 :mod:`vopf_runtime.law`, compiled with ``numba.njit(cache=True)``; the
@@ -14,9 +14,25 @@ from typing import Any
 
 from numba import njit
 
+from vopf_runtime import escape as _escape
 from vopf_runtime import law as _law
+from vopf_runtime import sensing as _sensing
 
-__all__ = ["advance", "attraction", "net_force", "repulsion", "virtual_force"]
+__all__ = [
+    "advance",
+    "attraction",
+    "beam_directions",
+    "escape_reset",
+    "field",
+    "lidar_ranges",
+    "net_force",
+    "ray_disc",
+    "repulsion",
+    "scan_start",
+    "steer",
+    "surface_distance",
+    "virtual_force",
+]
 
 
 def _compile_with(fn: Callable[..., Any], **callees: Any) -> Any:
@@ -34,6 +50,16 @@ advance = njit(cache=True)(_law.advance)
 attraction = njit(cache=True)(_law.attraction)
 repulsion = njit(cache=True)(_law.repulsion)
 virtual_force = njit(cache=True)(_law.virtual_force)
-net_force = _compile_with(
-    _law.net_force, attraction=attraction, repulsion=repulsion, virtual_force=virtual_force
+field = _compile_with(
+    _law.field, attraction=attraction, repulsion=repulsion, virtual_force=virtual_force
 )
+net_force = _compile_with(_law.net_force, field=field)
+ray_disc = njit(cache=True)(_sensing.ray_disc)
+scan_start = njit(cache=True)(_sensing.scan_start)
+beam_directions = njit(cache=True)(_sensing.beam_directions)
+surface_distance = njit(cache=True)(_sensing.surface_distance)
+_cast = _compile_with(_sensing._cast, ray_disc=ray_disc)
+lidar_ranges = _compile_with(_sensing.lidar_ranges, _cast=_cast)
+steer_along = njit(cache=True)(_escape._along_boundary)
+steer = _compile_with(_escape.steer, _along_boundary=steer_along)
+escape_reset = njit(cache=True)(_escape.reset)

@@ -14,9 +14,12 @@ from typing import Any
 import numpy as np
 
 from vopf_runtime import _checks
+from vopf_runtime.escape import Escape
 from vopf_runtime.law import RHO0_DEFAULT, ZETA_DEFAULT
+from vopf_runtime.sensing import Sensor
 
 from . import kernel
+from .index import GridIndex, build_index
 from .objectives import SEC_3_2, ObjectiveSpec, PathObjectives, check_margin, path_objectives
 from .scenes import Scene
 
@@ -35,6 +38,7 @@ class Rollout:
     path: np.ndarray
     clearance: np.ndarray
     status: str
+    escapes: int = 0  # stuck events that started the escape
 
     @property
     def n_moves(self) -> int:
@@ -109,6 +113,39 @@ def _common(
     )
 
 
+_FULL = Sensor.full()
+
+
+def _options(
+    where: str, sensor: Sensor | None, escape: Escape | bool | None, robot_radius: float
+) -> tuple[Any, ...]:
+    """Kernel arguments of the sensor and the escape.
+
+    Returns (sensor code, range, beams, resolution, escape on, escape parameters).
+    """
+    if sensor is None:
+        sensor = _FULL
+    if not isinstance(sensor, Sensor):
+        raise ValueError(f"{where}: `sensor` must be a vopf_runtime.sensing.Sensor; got {sensor!r}")
+    if escape is True:
+        escape = Escape()
+    if escape is False:
+        escape = None
+    if escape is not None and not isinstance(escape, Escape):
+        raise ValueError(
+            f"{where}: `escape` must be a vopf_runtime.escape.Escape, True or None; got {escape!r}"
+        )
+    params = np.array((escape or Escape()).params(robot_radius), dtype=np.float64)
+    return (
+        sensor.code,
+        float(sensor.range),
+        int(sensor.beams) if sensor.kind == "lidar" else 1,
+        float(sensor.resolution),
+        escape is not None,
+        params,
+    )
+
+
 def simulate(
     start: Sequence[float],
     goal: Sequence[float],
@@ -122,6 +159,9 @@ def simulate(
     rho0: float = RHO0_DEFAULT,
     virtual: bool = True,
     max_steps: int = MAX_STEPS_DEFAULT,
+    sensor: Sensor | None = None,
+    escape: Escape | bool | None = None,
+    index: bool = False,
 ) -> Rollout:
     """Roll the robot from ``start`` toward ``goal`` under the virtual-obstacle field.
 
@@ -131,6 +171,12 @@ def simulate(
     obstacle; that position last), ``"stalled"`` (|F| is 0 or not finite) or
     ``"max_steps"``. Raises ``ValueError`` naming a bad argument, or a start
     that already overlaps an obstacle.
+
+    ``sensor`` (default: every obstacle known, the paper's setting) limits what
+    the robot senses each step; ``escape`` switches on the local-minimum escape
+    (:class:`vopf_runtime.escape.Escape`; ``True`` for its defaults); ``index``
+    visits only nearby obstacles through a spatial index, with a path
+    bit-for-bit that of the plain loop.
     """
     where = "simulate()"
     sx, sy = _checks.point(where, "start", start)
@@ -148,13 +194,15 @@ def simulate(
                 f"{where}: `start` {(sx, sy)} overlaps obstacle {i} {tuple(obs[i].tolist())}: "
                 f"surface distance {rho[i]:.6g} m < robot_radius {robot_radius:.6g} m"
             )
+    options = _options(where, sensor, escape, robot_radius)
+    grid = build_index(obs, max(rho0, robot_radius)) if index else _PLAIN
     path = np.empty((max_steps + 1, 2))
     clearance = np.empty(max_steps + 1)
-    n, status = kernel.rollout(
+    n, status, escapes = kernel.rollout(
         sx, sy, gx, gy, obs, lam, eta, step, robot_radius, zeta, rho0, bool(virtual), max_steps,
-        path, clearance,
+        *options, bool(index), grid.meta, grid.start, grid.items, path, clearance,
     )  # fmt: skip
-    return Rollout(path[:n].copy(), clearance[:n].copy(), STATUS_NAMES[status])
+    return Rollout(path[:n].copy(), clearance[:n].copy(), STATUS_NAMES[status], int(escapes))
 
 
 @dataclass(frozen=True, eq=False)
@@ -171,6 +219,7 @@ class BatchResult:
     status: np.ndarray
     moves: np.ndarray
     length: np.ndarray
+    escapes: np.ndarray
 
     @property
     def reached(self) -> np.ndarray:
@@ -206,6 +255,39 @@ class PackedScenes:
     def n_scenes(self) -> int:
         return int(self.starts.shape[0])
 
+    def indexes(self, reach: float) -> tuple[np.ndarray, ...]:
+        """Every scene's :class:`GridIndex` for ``reach`` [m], flattened for the batch kernel.
+
+        Returns ``(meta (k, 5), start, start_offsets, items, item_offsets)``; built
+        once per reach and kept.
+        """
+        cache = self.__dict__.setdefault("_indexes", {})
+        if reach not in cache:
+            grids = [
+                build_index(self.obstacles[self.offsets[j] : self.offsets[j + 1]], reach)
+                for j in range(self.n_scenes)
+            ]
+            cache[reach] = _flatten(grids)
+        return cache[reach]
+
+
+def _flatten(grids: Sequence[GridIndex]) -> tuple[np.ndarray, ...]:
+    meta = np.stack([g.meta for g in grids])
+    start_offsets = np.zeros(len(grids) + 1, dtype=np.int64)
+    start_offsets[1:] = np.cumsum([g.start.size for g in grids])
+    item_offsets = np.zeros(len(grids) + 1, dtype=np.int64)
+    item_offsets[1:] = np.cumsum([g.items.size for g in grids])
+    return (
+        meta,
+        np.concatenate([g.start for g in grids]),
+        start_offsets,
+        np.concatenate([g.items for g in grids]),
+        item_offsets,
+    )
+
+
+_PLAIN = build_index(np.zeros((0, 3)), 1.0)
+
 
 def evaluate_batch(
     params: Any,
@@ -218,11 +300,15 @@ def evaluate_batch(
     rho0: float = RHO0_DEFAULT,
     virtual: bool = True,
     max_steps: int = MAX_STEPS_DEFAULT,
+    sensor: Sensor | None = None,
+    escape: Escape | bool | None = None,
+    index: bool = False,
 ) -> BatchResult:
     """Roll out every row (lam, eta, step) of ``params`` on every scene, in parallel.
 
     One jitted, ``prange``-parallel call; no Python object per rollout. A
     candidate with lam <= 0, eta < 0 or step <= 0 raises ``ValueError``.
+    ``sensor``, ``escape`` and ``index`` are as in :func:`simulate`.
     """
     where = "evaluate_batch()"
     p = np.ascontiguousarray(params, dtype=np.float64)
@@ -256,9 +342,17 @@ def evaluate_batch(
     out_status = np.empty(shape, dtype=np.int8)
     out_moves = np.empty(shape, dtype=np.int64)
     out_length = np.empty(shape)
+    out_escapes = np.empty(shape, dtype=np.int64)
+    options = _options(where, sensor, escape, robot_radius)
+    if index:
+        grids = packed.indexes(max(rho0, robot_radius))
+    else:
+        grids = _flatten([_PLAIN] * packed.n_scenes)
     kernel.evaluate_batch(
         p, packed.obstacles, packed.offsets, packed.starts, packed.goals, robot_radius, margin,
-        zeta, rho0, bool(virtual), max_steps, *spec.kernel_args(),
-        out_d, out_alpha, out_min_safe, out_status, out_moves, out_length,
+        zeta, rho0, bool(virtual), max_steps, *spec.kernel_args(), *options, bool(index), *grids,
+        out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
     )  # fmt: skip
-    return BatchResult(out_d, out_alpha, out_min_safe, out_status, out_moves, out_length)
+    return BatchResult(
+        out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes
+    )

@@ -17,10 +17,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from vopf_runtime._atomic import atomic_write_bytes  # noqa: E402
-from vopf_study import paper_figure1, paper_figure2, simulate  # noqa: E402
+from vopf_runtime._atomic import atomic_write_bytes
+from vopf_study import paper_figure1, paper_figure2, simulate
 
 STEP = 0.05  # [m]
 ETA = 1.0
@@ -40,7 +40,7 @@ def main() -> None:
             ax.plot(*r.path.T, ".-", ms=3, lw=1, color=colour,
                     label=f"λ = {lam}: {r.status}, {r.n_moves} moves, "
                           f"closest {r.clearance.min():.2f} m")  # fmt: skip
-        (ox, oy, _), = scene.obstacles
+        ((ox, oy, _),) = scene.obstacles
         ax.plot(ox, oy, "ks", ms=7, label="obstacle")
         ax.plot(*scene.start, "go", label="start")
         ax.plot(*scene.goal, "r*", ms=12, label="goal")

@@ -1,0 +1,168 @@
+"""Escape from local minima: a progress monitor and a temporary boundary-following mode.
+
+Off by default, so that the paper's law stays reproducible. The paper's virtual
+obstacle (eq. 4) is inactive deep inside a cluttered field: rho_vo exceeds
+rho0 until the robot is within about 2 rho0 of the goal. Reactive fields then
+fail by getting stuck in a local minimum (a pocket that faces the goal).
+
+The escape stays within the potential-field family. A progress monitor watches
+the best distance to the goal reached so far. When it has not improved by
+``progress`` [m] for ``window`` [m] of travel, the robot is stuck: it follows
+the boundary of the obstacles around it, moving along the tangent of the
+repulsive field (eq. 2 summed over the obstacles) on one side, steering toward
+or away from the obstacles to hold its clearance at what it was when it got
+stuck. It leaves the boundary as soon as it is ``leave`` [m] closer to the goal
+than where it got stuck (the Bug2 leave rule), and the field of eqs. 1-4 takes
+over again. A boundary followed for more than ``give_up`` [m] without leaving is
+followed the other way round from then on; every new stuck event alternates the
+side too.
+
+Like :mod:`vopf_runtime.law`, everything here is scalar Python over ``math``;
+:mod:`vopf_study` compiles these very functions with numba. The mutable state
+is a list (runtime) or a float64 array (kernel) of :data:`STATE_SIZE` numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import MutableSequence, Sequence
+from dataclasses import dataclass
+
+from . import _checks
+
+# Indices into the state.
+MODE, SIDE, BEST, SINCE, STUCK_DIST, FOLLOWED, TARGET, EVENTS = range(8)
+STATE_SIZE = 8
+# Indices into the parameters.
+WINDOW, PROGRESS, LEAVE, GIVE_UP, RADIUS, GAP = range(6)
+PARAM_SIZE = 6
+
+NORMAL, FOLLOWING = 0.0, 1.0
+
+# Defaults: lengths of travel [m].
+WINDOW_DEFAULT = 2.0  # [m] travel without progress before the robot counts as stuck
+PROGRESS_DEFAULT = 0.1  # [m] improvement of the best goal distance that counts as progress
+LEAVE_DEFAULT = 0.1  # [m] how much closer than the stuck point before leaving the boundary
+GIVE_UP_DEFAULT = 30.0  # [m] boundary travel before turning round
+GAP_DEFAULT = 0.1  # [m] least surface gap the boundary-following holds beyond the robot radius
+
+
+def reset(state: MutableSequence[float], goal_distance: float) -> None:
+    """Start a rollout: normal mode, left side first, best distance ``goal_distance`` [m]."""
+    state[MODE] = NORMAL
+    state[SIDE] = 1.0
+    state[BEST] = goal_distance
+    state[SINCE] = 0.0
+    state[STUCK_DIST] = 0.0
+    state[FOLLOWED] = 0.0
+    state[TARGET] = 0.0
+    state[EVENTS] = 0.0
+
+
+def steer(
+    state: MutableSequence[float],
+    params: Sequence[float],
+    qx: float,
+    qy: float,
+    gx: float,
+    gy: float,
+    fx: float,
+    fy: float,
+    rx: float,
+    ry: float,
+    clearance: float,
+    step: float,
+) -> tuple[float, float]:
+    """The direction to move in, given the field ``(fx, fy)`` of eqs. 1-4 at ``(qx, qy)``.
+
+    ``(rx, ry)`` is the repulsive part of the field (eq. 2 summed over the sensed
+    obstacles) and ``clearance`` the nearest sensed surface distance [m]. In normal
+    mode this returns ``(fx, fy)`` unchanged; when following, a unit vector along
+    the boundary. Updates ``state`` for one move of length ``step`` [m].
+    """
+    dx = gx - qx
+    dy = gy - qy
+    dist = math.sqrt(dx * dx + dy * dy)
+    rnorm = math.sqrt(rx * rx + ry * ry)
+    if state[MODE] == FOLLOWING:
+        state[FOLLOWED] += step
+        if dist < state[STUCK_DIST] - params[LEAVE] or not rnorm > 0.0:
+            state[MODE] = NORMAL  # closer than where it got stuck, or nothing to follow
+            state[BEST] = dist
+            state[SINCE] = 0.0
+            return fx, fy
+        if state[FOLLOWED] > params[GIVE_UP]:
+            state[SIDE] = -state[SIDE]
+            state[FOLLOWED] = 0.0
+        return _along_boundary(
+            state[SIDE], rx / rnorm, ry / rnorm, clearance, state[TARGET], params[RADIUS]
+        )
+    if dist < state[BEST] - params[PROGRESS]:
+        state[BEST] = dist
+        state[SINCE] = 0.0
+        return fx, fy
+    state[SINCE] += step
+    if state[SINCE] < params[WINDOW] or not rnorm > 0.0 or not math.isfinite(rnorm):
+        return fx, fy
+    # stuck: follow the boundary, alternating the side with every event
+    state[MODE] = FOLLOWING
+    state[EVENTS] += 1.0
+    if state[EVENTS] > 1.0:
+        state[SIDE] = -state[SIDE]
+    state[STUCK_DIST] = dist
+    state[FOLLOWED] = 0.0
+    least = params[RADIUS] + params[GAP]
+    state[TARGET] = clearance if clearance > least else least
+    return _along_boundary(
+        state[SIDE], rx / rnorm, ry / rnorm, clearance, state[TARGET], params[RADIUS]
+    )
+
+
+def _along_boundary(
+    side: float, nx: float, ny: float, clearance: float, target: float, radius: float
+) -> tuple[float, float]:
+    """Unit tangent of the repulsion ``(nx, ny)`` on ``side``, tilted to hold ``target``.
+
+    ``clearance`` and ``target`` are surface distances from the robot's centre
+    [m]. Farther than the target, the tangent tilts toward the obstacles, up to
+    45 degrees at twice the target; nearer, it tilts away, up to straight away
+    (90 degrees) when the robot's disc of ``radius`` [m] touches.
+    """
+    tx = -side * ny
+    ty = side * nx
+    if clearance >= target:
+        err = (clearance - target) / target if target > 0.0 else 0.0
+        tilt = 0.25 * math.pi * (err if err < 1.0 else 1.0)
+    else:
+        room = target - radius
+        err = (target - clearance) / room if room > 0.0 else 1.0
+        tilt = -0.5 * math.pi * (err if err < 1.0 else 1.0)
+    c = math.cos(tilt)
+    s = math.sin(tilt)  # > 0: toward the obstacles (against the repulsion)
+    return c * tx - s * nx, c * ty - s * ny
+
+
+@dataclass(frozen=True)
+class Escape:
+    """Parameters of the escape, all lengths of travel [m] (see the module's docstring).
+
+    window: travel without ``progress`` before the robot counts as stuck.
+    progress: improvement of the best goal distance that counts as progress.
+    leave: how much closer to the goal than the stuck point before leaving the boundary.
+    give_up: boundary travel before following it the other way round.
+    gap: least surface gap held beyond the robot's radius while following.
+    """
+
+    window: float = WINDOW_DEFAULT
+    progress: float = PROGRESS_DEFAULT
+    leave: float = LEAVE_DEFAULT
+    give_up: float = GIVE_UP_DEFAULT
+    gap: float = GAP_DEFAULT
+
+    def __post_init__(self) -> None:
+        for name in ("window", "progress", "leave", "give_up", "gap"):
+            object.__setattr__(self, name, _checks.positive("Escape", name, getattr(self, name)))
+
+    def params(self, robot_radius: float) -> tuple[float, float, float, float, float, float]:
+        """The parameter vector :func:`steer` reads, for a robot of ``robot_radius`` [m]."""
+        return (self.window, self.progress, self.leave, self.give_up, robot_radius, self.gap)
