@@ -130,7 +130,7 @@ def ray_disc(
 def beam_directions(
     start: float, resolution: float, ux: MutableSequence[float], uy: MutableSequence[float]
 ) -> None:
-    """Fill ``(ux[b], uy[b])`` with the unit vector of beam b, at ``start + b * resolution`` [rad]."""
+    """Fill ``(ux[b], uy[b])``: the unit vector of beam b, at ``start + b * resolution`` [rad]."""
     for b in range(len(ux)):
         angle = start + b * resolution
         ux[b] = math.cos(angle)
