@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from vopf_runtime.sensing import (
+    LIDAR_RESOLUTION_DEFAULT,
     Sensor,
     beam_directions,
     lidar_ranges,
@@ -17,7 +18,9 @@ from vopf_runtime.sensing import (
 from vopf_study import simulate
 
 
-def _scan(q, obstacles, beams=360, resolution=math.radians(1), max_range=12.0, heading=0.0):
+def _scan(
+    q, obstacles, beams=360, resolution=LIDAR_RESOLUTION_DEFAULT, max_range=12.0, heading=0.0
+):
     start = scan_start(heading, beams, resolution)
     ux, uy = [0.0] * beams, [0.0] * beams
     beam_directions(start, resolution, ux, uy)
