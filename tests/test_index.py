@@ -102,3 +102,17 @@ def test_property_batch_with_and_without_index(seed, n, sensor):
     b = evaluate_batch(params, scenes, **kw, index=True)
     for name in ("d", "alphapath", "min_safe", "status", "moves", "length", "escapes"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+
+
+def test_nearest_surface_through_the_index_is_exact_everywhere():
+    from vopf_study.kernel import nearest_indexed, nearest_surface
+
+    rng = np.random.default_rng(4)
+    for n, size in ((3, 10.0), (40, 20.0), (500, 15.0)):
+        obs = _field(rng, n, size, radii=(0.0, 0.1, 2.5))
+        g = build_index(obs, 2.0)
+        for qx, qy in rng.uniform(-size - 8, size + 8, (3000, 2)):
+            exact = nearest_surface(qx, qy, obs)
+            got = nearest_indexed(qx, qy, obs, g.meta, g.near_start, g.near_items)
+            if exact > 2.0:
+                assert got == exact

@@ -12,6 +12,13 @@ bit-for-bit those of the plain loop (obstacles left out would contribute
 exactly zero). A robot outside the grid is farther than ``reach`` from every
 obstacle; it is clamped to the nearest cell, whose list is then a superset of
 the (empty) set it needs.
+
+Where no obstacle lies within ``reach``, the robot's clearance (recorded for the
+objectives) is still the exact nearest surface distance. For every cell where
+that can happen, the index keeps a second list: the obstacles that can be the
+nearest one for some point of the cell (those whose least distance to the cell
+is at most the least, over all obstacles, of their greatest distance to it).
+Cells where some listed obstacle is within ``reach`` of every point need none.
 """
 
 from __future__ import annotations
@@ -33,6 +40,8 @@ class GridIndex:
     meta: np.ndarray  # (5,) float64
     start: np.ndarray  # (nx * ny + 1,) int64
     items: np.ndarray  # (M,) int64
+    near_start: np.ndarray  # (nx * ny + 1,) int64: nearest-obstacle candidates, see below
+    near_items: np.ndarray  # (L,) int64
 
     @property
     def n_cells(self) -> int:
@@ -48,9 +57,7 @@ def build_index(obstacles: np.ndarray, reach: float) -> GridIndex:
     obs = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
     n = obs.shape[0]
     if n == 0:
-        return GridIndex(
-            np.array([0.0, 0.0, 1.0, 1.0, 1.0]), np.zeros(2, np.int64), np.zeros(0, np.int64)
-        )
+        return plain()
     x, y, r = obs[:, 0], obs[:, 1], obs[:, 2]
     lo_x = float(np.min(x - r)) - reach
     lo_y = float(np.min(y - r)) - reach
@@ -93,11 +100,46 @@ def build_index(obstacles: np.ndarray, reach: float) -> GridIndex:
     np.add.at(start, cid + 1, 1)
     np.cumsum(start, out=start)
     meta = np.array([lo_x, lo_y, cell, float(nx), float(ny)])
-    return GridIndex(meta, start, np.ascontiguousarray(owner))
+    near_start, near_items = _nearest_lists(obs, start, owner, lo_x, lo_y, cell, nx, ny, reach)
+    return GridIndex(meta, start, np.ascontiguousarray(owner), near_start, near_items)
+
+
+def _rect_distances(x, y, rx0, ry0, cell):
+    """Least and greatest distance from points (x, y) to the cell rectangles at (rx0, ry0)."""
+    gx = np.maximum(np.maximum(rx0 - x, x - (rx0 + cell)), 0.0)
+    gy = np.maximum(np.maximum(ry0 - y, y - (ry0 + cell)), 0.0)
+    fx = np.maximum(np.abs(x - rx0), np.abs(x - (rx0 + cell)))
+    fy = np.maximum(np.abs(y - ry0), np.abs(y - (ry0 + cell)))
+    return np.hypot(gx, gy), np.hypot(fx, fy)
+
+
+def _nearest_lists(obs, start, items, lo_x, lo_y, cell, nx, ny, reach):
+    n_cells = nx * ny
+    x, y, r = obs[:, 0], obs[:, 1], obs[:, 2]
+    cid = np.repeat(np.arange(n_cells), np.diff(start))
+    rx0 = lo_x + (cid % nx) * cell
+    ry0 = lo_y + (cid // nx) * cell
+    _, far = _rect_distances(x[items], y[items], rx0, ry0, cell)
+    covered = np.zeros(n_cells, dtype=bool)
+    covered[cid[far - r[items] <= reach * (1.0 - _SLACK)]] = True
+    lists = []
+    counts = np.zeros(n_cells, dtype=np.int64)
+    for c in np.flatnonzero(~covered):
+        cx0 = lo_x + (c % nx) * cell
+        cy0 = lo_y + (c // nx) * cell
+        least, most = _rect_distances(x, y, cx0, cy0, cell)
+        bound = np.min(most - r)
+        pick = np.flatnonzero(least - r <= bound + _SLACK * (1.0 + abs(bound)))
+        lists.append(pick)
+        counts[c] = pick.size
+    near_start = np.zeros(n_cells + 1, dtype=np.int64)
+    np.cumsum(counts, out=near_start[1:])
+    near_items = np.concatenate(lists) if lists else np.zeros(0, np.int64)
+    return near_start, np.ascontiguousarray(near_items.astype(np.int64))
 
 
 def plain() -> GridIndex:
-    """A placeholder that the kernels ignore (``use_index=False``)."""
-    return GridIndex(
-        np.array([0.0, 0.0, 1.0, 1.0, 1.0]), np.zeros(2, np.int64), np.zeros(0, np.int64)
-    )
+    """An empty index, and the placeholder the kernels ignore with ``use_index=False``."""
+    z = np.zeros(2, np.int64)
+    e = np.zeros(0, np.int64)
+    return GridIndex(np.array([0.0, 0.0, 1.0, 1.0, 1.0]), z, e, z.copy(), e.copy())

@@ -71,8 +71,8 @@ def nearest_surface(qx, qy, obstacles):
 
 
 @njit(cache=True)
-def _cell_range(qx, qy, grid_meta, nb_start):
-    """Slice of the neighbourhood list of the cell holding ``(qx, qy)`` (clamped to the grid)."""
+def _cell_of(qx, qy, grid_meta):
+    """Cell holding ``(qx, qy)``, clamped to the grid, and whether it lies inside."""
     x0 = grid_meta[0]
     y0 = grid_meta[1]
     h = grid_meta[2]
@@ -80,10 +80,34 @@ def _cell_range(qx, qy, grid_meta, nb_start):
     ny = int(grid_meta[4])
     fx = (qx - x0) / h
     fy = (qy - y0) / h
+    inside = fx >= 0.0 and fy >= 0.0 and fx < nx and fy < ny
     ix = 0 if not fx > 0.0 else (nx - 1 if fx >= nx - 1 else int(fx))
     iy = 0 if not fy > 0.0 else (ny - 1 if fy >= ny - 1 else int(fy))
-    c = iy * nx + ix
-    return nb_start[c], nb_start[c + 1]
+    return iy * nx + ix, inside
+
+
+@njit(cache=True)
+def nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items):
+    """:func:`nearest_surface` through the index's nearest-candidate lists.
+
+    Exact: the list of the robot's cell holds every obstacle that can be the
+    nearest for a point of the cell; a robot outside the grid, or in a cell
+    without a list, scans every obstacle.
+    """
+    c, inside = _cell_of(qx, qy, grid_meta)
+    lo = near_start[c]
+    hi = near_start[c + 1]
+    if not inside or hi == lo:
+        return nearest_surface(qx, qy, obstacles)
+    best = math.inf
+    for t in range(lo, hi):
+        i = near_items[t]
+        dx = qx - obstacles[i, 0]
+        dy = qy - obstacles[i, 1]
+        rho = math.sqrt(dx * dx + dy * dy) - obstacles[i, 2]
+        if rho < best:
+            best = rho
+    return best
 
 
 @njit(cache=True)
@@ -94,7 +118,9 @@ def _gather(qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, 
     among them (inf if none). Without the index every obstacle is a candidate.
     """
     if use_index:
-        lo, hi = _cell_range(qx, qy, grid_meta, nb_start)
+        c, _ = _cell_of(qx, qy, grid_meta)
+        lo = nb_start[c]
+        hi = nb_start[c + 1]
     else:
         lo, hi = 0, obstacles.shape[0]
     k = 0
@@ -122,7 +148,7 @@ def _gather(qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, 
 def rollout(
     sx, sy, gx, gy, obstacles, lam, eta, step, robot_radius, zeta, rho0, virtual, max_steps,
     sensor, sensor_range, beams, resolution, escape, escape_params,
-    use_index, grid_meta, nb_start, nb_items, path, clearance,
+    use_index, grid_meta, nb_start, nb_items, near_start, near_items, path, clearance,
 ):  # fmt: skip
     """Fill ``path[:n]`` and ``clearance[:n]``; return ``(n, status, escapes)``.
 
@@ -163,7 +189,12 @@ def rollout(
                 qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, near
             )
             if not true_clear <= reach and n_obs > 0:
-                true_clear = nearest_surface(qx, qy, obstacles)
+                if use_index:
+                    true_clear = nearest_indexed(
+                        qx, qy, obstacles, grid_meta, near_start, near_items
+                    )
+                else:
+                    true_clear = nearest_surface(qx, qy, obstacles)
             if sensor == FULL:
                 fx, fy, rx, ry, _ = field(qx, qy, gx, gy, near[:k], lam, eta, zeta, rho0, virtual)
                 sensed_clear = true_clear
@@ -294,8 +325,8 @@ def evaluate_batch(
     params, obstacles, offsets, starts, goals, robot_radius, margin, zeta, rho0, virtual,
     max_steps, penalty, scale, window, turn, sharp_factor, inside_tolerance, inside_gain,
     sensor, sensor_range, beams, resolution, escape, escape_params,
-    use_index, grid_meta, nb_start, start_offsets, nb_items, nb_offsets,
-    out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
+    use_index, grid_meta, nb_start, start_offsets, nb_items, nb_offsets, near_start,
+    near_items, near_offsets, out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
 ):  # fmt: skip
     """Roll out every (candidate, scene) pair in parallel; fill the ``out_*`` arrays.
 
@@ -318,7 +349,8 @@ def evaluate_batch(
             sensor, sensor_range, beams, resolution, escape, escape_params,
             use_index, grid_meta[j], nb_start[start_offsets[j]:start_offsets[j + 1]],
             nb_items[nb_offsets[j]:nb_offsets[j + 1]],
-            path, clearance,
+            near_start[start_offsets[j]:start_offsets[j + 1]],
+            near_items[near_offsets[j]:near_offsets[j + 1]], path, clearance,
         )  # fmt: skip
         d, alpha, min_safe = objectives(
             path, clearance, n, robot_radius, margin, rho0, penalty, scale, window, turn,

@@ -20,6 +20,7 @@ from vopf_runtime.sensing import Sensor
 
 from . import kernel
 from .index import GridIndex, build_index
+from .index import plain as plain_index
 from .objectives import SEC_3_2, ObjectiveSpec, PathObjectives, check_margin, path_objectives
 from .scenes import Scene
 
@@ -200,7 +201,8 @@ def simulate(
     clearance = np.empty(max_steps + 1)
     n, status, escapes = kernel.rollout(
         sx, sy, gx, gy, obs, lam, eta, step, robot_radius, zeta, rho0, bool(virtual), max_steps,
-        *options, bool(index), grid.meta, grid.start, grid.items, path, clearance,
+        *options, bool(index), grid.meta, grid.start, grid.items, grid.near_start,
+        grid.near_items, path, clearance,
     )  # fmt: skip
     return Rollout(path[:n].copy(), clearance[:n].copy(), STATUS_NAMES[status], int(escapes))
 
@@ -258,8 +260,8 @@ class PackedScenes:
     def indexes(self, reach: float) -> tuple[np.ndarray, ...]:
         """Every scene's :class:`GridIndex` for ``reach`` [m], flattened for the batch kernel.
 
-        Returns ``(meta (k, 5), start, start_offsets, items, item_offsets)``; built
-        once per reach and kept.
+        Returns ``(meta (k, 5), start, start_offsets, items, item_offsets,
+        near_start, near_items, near_offsets)``; built once per reach and kept.
         """
         cache = self.__dict__.setdefault("_indexes", {})
         if reach not in cache:
@@ -277,16 +279,21 @@ def _flatten(grids: Sequence[GridIndex]) -> tuple[np.ndarray, ...]:
     start_offsets[1:] = np.cumsum([g.start.size for g in grids])
     item_offsets = np.zeros(len(grids) + 1, dtype=np.int64)
     item_offsets[1:] = np.cumsum([g.items.size for g in grids])
+    near_offsets = np.zeros(len(grids) + 1, dtype=np.int64)
+    near_offsets[1:] = np.cumsum([g.near_items.size for g in grids])
     return (
         meta,
         np.concatenate([g.start for g in grids]),
         start_offsets,
         np.concatenate([g.items for g in grids]),
         item_offsets,
+        np.concatenate([g.near_start for g in grids]),
+        np.concatenate([g.near_items for g in grids]),
+        near_offsets,
     )
 
 
-_PLAIN = build_index(np.zeros((0, 3)), 1.0)
+_PLAIN = plain_index()
 
 
 def evaluate_batch(
