@@ -73,6 +73,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--window", choices=["influence", "a-to-b", "path"], default="influence",
                    help="positions that d sums over (influence)")  # fmt: skip
     p.set_defaults(func=_cmd_sweep, diameter_default=[0.3, 0.4])
+
+    from .scenes_cli import register as register_scenes  # light; numpy loads on use
+
+    register_scenes(sub)
     return parser
 
 

@@ -349,7 +349,7 @@ def _common_checks(
     res = _checks.positive(where, "resolution", resolution)
     if res > 0.25 * d:
         raise ValueError(
-            f"{where}: `resolution` must be <= robot_diameter / 4 = {0.25 * d:g} m; got {res!r}"
+            f"{where}: `resolution` must be <= `robot_diameter` / 4 = {0.25 * d:g} m; got {res!r}"
         )
     return int(n), int(seed), d, c, res
 
@@ -527,8 +527,8 @@ def narrow_gap(
     width = _checks.positive(where, "width", width)
     if width < dia + 2 * res:
         raise ValueError(
-            f"{where}: `width` must be >= robot_diameter + 2 * resolution = {dia + 2 * res:g} m "
-            f"(the gap must pass a {dia:g} m robot); got {width!r}"
+            f"{where}: `width` must be >= `robot_diameter` + 2 * `resolution` = "
+            f"{dia + 2 * res:g} m (the gap must pass a {dia:g} m robot); got {width!r}"
         )
     length = _in_range(where, "length", length, 2.0 * (dia + clr + WALL_RADIUS) + 0.1, 100.0)
     offset = _in_range(where, "offset", offset, 0.0, 50.0)
@@ -624,8 +624,8 @@ def corridor(
     width = _checks.positive(where, "width", width)
     if width < dia + 2 * clr:
         raise ValueError(
-            f"{where}: `width` must be >= robot_diameter + 2 * clearance = {dia + 2 * clr:g} m; "
-            f"got {width!r}"
+            f"{where}: `width` must be >= `robot_diameter` + 2 * `clearance` = "
+            f"{dia + 2 * clr:g} m; got {width!r}"
         )
     seg = _range_pair(where, "segment", segment, width, 100.0)
     ta = _range_pair(where, "turn_angle", turn_angle, 0.0, 120.0)
