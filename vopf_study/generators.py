@@ -518,17 +518,19 @@ def narrow_gap(
     Start (0, 0), goal (0, ``length``); the wall lies along y = length / 2
     from x = -``half_span`` to ``half_span``; the gap's centre is uniform in
     [-``offset``, ``offset``]; ``width`` is the surface-to-surface distance
-    between the two discs that flank the gap, and must exceed the robot
-    diameter by two grid cells. The planner box is the wall's strip
+    between the two discs that flank the gap, and must be at least the robot
+    diameter + (1 + sqrt 2) grid cells: the planner inflates by half a cell
+    diagonal more than the radius, and a free column must fit. The planner box is the wall's strip
     (|x| <= half_span), so the path found goes through the gap.
     """
     where = "narrow_gap()"
     n, seed, dia, clr, res = _common_checks(where, n, seed, robot_diameter, clearance, resolution)
     width = _checks.positive(where, "width", width)
-    if width < dia + 2 * res:
+    need = dia + (1.0 + math.sqrt(2.0)) * res  # a free grid column fits in the gap
+    if width < need:
         raise ValueError(
-            f"{where}: `width` must be >= `robot_diameter` + 2 * `resolution` = "
-            f"{dia + 2 * res:g} m (the gap must pass a {dia:g} m robot); got {width!r}"
+            f"{where}: `width` must be >= `robot_diameter` + (1 + sqrt 2) * `resolution` = "
+            f"{need:.4g} m (the gap must pass a {dia:g} m robot on the grid); got {width!r}"
         )
     length = _in_range(where, "length", length, 2.0 * (dia + clr + WALL_RADIUS) + 0.1, 100.0)
     offset = _in_range(where, "offset", offset, 0.0, 50.0)
