@@ -396,7 +396,8 @@ def disc_field(
     gap passable, for dense fields); they do not overlap, so the covered
     fraction is their area sum over the field's area (the last disc may
     overshoot ``density`` by one disc). The planner box is the field's strip
-    (|x| <= width/2): the path found goes *through* the field, not around it.
+    (|x| <= width/2): the path found may not leave the field by its sides
+    (though it may use a free margin inside them).
     With ``block_straight_line`` the straight start-goal segment passes within
     ``robot_diameter / 2`` of some disc, so going straight is a collision.
     """
