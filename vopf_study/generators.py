@@ -55,6 +55,7 @@ RESOLUTION_DEFAULT = 0.05  # [m] planner grid cell
 MAX_ATTEMPTS = 200  # candidates drawn per scene before giving up
 WALL_RADIUS = 0.1  # [m] radius of the discs that make walls
 WALL_SPACING = 0.15  # [m] centre spacing of wall discs: they overlap, no gap at all
+CORRIDOR_BEYOND = 1.0  # [m] how far a corridor's walls run on past the goal
 _DECIMALS = 4  # coordinates rounded to 0.1 mm before any check
 
 REFERENCE_METHOD = (
@@ -602,24 +603,27 @@ def corridor(
     turns: int = 2,
     *,
     width: float = 1.5,
-    segment: tuple[float, float] = (2.0, 4.0),
+    segment: tuple[float, float] | None = None,
     turn_angle: tuple[float, float] = (45.0, 90.0),
     seed: int = 0,
     robot_diameter: float = ROBOT_DIAMETER_DEFAULT,
     clearance: float = CLEARANCE_DEFAULT,
     resolution: float = RESOLUTION_DEFAULT,
 ) -> list[Scene]:
-    """Sealed corridors of clear ``width`` [m] with ``turns`` turns; walls of overlapping discs.
+    """Corridors of clear ``width`` [m] with ``turns`` turns; walls of overlapping discs.
 
     The centreline starts at (0, 0) heading +y and has ``turns`` + 1 straight
-    segments of lengths uniform in ``segment``; at each turn the heading
-    changes by an angle uniform in ``turn_angle`` [deg], of random sign. The
-    walls are the centreline offset by width/2 + the wall disc radius on either
-    side (mitred at the turns), and both ends are closed by a wall one
-    half-width beyond start and goal; the start and goal are the centreline's
-    ends. A candidate whose walls come closer than width/2 to the centreline
-    (the corridor touches itself) is redrawn. The planner box is the padded
-    bounding box; since the corridor is sealed, the path found runs along it.
+    segments of lengths uniform in ``segment`` (default (max(2, width + 0.2),
+    max(4, 2 width)) m); at each turn the heading changes by an angle uniform
+    in ``turn_angle`` [deg], of random sign. The walls are the centreline
+    offset by width/2 + the wall disc radius on either side (mitred at the
+    turns). The start end is sealed by a wall one half-width behind the start;
+    the walls run on 1 m past the goal and stay open there (a wall just behind
+    the goal would make every corridor a GNRON case too). The start and goal
+    are the centreline's ends. A candidate whose walls come closer than width/2
+    to the centreline (the corridor touches itself) is redrawn. The planner box
+    is the padded bounding box; since the only way out is past the goal, the
+    path found runs along the corridor.
     """
     where = "corridor()"
     n, seed, dia, clr, res = _common_checks(where, n, seed, robot_diameter, clearance, resolution)
@@ -630,7 +634,10 @@ def corridor(
             f"{where}: `width` must be >= `robot_diameter` + 2 * `clearance` = "
             f"{dia + 2 * clr:g} m; got {width!r}"
         )
-    seg = _range_pair(where, "segment", segment, width, 100.0)
+    lo_seg = width + 2 * WALL_RADIUS
+    if segment is None:
+        segment = (max(2.0, lo_seg), max(4.0, 2.0 * width))
+    seg = _range_pair(where, "segment", segment, lo_seg, 100.0)
     ta = _range_pair(where, "turn_angle", turn_angle, 0.0, 120.0)
     params = {"turns": turns, "width": width, "segment": list(seg), "turn_angle": list(ta)}
     off = 0.5 * width + WALL_RADIUS
@@ -649,22 +656,21 @@ def corridor(
             s = float(rng.uniform(*seg))
             pts.append(pts[-1] + s * np.array([math.cos(heading), math.sin(heading)]))
         centre = np.array(pts)
-        # extend both ends by a half-width for the end caps
+        # the walls: a half-width behind the start (its cap), 1 m past the goal (open)
         d0 = np.array([math.cos(headings[0]), math.sin(headings[0])])
         d1 = np.array([math.cos(headings[-1]), math.sin(headings[-1])])
         ext = centre.copy()
         ext[0] = centre[0] - (0.5 * width + WALL_RADIUS) * d0
-        ext[-1] = centre[-1] + (0.5 * width + WALL_RADIUS) * d1
+        ext[-1] = centre[-1] + CORRIDOR_BEYOND * d1
         discs: list[tuple[float, float, float]] = []
         for side in (1.0, -1.0):
             line = _offset_polyline(ext, headings, side * off)
             for a, b in itertools.pairwise(line):
                 discs += _wall(a[0], a[1], b[0], b[1])[:-1]
             discs.append((line[-1][0], line[-1][1], WALL_RADIUS))
-        for p, d in ((ext[0], d0), (ext[-1], d1)):
-            nrm = np.array([-d[1], d[0]])
-            a, b = p + off * nrm, p - off * nrm
-            discs += _wall(a[0], a[1], b[0], b[1])
+        nrm = np.array([-d0[1], d0[0]])
+        a, b = ext[0] + off * nrm, ext[0] - off * nrm
+        discs += _wall(a[0], a[1], b[0], b[1])
         obs = np.array(discs)
         # the corridor must not touch itself: every wall disc >= width/2 from the centreline
         for a, b in itertools.pairwise(centre):
