@@ -393,8 +393,7 @@ def disc_field(
     Start (0, 0), goal (0, ``length``); the field spans x in [-width/2, width/2]
     and y in [2, length - 2] [m]. Discs have radii uniform in
     [``radius_min``, ``radius_max``] and keep a surface gap of at least
-    ``min_gap`` [m] between them (``min_gap`` >= the robot diameter makes every
-    gap passable, for dense fields); they do not overlap, so the covered
+    ``min_gap`` [m] between them; they do not overlap, so the covered
     fraction is their area sum over the field's area (the last disc may
     overshoot ``density`` by one disc). The planner box is the field's strip
     (|x| <= width/2): the path found may not leave the field by its sides
@@ -430,7 +429,7 @@ def disc_field(
                 a = np.array(discs)
                 if np.any(np.hypot(a[:, 0] - x, a[:, 1] - y) < a[:, 2] + r + gap):
                     misses += 1
-                    if misses > 20000:
+                    if misses > 2000:  # the field is full: draw again
                         return None
                     continue
             discs.append((x, y, r))
