@@ -79,7 +79,7 @@ def test_start_and_goal_clearance(kind, sets):
     need = 0.8 / 2 + 0.1
     worst = min(min(_surface(s.start, s), _surface(s.goal, s)) for s in sets[kind])
     assert worst >= need - 1e-9
-    assert worst < 10.0  # a real obstacle nearby: the check is not vacuous
+    assert worst < 3.0  # a real obstacle nearby: the check is not vacuous
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -274,3 +274,16 @@ def test_cli_bad_option_is_one_clear_line(args, message, tmp_path):
     assert message in proc.stderr
     assert "Traceback" not in proc.stderr
     assert not out.exists()
+
+
+def test_candidates_too_close_to_the_start_are_redrawn():
+    # the U's base lies `front` ahead of the start; the start needs 0.4 + 0.1 m
+    # (nearest base disc: at most half a 0.15 m spacing off the axis)
+    scenes = gen.u_trap(6, front=(0.4, 0.52), seed=0)
+    assert max(s.meta["attempt"] for s in scenes) > 1  # some draws were refused
+    for s in scenes:
+        f = s.meta["front"]
+        assert 0.5 - 1e-9 <= _surface(s.start, s) <= math.hypot(f + 0.1, 0.075) - 0.1 + 2e-4
+        assert f > 0.47
+    with pytest.raises(gen.GenerationError, match="in 200 draws"):
+        gen.u_trap(1, front=(0.4, 0.45), seed=0)
