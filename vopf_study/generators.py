@@ -463,10 +463,11 @@ def u_trap(
     In the trap's own frame the robot starts at (0, 0) facing +y; the U's base
     is a wall at y = ``front`` spanning its inner ``width``, and its two arms
     run back from the base by ``front`` + ``depth`` (so they reach ``depth``
-    behind the robot); the mouth opens to -y, away from the goal at
-    (0, ``front`` + ``goal_distance``). Each range is sampled uniformly per
-    scene; ``arms=False`` leaves the base alone, a flat wall. With ``rotate`` the whole scene turns
-    by a uniform angle about the start. Wall discs overlap: no gap at all. The
+    behind the robot); the mouth opens to -y, away from the goal, which lies
+    ``goal_distance`` beyond the base's outer surface. Each range is sampled
+    uniformly per scene; ``arms=False`` leaves the base alone, a flat wall.
+    With ``rotate`` the whole scene turns by a uniform angle about the start
+    (``meta["angle"]``, radians). Wall discs overlap: no gap at all. The
     planner box is the bounding box padded by 1 m + the diameter, so the path
     found leaves by the mouth and goes round.
     """
