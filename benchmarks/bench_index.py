@@ -81,7 +81,7 @@ def main() -> None:
     rows = []
     for n in (100, 300, 1000, 3000, 10000):
         obs, start, goal = field(n)
-        tp, moves = per_step(obs, start, goal, False, args.repeat)
+        tp, _ = per_step(obs, start, goal, False, args.repeat)
         ti, _ = per_step(obs, start, goal, True, args.repeat)
         g = build_index(obs, 2.0)
         in_range = DENSITY * np.pi * (2.0 + 0.05) ** 2  # expected discs within rho0
@@ -125,7 +125,8 @@ def main() -> None:
             times[threads] = statistics.median(t)
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
         print(f"batch of 64 candidates x 200 BARN scenes, indexed: 1 thread {times[1]:.2f} s, "
-              f"2 threads {times[2]:.2f} s, speed-up {times[1] / times[2]:.2f}x (target >= 1.8x)")  # fmt: skip
+              f"2 threads {times[2]:.2f} s, speed-up {times[1] / times[2]:.2f}x "
+              f"(target >= 1.8x)")  # fmt: skip
 
     if args.plot:
         import matplotlib

@@ -326,7 +326,8 @@ def evaluate_batch(
     max_steps, penalty, scale, window, turn, sharp_factor, inside_tolerance, inside_gain,
     sensor, sensor_range, beams, resolution, escape, escape_params,
     use_index, grid_meta, nb_start, start_offsets, nb_items, nb_offsets, near_start,
-    near_items, near_offsets, out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
+    near_items, near_offsets,
+    out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
 ):  # fmt: skip
     """Roll out every (candidate, scene) pair in parallel; fill the ``out_*`` arrays.
 
