@@ -14,7 +14,7 @@ from pathlib import Path
 
 import vopf_runtime
 
-_SOURCES = ("law.py", "sensing.py", "escape.py")
+_SOURCES = ("law.py", "sensing.py", "escape.py", "policy.py")
 _STAMP = "vopf-runtime-sources.sha256"
 
 

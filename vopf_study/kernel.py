@@ -20,14 +20,17 @@ from numba import njit, prange
 from vopf_runtime.escape import EVENTS, STATE_SIZE
 from vopf_runtime.law import ARRIVED
 from vopf_runtime.law import STALLED as STALLED_MOVE
+from vopf_runtime.policy import CLEARANCE
 from vopf_runtime.sensing import DISC, FULL, LIDAR
 
 from ._cache import invalidate_stale_kernels
 from .law import (
     advance,
     beam_directions,
+    clearance_step,
     escape_reset,
     field,
+    interpolate,
     lidar_ranges,
     scan_start,
     steer,
@@ -147,10 +150,15 @@ def _gather(qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, 
 @njit(cache=True)
 def rollout(
     sx, sy, gx, gy, obstacles, lam, eta, step, robot_radius, zeta, rho0, virtual, max_steps,
-    sensor, sensor_range, beams, resolution, escape, escape_params,
+    sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
     use_index, grid_meta, nb_start, nb_items, near_start, near_items, path, clearance,
 ):  # fmt: skip
     """Fill ``path[:n]`` and ``clearance[:n]``; return ``(n, status, escapes)``.
+
+    With ``n_levels`` > 0, (lam, eta) at each move come from ``levels[:n_levels]``
+    (rows step, lam, eta) at that move's step size (:func:`vopf_runtime.policy.interpolate`);
+    ``policy`` = (kind, slowest, fastest, slow_within) chooses the step size:
+    ``step`` throughout (CONSTANT) or by the sensed clearance (CLEARANCE).
 
     ``clearance[k]`` is the true smallest surface distance at position k [m]
     (``inf`` without obstacles), whatever the robot senses. ``sensor`` is FULL,
@@ -177,10 +185,20 @@ def rollout(
     hy = gy - sy
     n = 0
     arrived = False
+    by_clearance = policy[0] == CLEARANCE
     for moves in range(max_steps + 1):
+        lam_k = lam
+        eta_k = eta
+        step_k = step
         if plain:
+            if by_clearance or n_levels > 0:
+                true_clear = nearest_surface(qx, qy, obstacles)
+                sensed_clear = true_clear
+                step_k, lam_k, eta_k = _schedule(
+                    sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels
+                )
             fx, fy, rx, ry, rho_min = field(
-                qx, qy, gx, gy, obstacles, lam, eta, zeta, rho0, virtual
+                qx, qy, gx, gy, obstacles, lam_k, eta_k, zeta, rho0, virtual
             )
             true_clear = rho_min
             sensed_clear = rho_min
@@ -196,19 +214,22 @@ def rollout(
                 else:
                     true_clear = nearest_surface(qx, qy, obstacles)
             if sensor == FULL:
-                fx, fy, rx, ry, _ = field(qx, qy, gx, gy, near[:k], lam, eta, zeta, rho0, virtual)
+                m = k
                 sensed_clear = true_clear
+                src = near
             elif sensor == DISC:
                 m = 0
+                sensed_clear = math.inf
                 for i in range(k):
-                    if surface_distance(qx, qy, near[i, 0], near[i, 1], near[i, 2]) <= sensor_range:
+                    c = surface_distance(qx, qy, near[i, 0], near[i, 1], near[i, 2])
+                    if c <= sensor_range:
                         sensed[m, 0] = near[i, 0]
                         sensed[m, 1] = near[i, 1]
                         sensed[m, 2] = near[i, 2]
                         m += 1
-                fx, fy, rx, ry, sensed_clear = field(
-                    qx, qy, gx, gy, sensed[:m], lam, eta, zeta, rho0, virtual
-                )
+                        if c < sensed_clear:
+                            sensed_clear = c
+                src = sensed
             else:
                 start = 0.0
                 if not full_scan:
@@ -217,16 +238,22 @@ def rollout(
                 cast = sensor_range if sensor_range < reach else reach
                 lidar_ranges(qx, qy, near, k, start, resolution, cast, ux, uy, ranges)
                 m = 0
+                sensed_clear = math.inf
                 for b in range(beams):
                     t = ranges[b]
                     if t <= cast:
                         sensed[m, 0] = qx + t * ux[b]
                         sensed[m, 1] = qy + t * uy[b]
                         sensed[m, 2] = 0.0
+                        c = surface_distance(qx, qy, sensed[m, 0], sensed[m, 1], 0.0)
                         m += 1
-                fx, fy, rx, ry, sensed_clear = field(
-                    qx, qy, gx, gy, sensed[:m], lam, eta, zeta, rho0, virtual
-                )
+                        if c < sensed_clear:
+                            sensed_clear = c
+                src = sensed
+            step_k, lam_k, eta_k = _schedule(
+                sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels
+            )
+            fx, fy, rx, ry, _ = field(qx, qy, gx, gy, src[:m], lam_k, eta_k, zeta, rho0, virtual)
         path[n, 0] = qx
         path[n, 1] = qy
         clearance[n] = true_clear
@@ -238,10 +265,12 @@ def rollout(
         if moves == max_steps:
             return n, MAX_STEPS, int(state[EVENTS])
         if escape:
-            fx, fy = steer(state, escape_params, qx, qy, gx, gy, fx, fy, rx, ry, sensed_clear, step)
+            fx, fy = steer(
+                state, escape_params, qx, qy, gx, gy, fx, fy, rx, ry, sensed_clear, step_k
+            )
         px = qx
         py = qy
-        qx, qy, outcome = advance(qx, qy, gx, gy, fx, fy, step)
+        qx, qy, outcome = advance(qx, qy, gx, gy, fx, fy, step_k)
         if outcome == STALLED_MOVE:
             return n, STALLED, int(state[EVENTS])
         arrived = outcome == ARRIVED
@@ -249,6 +278,16 @@ def rollout(
             hx = qx - px
             hy = qy - py
     return n, MAX_STEPS, int(state[EVENTS])  # unreachable: the loop returns at moves == max_steps
+
+
+@njit(cache=True)
+def _schedule(sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels):
+    """(step, lam, eta) of one move: the policy's step, and the table's (lam, eta) at it."""
+    if policy[0] == CLEARANCE:
+        step = clearance_step(sensed_clear, robot_radius, policy[1], policy[2], policy[3])
+    if n_levels > 0:
+        lam, eta, _ = interpolate(levels, n_levels, step)
+    return step, lam, eta
 
 
 @njit(cache=True)
@@ -324,14 +363,15 @@ def objectives(
 def evaluate_batch(
     params, obstacles, offsets, starts, goals, robot_radius, margin, zeta, rho0, virtual,
     max_steps, penalty, scale, window, turn, sharp_factor, inside_tolerance, inside_gain,
-    sensor, sensor_range, beams, resolution, escape, escape_params,
+    sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
     use_index, grid_meta, nb_start, start_offsets, nb_items, nb_offsets, near_start,
     near_items, near_offsets,
     out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
 ):  # fmt: skip
     """Roll out every (candidate, scene) pair in parallel; fill the ``out_*`` arrays.
 
-    ``params`` is (m, 3): lam, eta, step. Scene j's obstacles are
+    ``params`` is (m, 3): lam, eta, step; ``levels`` (m, L, 3) candidate i's table,
+    used where ``n_levels`` > 0 (see :func:`rollout`). Scene j's obstacles are
     ``obstacles[offsets[j]:offsets[j + 1]]``; its index (:mod:`vopf_study.index`) is
     ``grid_meta[j]``, ``nb_start[start_offsets[j]:start_offsets[j + 1]]`` and
     ``nb_items[nb_offsets[j]:nb_offsets[j + 1]]``. Outputs are (m, k).
@@ -347,8 +387,8 @@ def evaluate_batch(
             starts[j, 0], starts[j, 1], goals[j, 0], goals[j, 1],
             obstacles[offsets[j]:offsets[j + 1]], params[i, 0], params[i, 1], params[i, 2],
             robot_radius, zeta, rho0, virtual, max_steps,
-            sensor, sensor_range, beams, resolution, escape, escape_params,
-            use_index, grid_meta[j], nb_start[start_offsets[j]:start_offsets[j + 1]],
+            sensor, sensor_range, beams, resolution, escape, escape_params, levels[i], n_levels,
+            policy, use_index, grid_meta[j], nb_start[start_offsets[j]:start_offsets[j + 1]],
             nb_items[nb_offsets[j]:nb_offsets[j + 1]],
             near_start[start_offsets[j]:start_offsets[j + 1]],
             near_items[near_offsets[j]:near_offsets[j + 1]], path, clearance,

@@ -16,14 +16,17 @@ from numba import njit
 
 from vopf_runtime import escape as _escape
 from vopf_runtime import law as _law
+from vopf_runtime import policy as _policy
 from vopf_runtime import sensing as _sensing
 
 __all__ = [
     "advance",
     "attraction",
     "beam_directions",
+    "clearance_step",
     "escape_reset",
     "field",
+    "interpolate",
     "lidar_ranges",
     "net_force",
     "ray_disc",
@@ -63,3 +66,5 @@ lidar_ranges = _compile_with(_sensing.lidar_ranges, _cast=_cast)
 steer_along = njit(cache=True)(_escape._along_boundary)
 steer = _compile_with(_escape.steer, _along_boundary=steer_along)
 escape_reset = njit(cache=True)(_escape.reset)
+clearance_step = njit(cache=True)(_policy.clearance_step)
+interpolate = njit(cache=True)(_policy.interpolate)

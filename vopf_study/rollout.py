@@ -16,6 +16,7 @@ import numpy as np
 from vopf_runtime import _checks
 from vopf_runtime.escape import Escape
 from vopf_runtime.law import RHO0_DEFAULT, ZETA_DEFAULT
+from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
 
 from . import kernel
@@ -147,6 +148,48 @@ def _options(
     )
 
 
+def check_levels(where: str, levels: Any) -> np.ndarray:
+    """Rows (step, lam, eta) as an (L, 3) array: steps > 0 rising strictly, lam > 0, eta >= 0."""
+    if levels is None:
+        return np.zeros((0, 3))
+    arr = np.ascontiguousarray(levels, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] == 0:
+        raise ValueError(
+            f"{where}: `levels` must be an (L, 3) array of (step, lam, eta), L >= 1; "
+            f"got shape {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        i, c = np.argwhere(~np.isfinite(arr))[0]
+        raise ValueError(f"{where}: `levels[{i}][{c}]` must be finite; got {float(arr[i, c])!r}")
+    for c, name, ok in (
+        (0, "step", arr[:, 0] > 0),
+        (1, "lam", arr[:, 1] > 0),
+        (2, "eta", arr[:, 2] >= 0),
+    ):
+        if not np.all(ok):
+            i = int(np.flatnonzero(~ok)[0])
+            expected = ">= 0" if name == "eta" else "> 0"
+            raise ValueError(
+                f"{where}: `levels[{i}]` {name} must be {expected}; got {float(arr[i, c])!r}"
+            )
+    if np.any(np.diff(arr[:, 0]) <= 0):
+        raise ValueError(
+            f"{where}: `levels` steps must be strictly increasing; got {arr[:, 0].tolist()}"
+        )
+    return arr
+
+
+def policy_array(where: str, policy: StepPolicy | None, step: float) -> np.ndarray:
+    """(kind, slowest, fastest, slow_within) for the kernel; None is a constant ``step``."""
+    if policy is None:
+        return np.array([0.0, step, step, 1.0])
+    if not isinstance(policy, StepPolicy):
+        raise ValueError(
+            f"{where}: `policy` must be a vopf_runtime.policy.StepPolicy; got {policy!r}"
+        )
+    return np.array([float(policy.code), policy.slowest, policy.fastest, policy.slow_within])
+
+
 def simulate(
     start: Sequence[float],
     goal: Sequence[float],
@@ -163,6 +206,8 @@ def simulate(
     sensor: Sensor | None = None,
     escape: Escape | bool | None = None,
     index: bool = False,
+    levels: Any = None,
+    policy: StepPolicy | None = None,
 ) -> Rollout:
     """Roll the robot from ``start`` toward ``goal`` under the virtual-obstacle field.
 
@@ -177,7 +222,10 @@ def simulate(
     the robot senses each step; ``escape`` switches on the local-minimum escape
     (:class:`vopf_runtime.escape.Escape`; ``True`` for its defaults); ``index``
     visits only nearby obstacles through a spatial index, with a path
-    bit-for-bit that of the plain loop.
+    bit-for-bit that of the plain loop. ``policy`` chooses the step size at
+    each move (default: ``step`` throughout); ``levels``, rows (step, lam, eta)
+    with strictly increasing steps, replace ``lam`` and ``eta`` by the values
+    interpolated at each move's step, as a parameter table does.
     """
     where = "simulate()"
     sx, sy = _checks.point(where, "start", start)
@@ -196,12 +244,15 @@ def simulate(
                 f"surface distance {rho[i]:.6g} m < robot_radius {robot_radius:.6g} m"
             )
     options = _options(where, sensor, escape, robot_radius)
+    table = check_levels(where, levels)
+    pol = policy_array(where, policy, step)
     grid = build_index(obs, max(rho0, robot_radius)) if index else _PLAIN
     path = np.empty((max_steps + 1, 2))
     clearance = np.empty(max_steps + 1)
     n, status, escapes = kernel.rollout(
         sx, sy, gx, gy, obs, lam, eta, step, robot_radius, zeta, rho0, bool(virtual), max_steps,
-        *options, bool(index), grid.meta, grid.start, grid.items, grid.near_start,
+        *options, table, table.shape[0], pol, bool(index), grid.meta, grid.start, grid.items,
+        grid.near_start,
         grid.near_items, path, clearance,
     )  # fmt: skip
     return Rollout(path[:n].copy(), clearance[:n].copy(), STATUS_NAMES[status], int(escapes))
@@ -296,6 +347,19 @@ def _flatten(grids: Sequence[GridIndex]) -> tuple[np.ndarray, ...]:
 _PLAIN = plain_index()
 
 
+def _batch_levels(where: str, levels: Any, m: int) -> np.ndarray:
+    if levels is None:
+        return np.zeros((m, 0, 3))
+    arr = np.asarray(levels, dtype=np.float64)
+    if arr.ndim == 2:
+        return np.ascontiguousarray(np.broadcast_to(check_levels(where, arr), (m, *arr.shape)))
+    if arr.ndim != 3 or arr.shape[0] != m:
+        raise ValueError(f"{where}: `levels` must be (L, 3) or ({m}, L, 3); got shape {arr.shape}")
+    for i in range(m):
+        check_levels(f"{where}: candidate {i}", arr[i])
+    return np.ascontiguousarray(arr)
+
+
 def evaluate_batch(
     params: Any,
     scenes: Scene | Sequence[Scene] | PackedScenes,
@@ -310,12 +374,16 @@ def evaluate_batch(
     sensor: Sensor | None = None,
     escape: Escape | bool | None = None,
     index: bool = False,
+    levels: Any = None,
+    policy: StepPolicy | None = None,
 ) -> BatchResult:
     """Roll out every row (lam, eta, step) of ``params`` on every scene, in parallel.
 
     One jitted, ``prange``-parallel call; no Python object per rollout. A
     candidate with lam <= 0, eta < 0 or step <= 0 raises ``ValueError``.
-    ``sensor``, ``escape`` and ``index`` are as in :func:`simulate`.
+    ``sensor``, ``escape``, ``index`` and ``policy`` are as in :func:`simulate`
+    (a policy's steps replace the ``step`` column); ``levels`` is one table
+    (L, 3) for every candidate, or one per candidate (m, L, 3).
     """
     where = "evaluate_batch()"
     p = np.ascontiguousarray(params, dtype=np.float64)
@@ -351,13 +419,16 @@ def evaluate_batch(
     out_length = np.empty(shape)
     out_escapes = np.empty(shape, dtype=np.int64)
     options = _options(where, sensor, escape, robot_radius)
+    tables = _batch_levels(where, levels, p.shape[0])
+    pol = policy_array(where, policy, 0.0)
     if index:
         grids = packed.indexes(max(rho0, robot_radius))
     else:
         grids = _flatten([_PLAIN] * packed.n_scenes)
     kernel.evaluate_batch(
         p, packed.obstacles, packed.offsets, packed.starts, packed.goals, robot_radius, margin,
-        zeta, rho0, bool(virtual), max_steps, *spec.kernel_args(), *options, bool(index), *grids,
+        zeta, rho0, bool(virtual), max_steps, *spec.kernel_args(), *options, tables,
+        tables.shape[1], pol, bool(index), *grids,
         out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
     )  # fmt: skip
     return BatchResult(
