@@ -366,7 +366,7 @@ def evaluate_batch(
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
     use_index, grid_meta, nb_start, start_offsets, nb_items, nb_offsets, near_start,
     near_items, near_offsets,
-    out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
+    out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes, out_turn,
 ):  # fmt: skip
     """Roll out every (candidate, scene) pair in parallel; fill the ``out_*`` arrays.
 
@@ -400,6 +400,14 @@ def evaluate_batch(
         length = 0.0
         for s in range(1, n):
             length += math.hypot(path[s, 0] - path[s - 1, 0], path[s, 1] - path[s - 1, 1])
+        turning = 0.0
+        for s in range(1, n - 1):
+            turning += abs(
+                signed_turn(
+                    path[s, 0] - path[s - 1, 0], path[s, 1] - path[s - 1, 1],
+                    path[s + 1, 0] - path[s, 0], path[s + 1, 1] - path[s, 1],
+                )
+            )  # fmt: skip
         out_d[i, j] = d
         out_alpha[i, j] = alpha
         out_min_safe[i, j] = min_safe
@@ -407,3 +415,4 @@ def evaluate_batch(
         out_moves[i, j] = n - 1
         out_length[i, j] = length
         out_escapes[i, j] = escapes
+        out_turn[i, j] = turning

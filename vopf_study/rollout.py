@@ -263,7 +263,9 @@ class BatchResult:
     """Per (candidate, scene) arrays of shape (m, k) from :func:`evaluate_batch`.
 
     ``status`` holds indices into :data:`STATUS_NAMES`; ``moves`` the number of
-    moves; ``length`` the path length [m]; ``min_safe`` the smallest eq. 5 value [m].
+    moves; ``length`` the path length [m]; ``min_safe`` the smallest eq. 5 value
+    [m]; ``escapes`` the escape's stuck events; ``turn`` the total absolute turn
+    along the path [rad].
     """
 
     d: np.ndarray
@@ -273,6 +275,7 @@ class BatchResult:
     moves: np.ndarray
     length: np.ndarray
     escapes: np.ndarray
+    turn: np.ndarray
 
     @property
     def reached(self) -> np.ndarray:
@@ -418,6 +421,7 @@ def evaluate_batch(
     out_moves = np.empty(shape, dtype=np.int64)
     out_length = np.empty(shape)
     out_escapes = np.empty(shape, dtype=np.int64)
+    out_turn = np.empty(shape)
     options = _options(where, sensor, escape, robot_radius)
     tables = _batch_levels(where, levels, p.shape[0])
     pol = policy_array(where, policy, 0.0)
@@ -430,7 +434,8 @@ def evaluate_batch(
         zeta, rho0, bool(virtual), max_steps, *spec.kernel_args(), *options, tables,
         tables.shape[1], pol, bool(index), *grids,
         out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
+        out_turn,
     )  # fmt: skip
     return BatchResult(
-        out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes
+        out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes, out_turn
     )
