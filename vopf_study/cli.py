@@ -77,6 +77,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .scenes_cli import register as register_scenes  # light; numpy loads on use
 
     register_scenes(sub)
+    from .validate_cli import register as register_validate  # light; numpy loads on use
+
+    register_validate(sub)
     return parser
 
 
