@@ -1,7 +1,10 @@
 """vopf_runtime: the virtual-obstacle potential field for a robot controller.
 
 Standard library only. The force law (Shehata & Schlattmann, eqs. 1-4) lives in
-:mod:`vopf_runtime.law`; :func:`total_force` is its validating front door.
+:mod:`vopf_runtime.law`; :func:`total_force` is its validating front door. The
+study's answer arrives as a parameter table (:mod:`vopf_runtime.table`:
+:func:`load_table`, :func:`default_table`), which a :class:`Controller`
+(:mod:`vopf_runtime.controller`) consults at every step. See docs/runtime.md.
 """
 
 from __future__ import annotations
@@ -9,11 +12,42 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from . import _checks
+from .controller import Controller, StepResult
 from .law import RHO0_DEFAULT, RHO_FLOOR, ZETA_DEFAULT, net_force
+from .table import (
+    SCHEMA_VERSION,
+    ParameterTable,
+    Params,
+    TableError,
+    default_table,
+    dump_table,
+    load_table,
+    parse_table,
+    seal_table,
+    table_schema,
+)
 
 __version__ = "0.1.0"
 
-__all__ = ["RHO0_DEFAULT", "RHO_FLOOR", "ZETA_DEFAULT", "__version__", "total_force"]
+__all__ = [
+    "RHO0_DEFAULT",
+    "RHO_FLOOR",
+    "SCHEMA_VERSION",
+    "ZETA_DEFAULT",
+    "Controller",
+    "ParameterTable",
+    "Params",
+    "StepResult",
+    "TableError",
+    "__version__",
+    "default_table",
+    "dump_table",
+    "load_table",
+    "parse_table",
+    "seal_table",
+    "table_schema",
+    "total_force",
+]
 
 
 def total_force(

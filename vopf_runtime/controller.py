@@ -1,0 +1,233 @@
+"""The controller: one move of the virtual-obstacle field per call, tuned by the table.
+
+Each :meth:`Controller.step` looks up ``(lambda, eta)`` for the current step
+size, sums the force law of :mod:`vopf_runtime.law` over the obstacles sensed
+now and applies the step rule :func:`vopf_runtime.law.advance`: the very
+functions :func:`vopf_study.simulate` compiles, so a robot driven by the
+controller with a fixed step follows the path ``simulate`` predicts, number for
+number.
+
+Standard library only.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from typing import Any, Literal, NamedTuple
+
+from . import _checks
+from .law import ARRIVED, RHO0_DEFAULT, STALLED, ZETA_DEFAULT, advance, net_force
+from .table import ParameterTable, Params, RobotEntry, _interpolate
+
+__all__ = ["SENSING_RANGE_DEFAULT", "Controller", "Status", "StepResult"]
+
+SENSING_RANGE_DEFAULT = 2.0  # [m]
+Status = Literal["moving", "reached", "stalled"]
+_INF = math.inf
+
+
+class StepResult(NamedTuple):
+    """The outcome of one :meth:`Controller.step`.
+
+    ``position``: the next position [m] (the goal when ``"reached"``, the
+    current position when ``"stalled"``); ``lam``, ``eta``: the parameters
+    used; ``force``: the total force at the current position; ``status``:
+    ``"moving"``, ``"reached"`` (within one step of the goal: the move lands on
+    it) or ``"stalled"`` (|F| is 0 or not finite: no move); ``clearance``: the
+    smallest surface distance to a sensed obstacle from the current position
+    [m] (``inf`` when none is sensed); ``extrapolated``: the step size lay
+    outside the table's step levels.
+    """
+
+    position: tuple[float, float]
+    lam: float
+    eta: float
+    force: tuple[float, float]
+    status: Status
+    clearance: float
+    extrapolated: bool
+
+
+def _coordinate(where: str, name: str, value: Any) -> float:
+    """A finite float from ``value`` (any real but bool); the slow path of :meth:`step`."""
+    return _checks.finite(where, name, value)
+
+
+class Controller:
+    """A reactive planner for one robot, with ``(lambda, eta)`` from a parameter table.
+
+    ``table``: a :class:`~vopf_runtime.ParameterTable`; the entry used is the
+    one for diameter ``2 * robot_radius`` [m], the nearest no smaller (see
+    :meth:`ParameterTable.robot_index`). ``sensing_range`` [m]: obstacles whose
+    surface is farther than this from the robot's centre are ignored (``inf``
+    senses all). ``zeta``, ``rho0``: the attraction gain of eq. 1 and the
+    distance of influence [m], as in :func:`vopf_study.simulate`. Everything is
+    validated here, once; a bad argument raises ``ValueError`` naming it, a
+    table without a large enough entry :class:`~vopf_runtime.TableError`.
+
+    The controller keeps no state between steps yet; issue 5's escape from
+    local minima will keep its progress monitor here.
+    """
+
+    __slots__ = ("_levels", "_table", "entry", "rho0", "robot_radius", "sensing_range", "zeta")
+
+    def __init__(
+        self,
+        table: ParameterTable,
+        robot_radius: float,
+        *,
+        sensing_range: float = SENSING_RANGE_DEFAULT,
+        zeta: float = ZETA_DEFAULT,
+        rho0: float = RHO0_DEFAULT,
+    ) -> None:
+        where = "Controller()"
+        if not isinstance(table, ParameterTable):
+            raise ValueError(
+                f"{where}: `table` must be a ParameterTable (see vopf_runtime.load_table); "
+                f"got {type(table).__name__}"
+            )
+        self.robot_radius = _checks.positive(where, "robot_radius", robot_radius)
+        sensing = _checks._real(where, "sensing_range", sensing_range)
+        if not sensing > 0.0:
+            raise ValueError(f"{where}: `sensing_range` must be a number > 0 [m]; got {sensing!r}")
+        self.sensing_range = sensing
+        self.zeta = _checks.non_negative(where, "zeta", zeta)
+        self.rho0 = _checks.positive(where, "rho0", rho0)
+        index = table.robot_index(2.0 * self.robot_radius)
+        self.entry: RobotEntry = table.robots[index]
+        if self.entry.escape is not None:
+            raise ValueError(
+                f"{where}: the table's entry for diameter {self.entry.robot_diameter!r} m asks "
+                f"for the escape {self.entry.escape.kind!r}, which this runtime does not implement"
+            )
+        self._table = table
+        self._levels = table._levels[index]
+
+    @property
+    def table(self) -> ParameterTable:
+        return self._table
+
+    def params(self, step_size: float) -> Params:
+        """The table's ``(lam, eta)`` for ``step_size`` [m] for this robot."""
+        return _interpolate(self._levels, step_size)
+
+    def sense(
+        self, position: Sequence[float], obstacles: Iterable[Sequence[float]]
+    ) -> list[tuple[float, float, float]]:
+        """The obstacles sensed from ``position`` as ``(x, y, radius)`` discs.
+
+        Each obstacle is ``(x, y)`` (a point, as a lidar hit) or ``(x, y,
+        radius)``; those whose surface is farther than ``sensing_range`` are
+        dropped. Raises ``ValueError`` naming a malformed obstacle.
+        """
+        qx, qy = _checks.point("Controller.sense()", "position", position)
+        return self._sense("Controller.sense()", qx, qy, obstacles)
+
+    def _sense(
+        self, where: str, qx: float, qy: float, obstacles: Iterable[Sequence[float]]
+    ) -> list[tuple[float, float, float]]:
+        reach = self.sensing_range
+        sensed: list[tuple[float, float, float]] = []
+        append = sensed.append
+        sqrt = math.sqrt
+        try:
+            rows = iter(obstacles)
+        except TypeError:
+            raise ValueError(
+                f"{where}: `obstacles` must be a sequence of (x, y) points or (x, y, radius) "
+                f"discs; got {obstacles!r:.80}"
+            ) from None
+        for i, row in enumerate(rows):
+            try:
+                n = len(row)
+            except TypeError:
+                raise ValueError(
+                    f"{where}: `obstacles[{i}]` must be (x, y) or (x, y, radius); got {row!r:.80}"
+                ) from None
+            if n == 3:
+                x, y, r = row
+            elif n == 2:
+                x, y = row
+                r = 0.0
+            else:
+                raise ValueError(
+                    f"{where}: `obstacles[{i}]` must be (x, y) or (x, y, radius); got {n} values"
+                )
+            if type(x) is not float:
+                x = _coordinate(where, f"obstacles[{i}][0]", x)
+            if type(y) is not float:
+                y = _coordinate(where, f"obstacles[{i}][1]", y)
+            if type(r) is not float:
+                r = _coordinate(where, f"obstacles[{i}][2]", r)
+            dx = qx - x
+            dy = qy - y
+            rho = sqrt(dx * dx + dy * dy) - r
+            if not (rho - rho == 0.0 and r >= 0.0):  # NaN or inf somewhere, or r < 0
+                self._bad_obstacle(where, i, x, y, r)
+            if rho <= reach:
+                append((x, y, r))
+        return sensed
+
+    @staticmethod
+    def _bad_obstacle(where: str, i: int, x: float, y: float, r: float) -> None:
+        for c, v in enumerate((x, y, r)):
+            if not math.isfinite(v):
+                raise ValueError(
+                    f"{where}: `obstacles[{i}][{c}]` must be a finite number; got {v!r}"
+                )
+        if r < 0.0:
+            raise ValueError(f"{where}: `obstacles[{i}]` radius must be >= 0 [m]; got {r!r}")
+        raise ValueError(  # a sum of finite numbers overflowed
+            f"{where}: `obstacles[{i}]` is too far away to compute with: ({x!r}, {y!r}, {r!r})"
+        )
+
+    def step(
+        self,
+        position: Sequence[float],
+        goal: Sequence[float],
+        obstacles: Iterable[Sequence[float]],
+        step_size: float,
+    ) -> StepResult:
+        """One move of ``step_size`` [m] from ``position`` toward ``goal``.
+
+        ``obstacles`` are what the robot senses now: ``(x, y)`` points or ``(x,
+        y, radius)`` discs [m]; those beyond ``sensing_range`` are ignored.
+        Raises ``ValueError`` naming a bad argument (NaN, wrong shapes, a
+        negative radius, a step size <= 0).
+        """
+        where = "Controller.step()"
+        try:
+            qx, qy = position
+            gx, gy = goal
+        except (TypeError, ValueError):
+            qx, qy = _checks.point(where, "position", position)
+            gx, gy = _checks.point(where, "goal", goal)
+        if type(qx) is not float or type(qy) is not float:
+            qx, qy = _checks.point(where, "position", (qx, qy))
+        if type(gx) is not float or type(gy) is not float:
+            gx, gy = _checks.point(where, "goal", (gx, gy))
+        if not (qx - qx == 0.0 and qy - qy == 0.0):
+            _checks.point(where, "position", (qx, qy))
+        if not (gx - gx == 0.0 and gy - gy == 0.0):
+            _checks.point(where, "goal", (gx, gy))
+        try:
+            p = self.params(step_size)
+        except ValueError:
+            raise ValueError(
+                f"{where}: `step_size` must be a finite number > 0 [m]; got {step_size!r}"
+            ) from None
+        sensed = self._sense(where, qx, qy, obstacles)
+        lam = p.lam
+        eta = p.eta
+        step = p.step_size
+        fx, fy, rho_min = net_force(qx, qy, gx, gy, sensed, lam, eta, self.zeta, self.rho0, True)
+        x, y, outcome = advance(qx, qy, gx, gy, fx, fy, float(step))
+        status: Status
+        if outcome == ARRIVED:
+            status = "reached"
+        elif outcome == STALLED:
+            status = "stalled"
+        else:
+            status = "moving"
+        return StepResult((x, y), lam, eta, (fx, fy), status, rho_min, p.extrapolated)
