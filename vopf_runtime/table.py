@@ -19,6 +19,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import numbers
 import os
 import re
 from bisect import bisect_left, bisect_right
@@ -349,12 +350,9 @@ def _interpolate(levels: _Levels, step_size: float) -> Params:
 
 
 def _real_arg(where: str, name: str, value: Any) -> float:
-    if isinstance(value, bool):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ValueError(f"{where}: `{name}` must be a number; got {value!r}")
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{where}: `{name}` must be a number; got {value!r}") from None
+    return float(value)
 
 
 def _fmt_list(xs: Sequence[float]) -> str:
