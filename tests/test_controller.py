@@ -250,6 +250,18 @@ def test_bad_step_input_raises_value_error_naming_it(
     assert str(info.value) == message
 
 
+def test_obstacles_from_any_iterable_and_mixed_rows() -> None:
+    c = Controller(TABLE, 0.2)
+    rows = [(1.0, 0.5, 0.1), [0.5, -0.4], (0.9, 0.0, 0.0)]
+    want = c.step((0.0, 0.0), (3.0, 0.0), [(1.0, 0.5, 0.1), (0.5, -0.4, 0.0), (0.9, 0.0, 0.0)], 0.1)
+    assert c.step((0.0, 0.0), (3.0, 0.0), iter(rows), 0.1) == want
+    assert c.step((0.0, 0.0), (3.0, 0.0), (r for r in rows), 0.1) == want
+    assert c.step((0.0, 0.0), (3.0, 0.0), tuple(rows), 0.1) == want
+    bad = (r for r in [*rows, (1.0, math.inf)])  # the careful pass sees the same rows again
+    with pytest.raises(ValueError, match=r"`obstacles\[3\]\[1\]` must be a finite number; got inf"):
+        c.step((0.0, 0.0), (3.0, 0.0), bad, 0.1)
+
+
 def test_numbers_of_other_types_are_accepted() -> None:
     c = Controller(TABLE, 0.2)
     a = c.step(np.array([0.0, 0.0]), [3, 0], np.array([[1.0, 0.5, 0.1]]), np.float64(0.1))

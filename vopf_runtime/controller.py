@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from typing import Any, Literal, NamedTuple
+from typing import Literal, NamedTuple
 
 from . import _checks
-from .law import ARRIVED, RHO0_DEFAULT, STALLED, ZETA_DEFAULT, advance, net_force
+from .law import ARRIVED, MOVED, RHO0_DEFAULT, STALLED, ZETA_DEFAULT, advance, net_force
 from .table import ParameterTable, Params, RobotEntry, _interpolate
 
 __all__ = ["SENSING_RANGE_DEFAULT", "Controller", "Status", "StepResult"]
@@ -25,6 +25,9 @@ __all__ = ["SENSING_RANGE_DEFAULT", "Controller", "Status", "StepResult"]
 SENSING_RANGE_DEFAULT = 2.0  # [m]
 Status = Literal["moving", "reached", "stalled"]
 _INF = math.inf
+
+
+_STATUS: dict[int, Status] = {MOVED: "moving", ARRIVED: "reached", STALLED: "stalled"}
 
 
 class StepResult(NamedTuple):
@@ -49,9 +52,7 @@ class StepResult(NamedTuple):
     extrapolated: bool
 
 
-def _coordinate(where: str, name: str, value: Any) -> float:
-    """A finite float from ``value`` (any real but bool); the slow path of :meth:`step`."""
-    return _checks.finite(where, name, value)
+_new_result = tuple.__new__
 
 
 class Controller:
@@ -119,26 +120,62 @@ class Controller:
 
         Each obstacle is ``(x, y)`` (a point, as a lidar hit) or ``(x, y,
         radius)``; those whose surface is farther than ``sensing_range`` are
-        dropped. Raises ``ValueError`` naming a malformed obstacle.
+        dropped; each comes back as a float triple ``(x, y, radius)``. Raises
+        ``ValueError`` naming a malformed obstacle.
         """
         qx, qy = _checks.point("Controller.sense()", "position", position)
-        return self._sense("Controller.sense()", qx, qy, obstacles)
+        rows = self._sense("Controller.sense()", qx, qy, obstacles)
+        return [(float(r[0]), float(r[1]), float(r[2])) for r in rows]
 
     def _sense(
         self, where: str, qx: float, qy: float, obstacles: Iterable[Sequence[float]]
-    ) -> list[tuple[float, float, float]]:
+    ) -> list[Sequence[float]]:
+        """The sensed rows; a fast pass, and on any anomaly the careful one that names it."""
+        if type(obstacles) is not list and type(obstacles) is not tuple:
+            try:
+                obstacles = list(obstacles)
+            except TypeError:
+                raise ValueError(
+                    f"{where}: `obstacles` must be a sequence of (x, y) points or (x, y, radius) "
+                    f"discs; got {obstacles!r:.80}"
+                ) from None
         reach = self.sensing_range
-        sensed: list[tuple[float, float, float]] = []
+        sensed: list[Sequence[float]] = []
         append = sensed.append
         sqrt = math.sqrt
+        total = 0.0  # non-finite iff some coordinate is (or a distance overflowed)
+        negative = False
         try:
-            rows = iter(obstacles)
-        except TypeError:
-            raise ValueError(
-                f"{where}: `obstacles` must be a sequence of (x, y) points or (x, y, radius) "
-                f"discs; got {obstacles!r:.80}"
-            ) from None
-        for i, row in enumerate(rows):
+            for row in obstacles:
+                if len(row) == 3:
+                    x, y, r = row
+                    dx = qx - x
+                    dy = qy - y
+                    rho = sqrt(dx * dx + dy * dy) - r
+                    if r < 0.0:
+                        negative = True
+                    if rho <= reach:
+                        append(row)
+                else:
+                    x, y = row
+                    dx = qx - x
+                    dy = qy - y
+                    rho = sqrt(dx * dx + dy * dy)
+                    if rho <= reach:
+                        append((x, y, 0.0))
+                total += rho
+        except Exception:  # a malformed row: let the careful pass name it
+            return self._sense_checked(where, qx, qy, obstacles)
+        if negative or total - total != 0.0:
+            return list(self._sense_checked(where, qx, qy, obstacles))
+        return sensed
+
+    def _sense_checked(
+        self, where: str, qx: float, qy: float, obstacles: Iterable[Sequence[float]]
+    ) -> list[Sequence[float]]:
+        reach = self.sensing_range
+        sensed: list[Sequence[float]] = []
+        for i, row in enumerate(obstacles):
             try:
                 n = len(row)
             except TypeError:
@@ -154,19 +191,16 @@ class Controller:
                 raise ValueError(
                     f"{where}: `obstacles[{i}]` must be (x, y) or (x, y, radius); got {n} values"
                 )
-            if type(x) is not float:
-                x = _coordinate(where, f"obstacles[{i}][0]", x)
-            if type(y) is not float:
-                y = _coordinate(where, f"obstacles[{i}][1]", y)
-            if type(r) is not float:
-                r = _coordinate(where, f"obstacles[{i}][2]", r)
+            x = _checks.finite(where, f"obstacles[{i}][0]", x)
+            y = _checks.finite(where, f"obstacles[{i}][1]", y)
+            r = _checks.finite(where, f"obstacles[{i}][2]", r)
             dx = qx - x
             dy = qy - y
-            rho = sqrt(dx * dx + dy * dy) - r
-            if not (rho - rho == 0.0 and r >= 0.0):  # NaN or inf somewhere, or r < 0
+            rho = math.sqrt(dx * dx + dy * dy) - r
+            if not (math.isfinite(rho) and r >= 0.0):
                 self._bad_obstacle(where, i, x, y, r)
             if rho <= reach:
-                append((x, y, r))
+                sensed.append((x, y, r))
         return sensed
 
     @staticmethod
@@ -212,22 +246,16 @@ class Controller:
         if not (gx - gx == 0.0 and gy - gy == 0.0):
             _checks.point(where, "goal", (gx, gy))
         try:
-            p = self.params(step_size)
+            p = _interpolate(self._levels, step_size)
         except ValueError:
             raise ValueError(
                 f"{where}: `step_size` must be a finite number > 0 [m]; got {step_size!r}"
             ) from None
         sensed = self._sense(where, qx, qy, obstacles)
-        lam = p.lam
-        eta = p.eta
-        step = p.step_size
+        lam = p[0]
+        eta = p[1]
         fx, fy, rho_min = net_force(qx, qy, gx, gy, sensed, lam, eta, self.zeta, self.rho0, True)
-        x, y, outcome = advance(qx, qy, gx, gy, fx, fy, float(step))
-        status: Status
-        if outcome == ARRIVED:
-            status = "reached"
-        elif outcome == STALLED:
-            status = "stalled"
-        else:
-            status = "moving"
-        return StepResult((x, y), lam, eta, (fx, fy), status, rho_min, p.extrapolated)
+        x, y, outcome = advance(qx, qy, gx, gy, fx, fy, p[2])
+        return _new_result(
+            StepResult, ((x, y), lam, eta, (fx, fy), _STATUS[outcome], rho_min, p[4])
+        )

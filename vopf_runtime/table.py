@@ -326,14 +326,8 @@ _new_params = tuple.__new__
 
 def _interpolate(levels: _Levels, step_size: float) -> Params:
     s = step_size
-    try:
-        ok = 0.0 < s < _INF and type(s) is not bool
-    except TypeError:
-        ok = False
-    if not ok:
-        raise ValueError(f"lookup(): `step_size` must be a finite number > 0 [m]; got {s!r}")
-    if type(s) is not float:
-        s = float(s)
+    if type(s) is not float or not 0.0 < s < _INF:  # one test on the fast path
+        s = _step_arg(s)
     steps, lams, etas, diameter = levels
     i = bisect_right(steps, s)
     if i == 0:
@@ -347,6 +341,17 @@ def _interpolate(levels: _Levels, step_size: float) -> Params:
     return _new_params(
         Params, (l0 + t * (lams[i] - l0), e0 + t * (etas[i] - e0), s, diameter, False)
     )
+
+
+def _step_arg(s: Any) -> float:
+    """The step size as a float, or ``ValueError``: the slow path of :func:`_interpolate`."""
+    try:
+        ok = type(s) is not bool and 0.0 < s < _INF
+    except TypeError:
+        ok = False
+    if not ok:
+        raise ValueError(f"lookup(): `step_size` must be a finite number > 0 [m]; got {s!r}")
+    return float(s)
 
 
 def _real_arg(where: str, name: str, value: Any) -> float:

@@ -1,0 +1,141 @@
+"""Benchmark the runtime: table lookup, and Controller.step against the bare force law.
+
+Run from the repository root::
+
+    python benchmarks/bench_runtime.py            # a table of medians
+    python benchmarks/bench_runtime.py --json     # the same as JSON
+
+Issue 4's budgets: ``lookup`` at most 1 microsecond median; ``Controller.step``
+with 20 sensed obstacles at most 2.5x a bare pure-Python loop of the force law
+(:func:`vopf_runtime.law.net_force`) over the same obstacles, both measured
+here in the same run. Each figure is the median over ``--repeat`` rounds of the
+mean time per call in a round of ``--number`` calls.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import random
+import statistics
+import sys
+import timeit
+from collections.abc import Callable
+from typing import Any
+
+from vopf_runtime import Controller, default_table, load_table, seal_table
+from vopf_runtime.law import advance, net_force
+
+
+def median_ns(fn: Callable[[], Any], number: int, repeat: int) -> float:
+    rounds = timeit.repeat(fn, number=number, repeat=repeat)
+    return statistics.median(rounds) / number * 1e9
+
+
+def scene(n: int, seed: int = 1) -> tuple[tuple[float, float], tuple[float, float], list[Any]]:
+    """``n`` discs whose surfaces are all within 2 m (sensed, and inside rho0) of the robot."""
+    rng = random.Random(seed)
+    q = (0.0, 0.0)
+    obstacles = []
+    while len(obstacles) < n:
+        angle = rng.uniform(-math.pi, math.pi)
+        dist = rng.uniform(0.6, 1.9)
+        r = rng.uniform(0.0, 0.2)
+        obstacles.append((dist * math.cos(angle), dist * math.sin(angle), r))
+    return q, (6.0, 0.5), obstacles
+
+
+def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
+    table = default_table()
+    diameter = 0.4
+    levels = [s.step_size for s in table.robot(diameter).steps]
+    steps = [levels[0] + (levels[-1] - levels[0]) * k / 97 for k in range(97)]  # inside the range
+    out: dict[str, Any] = {
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "number": number,
+        "repeat": repeat,
+    }
+    doc = table.to_json()
+    doc["robots"] = [r for r in doc["robots"] if r["robot_diameter"] == diameter]
+    one = load_table(seal_table(doc))
+    rounds = max(number // len(steps), 1)
+    for key, stmt, env in (
+        ("lookup_ns", "for s in steps: lookup(s, 0.4)", {"lookup": table.lookup}),
+        ("lookup_other_diameter_ns", "for s in steps: lookup(s, 0.35)", {"lookup": table.lookup}),
+        ("lookup_single_robot_ns", "for s in steps: lookup(s)", {"lookup": one.lookup}),
+        ("loop_overhead_ns", "for s in steps: pass", {}),
+    ):
+        timer = timeit.Timer(stmt, globals={"steps": steps, **env})
+        out[key] = statistics.median(timer.repeat(repeat, rounds)) / (rounds * len(steps)) * 1e9
+
+    q, goal, obstacles = scene(n_obstacles)
+    controller = Controller(table, diameter / 2)
+    step = 0.1
+    p = table.lookup(step, diameter)
+    lam, eta = p.lam, p.eta
+    qx, qy = q
+    gx, gy = goal
+
+    def bare_law() -> None:
+        net_force(qx, qy, gx, gy, obstacles, lam, eta, 1.0, 2.0, True)
+
+    def bare_law_and_move() -> None:
+        fx, fy, _ = net_force(qx, qy, gx, gy, obstacles, lam, eta, 1.0, 2.0, True)
+        advance(qx, qy, gx, gy, fx, fy, step)
+
+    def controller_step() -> None:
+        controller.step(q, goal, obstacles, step)
+
+    assert len(controller.sense(q, obstacles)) == n_obstacles  # all of them are sensed
+    k = max(number // 10, 100)
+    # interleave the three so that drifts of the machine hit them alike
+    law, law_move, ctrl = [], [], []
+    for _ in range(repeat):
+        law.append(median_ns(bare_law, k, 1))
+        law_move.append(median_ns(bare_law_and_move, k, 1))
+        ctrl.append(median_ns(controller_step, k, 1))
+    out["n_obstacles"] = n_obstacles
+    out["law_ns"] = statistics.median(law)
+    out["law_and_move_ns"] = statistics.median(law_move)
+    out["controller_step_ns"] = statistics.median(ctrl)
+    out["ratio_step_to_law"] = out["controller_step_ns"] / out["law_ns"]
+    out["ratio_step_to_law_and_move"] = out["controller_step_ns"] / out["law_and_move_ns"]
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--number", type=int, default=20000, help="calls per round (20000)")
+    parser.add_argument("--repeat", type=int, default=15, help="rounds (15)")
+    parser.add_argument("--obstacles", type=int, default=20, help="sensed obstacles (20)")
+    parser.add_argument("--json", action="store_true", help="print JSON")
+    args = parser.parse_args(argv)
+    res = run(args.number, args.repeat, args.obstacles)
+    if args.json:
+        print(json.dumps(res, indent=2))
+        return 0
+    print(f"Python {res['python']} on {res['machine']}; medians of {res['repeat']} rounds")
+    print(
+        f"  lookup(step, 0.4) [diameter in the table]   {res['lookup_ns']:8.0f} ns  (budget 1000)"
+    )
+    print(
+        f"  lookup(step, 0.35) [nearest no smaller]     {res['lookup_other_diameter_ns']:8.0f} ns"
+    )
+    print(f"  lookup(step) [one-robot table]              {res['lookup_single_robot_ns']:8.0f} ns")
+    print(f"  (the timing loop's own cost, included above {res['loop_overhead_ns']:8.0f} ns)")
+    n = res["n_obstacles"]
+    print(f"  bare law: net_force over {n} obstacles        {res['law_ns']:8.0f} ns")
+    print(f"  bare law + advance                          {res['law_and_move_ns']:8.0f} ns")
+    print(f"  Controller.step, {n} sensed obstacles        {res['controller_step_ns']:8.0f} ns")
+    print(
+        f"  ratio Controller.step / bare law            {res['ratio_step_to_law']:8.2f}x "
+        f"(budget 2.5x; {res['ratio_step_to_law_and_move']:.2f}x of law + advance)"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
