@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 from vopf_runtime import Controller, TableError, default_table, load_table, seal_table
 from vopf_runtime.law import net_force
+from vopf_runtime.sensing import Sensor
 from vopf_study import simulate
 
 TABLE = default_table()
@@ -50,7 +51,7 @@ def drive(
 
 
 @settings(max_examples=250, deadline=None)
-@given(scenes(), st.sampled_from([2.0, math.inf, 5.0]))
+@given(scenes(), st.sampled_from([0.5, 1.0, 2.0, 5.0, math.inf]))
 def test_controller_paths_equal_simulate_bit_for_bit(
     scene: tuple[Any, ...], sensing: float
 ) -> None:
@@ -59,7 +60,13 @@ def test_controller_paths_equal_simulate_bit_for_bit(
     assume(not rho or min(rho) >= radius)
     controller = Controller(TABLE, radius, sensing_range=sensing)
     p = controller.params(step)
-    sim = simulate(start, goal, obstacles, p.lam, p.eta, step, robot_radius=radius, max_steps=400)
+    # the kernel's disc sensor filters as the controller does; with every obstacle
+    # known (sensor None) the field is the same whenever the range is >= rho0 = 2 m
+    sensor = None if sensing == math.inf or sensing == 5.0 else Sensor.disc(sensing)
+    sim = simulate(
+        start, goal, obstacles, p.lam, p.eta, step, robot_radius=radius, max_steps=400,
+        sensor=sensor,
+    )  # fmt: skip
     moves = sim.path.shape[0] - 1
     event(f"simulate: {sim.status}")
     path, statuses = drive(
@@ -152,7 +159,7 @@ BAD_STEPS = [
         (1.0, 1.0),
         [],
         0.1,
-        "Controller.step(): `position` must be a point (x, y) of 2 numbers; got 3 values",
+        "Controller.step(): `position` must be a point (x, y) of 2 numbers; got (0.0, 0.0, 0.0)",
     ),
     ((0.0, 0.0), "ab", [], 0.1, "Controller.step(): `goal[0]` must be a real number; got 'a'"),
     (

@@ -18,11 +18,11 @@ from typing import Literal, NamedTuple
 
 from . import _checks
 from .law import ARRIVED, MOVED, RHO0_DEFAULT, STALLED, ZETA_DEFAULT, advance, net_force
+from .sensing import SENSING_RANGE_DEFAULT
 from .table import ParameterTable, Params, RobotEntry, _interpolate
 
 __all__ = ["SENSING_RANGE_DEFAULT", "Controller", "Status", "StepResult"]
 
-SENSING_RANGE_DEFAULT = 2.0  # [m]
 Status = Literal["moving", "reached", "stalled"]
 _INF = math.inf
 
