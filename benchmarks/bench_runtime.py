@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import platform
 import random
 import statistics
@@ -57,6 +58,8 @@ def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
         "machine": platform.machine(),
         "number": number,
         "repeat": repeat,
+        "load_average_1min": os.getloadavg()[0],
+        "cpus": os.cpu_count(),
     }
     doc = table.to_json()
     doc["robots"] = [r for r in doc["robots"] if r["robot_diameter"] == diameter]
@@ -117,7 +120,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(res, indent=2))
         return 0
-    print(f"Python {res['python']} on {res['machine']}; medians of {res['repeat']} rounds")
+    print(
+        f"Python {res['python']} on {res['machine']}, {res['cpus']} CPUs, load average "
+        f"{res['load_average_1min']:.2f}; medians of {res['repeat']} rounds"
+    )
     print(
         f"  lookup(step, 0.4) [diameter in the table]   {res['lookup_ns']:8.0f} ns  (budget 1000)"
     )

@@ -94,3 +94,21 @@ def table_documents(draw: st.DrawFn) -> dict[str, Any]:
         "robots": [draw(robots(d)) for d in diameters],
     }
     return seal_table(doc)
+
+
+# --- scenes for the controller -------------------------------------------------------
+
+coords = st.floats(-4.0, 4.0, allow_nan=False)
+
+
+@st.composite
+def scenes(draw: st.DrawFn) -> tuple[Any, ...]:
+    """(start, goal, discs, robot radius, step size): a random scene in a 8 m square."""
+    start = (draw(coords), draw(coords))
+    goal = (draw(coords), draw(coords))
+    obstacles = draw(
+        st.lists(st.tuples(coords, coords, st.floats(0.0, 0.6)), min_size=0, max_size=8)
+    )
+    radius = draw(st.sampled_from([0.15, 0.2, 0.25, 0.3, 0.35, 0.4]))
+    factor = draw(st.floats(0.1, 1.0))
+    return start, goal, obstacles, radius, round(factor * radius, 6)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
+from strategies import scenes
 
 from vopf_runtime import Controller, TableError, default_table, load_table, seal_table
 from vopf_runtime.law import net_force
@@ -16,20 +17,6 @@ from vopf_runtime.sensing import Sensor
 from vopf_study import simulate
 
 TABLE = default_table()
-
-coords = st.floats(-4.0, 4.0, allow_nan=False)
-
-
-@st.composite
-def scenes(draw: st.DrawFn) -> tuple[Any, ...]:
-    start = (draw(coords), draw(coords))
-    goal = (draw(coords), draw(coords))
-    obstacles = draw(
-        st.lists(st.tuples(coords, coords, st.floats(0.0, 0.6)), min_size=0, max_size=8)
-    )
-    radius = draw(st.sampled_from([0.15, 0.2, 0.25, 0.3, 0.35, 0.4]))
-    factor = draw(st.floats(0.1, 1.0))
-    return start, goal, obstacles, radius, round(factor * radius, 6)
 
 
 def drive(
@@ -120,6 +107,15 @@ def test_step_result_fields() -> None:
     assert c.step((0.0, 0.0), (3.0, 0.0), [], 5.0).extrapolated
     stall = Controller(TABLE, 0.2, zeta=0.0).step((0.0, 0.0), (3.0, 0.0), [], 0.1)
     assert stall.status == "stalled" and stall.position == (0.0, 0.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.sampled_from([0.15, 0.2, 0.27, 0.3, 0.4]),
+    st.floats(1e-6, 1.0) | st.integers(1, 3) | st.sampled_from([0.015, 0.02, 0.4]),
+)
+def test_controller_params_are_the_table_lookup(radius: float, step: float) -> None:
+    assert Controller(TABLE, radius).params(step) == TABLE.lookup(step, 2 * radius)
 
 
 def test_step_size_selects_lam_and_eta_by_interpolation() -> None:

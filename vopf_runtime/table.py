@@ -305,7 +305,23 @@ class ParameterTable:
             levels = self._levels[0]
         else:
             levels = self._levels[self.robot_index(robot_diameter)]
-        return _interpolate(levels, step_size)
+        # _interpolate(levels, step_size), inlined: this is the hot path of a controller
+        s = step_size
+        if type(s) is not float or not 0.0 < s < _INF:
+            s = _step_arg(s)
+        steps, lams, etas, diameter = levels
+        i = bisect_right(steps, s)
+        if i == 0:
+            return _new_params(Params, (lams[0], etas[0], s, diameter, True))
+        if i == len(steps):
+            return _new_params(Params, (lams[-1], etas[-1], s, diameter, s > steps[-1]))
+        s0 = steps[i - 1]
+        t = (s - s0) / (steps[i] - s0)
+        l0 = lams[i - 1]
+        e0 = etas[i - 1]
+        return _new_params(
+            Params, (l0 + t * (lams[i] - l0), e0 + t * (etas[i] - e0), s, diameter, False)
+        )
 
     # -- serialisation ----------------------------------------------------------
 
