@@ -71,7 +71,7 @@ class Controller:
     local minima will keep its progress monitor here.
     """
 
-    __slots__ = ("_levels", "_table", "entry", "rho0", "robot_radius", "sensing_range", "zeta")
+    __slots__ = ("_entry", "_levels", "_radius", "_range", "_rho0", "_table", "_zeta")
 
     def __init__(
         self,
@@ -88,26 +88,56 @@ class Controller:
                 f"{where}: `table` must be a ParameterTable (see vopf_runtime.load_table); "
                 f"got {type(table).__name__}"
             )
-        self.robot_radius = _checks.positive(where, "robot_radius", robot_radius)
+        self._radius = _checks.positive(where, "robot_radius", robot_radius)
         sensing = _checks._real(where, "sensing_range", sensing_range)
         if not sensing > 0.0:
             raise ValueError(f"{where}: `sensing_range` must be a number > 0 [m]; got {sensing!r}")
-        self.sensing_range = sensing
-        self.zeta = _checks.non_negative(where, "zeta", zeta)
-        self.rho0 = _checks.positive(where, "rho0", rho0)
-        index = table.robot_index(2.0 * self.robot_radius)
-        self.entry: RobotEntry = table.robots[index]
-        if self.entry.escape is not None:
+        self._range = sensing
+        self._zeta = _checks.non_negative(where, "zeta", zeta)
+        self._rho0 = _checks.positive(where, "rho0", rho0)
+        index = table.robot_index(2.0 * self._radius)
+        entry = table.robots[index]
+        if entry.escape is not None:
             raise ValueError(
-                f"{where}: the table's entry for diameter {self.entry.robot_diameter!r} m asks "
-                f"for the escape {self.entry.escape.kind!r}, which this runtime does not implement"
+                f"{where}: the table's entry for diameter {entry.robot_diameter!r} m asks "
+                f"for the escape {entry.escape.kind!r}, which this runtime does not implement"
             )
+        self._entry = entry
         self._table = table
         self._levels = table._levels[index]
 
+    # Read-only: validated once, here.
     @property
     def table(self) -> ParameterTable:
         return self._table
+
+    @property
+    def entry(self) -> RobotEntry:
+        """The table's entry this controller uses (the nearest diameter no smaller)."""
+        return self._entry
+
+    @property
+    def robot_radius(self) -> float:
+        return self._radius
+
+    @property
+    def sensing_range(self) -> float:
+        return self._range
+
+    @property
+    def zeta(self) -> float:
+        return self._zeta
+
+    @property
+    def rho0(self) -> float:
+        return self._rho0
+
+    def __repr__(self) -> str:
+        return (
+            f"Controller(robot_radius={self._radius!r}, entry diameter "
+            f"{self._entry.robot_diameter!r} m, sensing_range={self._range!r}, "
+            f"zeta={self._zeta!r}, rho0={self._rho0!r}, table {self._table.content_sha256[:12]})"
+        )
 
     def params(self, step_size: float) -> Params:
         """The table's ``(lam, eta)`` for ``step_size`` [m] for this robot."""
@@ -139,7 +169,7 @@ class Controller:
                     f"{where}: `obstacles` must be a sequence of (x, y) points or (x, y, radius) "
                     f"discs; got {obstacles!r:.80}"
                 ) from None
-        reach = self.sensing_range
+        reach = self._range
         sensed: list[Sequence[float]] = []
         append = sensed.append
         sqrt = math.sqrt
@@ -173,7 +203,7 @@ class Controller:
     def _sense_checked(
         self, where: str, qx: float, qy: float, obstacles: Iterable[Sequence[float]]
     ) -> list[Sequence[float]]:
-        reach = self.sensing_range
+        reach = self._range
         sensed: list[Sequence[float]] = []
         for i, row in enumerate(obstacles):
             try:
@@ -254,7 +284,7 @@ class Controller:
         sensed = self._sense(where, qx, qy, obstacles)
         lam = p[0]
         eta = p[1]
-        fx, fy, rho_min = net_force(qx, qy, gx, gy, sensed, lam, eta, self.zeta, self.rho0, True)
+        fx, fy, rho_min = net_force(qx, qy, gx, gy, sensed, lam, eta, self._zeta, self._rho0, True)
         x, y, outcome = advance(qx, qy, gx, gy, fx, fy, p[2])
         return _new_result(
             StepResult, ((x, y), lam, eta, (fx, fy), _STATUS[outcome], rho_min, p[4])
