@@ -411,12 +411,16 @@ def seal_table(document: Mapping[str, Any]) -> dict[str, Any]:
     """
     if not isinstance(document, Mapping):
         raise TableError(
-            f"table: expected a JSON object; found {_describe(document)}", source="<mapping>"
+            f"seal_table(): expected a table document (a mapping); found {_describe(document)}",
+            source="<argument>",
         )
-    draft = dict(document)
-    draft["content_sha256"] = "0" * 64
-    table = _build(draft, "<mapping>", check_hash=False)
-    out = table.to_json()
+
+    def build() -> ParameterTable:
+        draft = dict(document)
+        draft["content_sha256"] = "0" * 64
+        return _build(draft, "<mapping>", check_hash=False)
+
+    out = _guard(build, "<mapping>").to_json()
     out["content_sha256"] = content_sha256(out)
     return out
 
