@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from helpers import assert_schema_valid, schema_errors
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -321,3 +322,15 @@ def test_garbage_documents_raise_table_error(doc: Any) -> None:
     if isinstance(doc, (str, bytes)):  # a str would be a path; give it as a document instead
         doc = [doc]
     _must_fail(doc if isinstance(doc, dict) else json.dumps(doc, allow_nan=True).encode())
+
+
+def test_the_schema_refuses_the_variants_it_can_see() -> None:
+    """Deleted keys, out-of-range values, added fields and other majors: the schema agrees."""
+    rng = random.Random(99)
+    for kind in (delete_key, out_of_range, add_field, major_version):
+        for _ in range(40):
+            doc = kind(rng, SMALL_DOC)
+            assert schema_errors(doc), (kind.__name__, doc)
+            _must_fail(doc)
+    assert_schema_valid(SMALL_DOC)
+    assert_schema_valid(FULL_DOC)
