@@ -9,7 +9,9 @@ Issue 4's budgets: ``lookup`` at most 1 microsecond median; ``Controller.step``
 with 20 sensed obstacles at most 2.5x a bare pure-Python loop of the force law
 (:func:`vopf_runtime.law.net_force`) over the same obstacles, both measured
 here in the same run. Each figure is the median over ``--repeat`` rounds of the
-mean time per call in a round of ``--number`` calls.
+mean time per call in a round of about ``--number`` calls; the rounds of the
+things compared are interleaved, so that bursts of other work on a shared
+machine hit them alike.
 """
 
 from __future__ import annotations
@@ -64,15 +66,26 @@ def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
     doc = table.to_json()
     doc["robots"] = [r for r in doc["robots"] if r["robot_diameter"] == diameter]
     one = load_table(seal_table(doc))
-    rounds = max(number // len(steps), 1)
-    for key, stmt, env in (
-        ("lookup_ns", "for s in steps: lookup(s, 0.4)", {"lookup": table.lookup}),
-        ("lookup_other_diameter_ns", "for s in steps: lookup(s, 0.35)", {"lookup": table.lookup}),
-        ("lookup_single_robot_ns", "for s in steps: lookup(s)", {"lookup": one.lookup}),
-        ("loop_overhead_ns", "for s in steps: pass", {}),
-    ):
-        timer = timeit.Timer(stmt, globals={"steps": steps, **env})
-        out[key] = statistics.median(timer.repeat(repeat, rounds)) / (rounds * len(steps)) * 1e9
+    per_round = max(number // len(steps), 1)
+    timers = {
+        key: timeit.Timer(stmt, globals={"steps": steps, **env})
+        for key, stmt, env in (
+            ("lookup_ns", "for s in steps: lookup(s, 0.4)", {"lookup": table.lookup}),
+            (
+                "lookup_other_diameter_ns",
+                "for s in steps: lookup(s, 0.35)",
+                {"lookup": table.lookup},
+            ),
+            ("lookup_single_robot_ns", "for s in steps: lookup(s)", {"lookup": one.lookup}),
+            ("loop_overhead_ns", "for s in steps: pass", {}),
+        )
+    }
+    samples: dict[str, list[float]] = {key: [] for key in timers}
+    for _ in range(repeat):  # interleaved, so that a burst of other work hits all alike
+        for key, timer in timers.items():
+            samples[key].append(timer.timeit(per_round) / (per_round * len(steps)) * 1e9)
+    for key, values in samples.items():
+        out[key] = statistics.median(values)
 
     q, goal, obstacles = scene(n_obstacles)
     controller = Controller(table, diameter / 2)
@@ -92,27 +105,42 @@ def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
     def controller_step() -> None:
         controller.step(q, goal, obstacles, step)
 
+    points = [(x, y) for x, y, _ in obstacles]  # lidar hits: points, radius 0
+    point_rows = [(x, y, 0.0) for x, y in points]
+
+    def bare_law_points() -> None:
+        net_force(qx, qy, gx, gy, point_rows, lam, eta, 1.0, 2.0, True)
+
+    def controller_step_points() -> None:
+        controller.step(q, goal, points, step)
+
     assert len(controller.sense(q, obstacles)) == n_obstacles  # all of them are sensed
+    assert len(controller.sense(q, points)) == n_obstacles
     k = max(number // 10, 100)
-    # interleave the three so that drifts of the machine hit them alike
-    law, law_move, ctrl = [], [], []
-    for _ in range(repeat):
-        law.append(median_ns(bare_law, k, 1))
-        law_move.append(median_ns(bare_law_and_move, k, 1))
-        ctrl.append(median_ns(controller_step, k, 1))
+    runs = {
+        "law_ns": bare_law,
+        "law_and_move_ns": bare_law_and_move,
+        "controller_step_ns": controller_step,
+        "law_points_ns": bare_law_points,
+        "controller_step_points_ns": controller_step_points,
+    }
+    samples: dict[str, list[float]] = {key: [] for key in runs}
+    for _ in range(repeat):  # interleaved, as above
+        for key, fn in runs.items():
+            samples[key].append(median_ns(fn, k, 1))
     out["n_obstacles"] = n_obstacles
-    out["law_ns"] = statistics.median(law)
-    out["law_and_move_ns"] = statistics.median(law_move)
-    out["controller_step_ns"] = statistics.median(ctrl)
+    for key, values in samples.items():
+        out[key] = statistics.median(values)
     out["ratio_step_to_law"] = out["controller_step_ns"] / out["law_ns"]
     out["ratio_step_to_law_and_move"] = out["controller_step_ns"] / out["law_and_move_ns"]
+    out["ratio_points"] = out["controller_step_points_ns"] / out["law_points_ns"]
     return out
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--number", type=int, default=20000, help="calls per round (20000)")
-    parser.add_argument("--repeat", type=int, default=15, help="rounds (15)")
+    parser.add_argument("--number", type=int, default=10000, help="calls per round (10000)")
+    parser.add_argument("--repeat", type=int, default=41, help="rounds (41)")
     parser.add_argument("--obstacles", type=int, default=20, help="sensed obstacles (20)")
     parser.add_argument("--json", action="store_true", help="print JSON")
     args = parser.parse_args(argv)
@@ -140,6 +168,11 @@ def main(argv: list[str] | None = None) -> int:
         f"  ratio Controller.step / bare law            {res['ratio_step_to_law']:8.2f}x "
         f"(budget 2.5x; {res['ratio_step_to_law_and_move']:.2f}x of law + advance)"
     )
+    print(f"  bare law over {n} points (x, y, 0)           {res['law_points_ns']:8.0f} ns")
+    print(
+        f"  Controller.step, {n} points (x, y)           {res['controller_step_points_ns']:8.0f} ns"
+    )
+    print(f"  ratio for points (lidar hits)               {res['ratio_points']:8.2f}x")
     return 0
 
 
