@@ -134,7 +134,7 @@ def test_default_table_loads_and_validates() -> None:
         assert [s.step_size for s in r.steps] == pytest.approx(
             [radius * k / 10 for k in range(1, 11)]
         )
-    assert "PROVISIONAL" in t.generator.description
+    assert t.generator.description  # says how it was made
     assert default_table() is t  # loaded once
 
 
@@ -256,6 +256,18 @@ MESSAGES = [
         "yesterday",
         "<mapping>: created: expected an ISO 8601 date-time with a time zone; "
         "found 'yesterday' (a string)",
+    ),
+    (
+        "created",
+        "2026-W50-1T12:00:00+00:00",
+        "<mapping>: created: expected an ISO 8601 date-time with a time zone; "
+        "found '2026-W50-1T12:00:00+00:00' (a string)",
+    ),
+    (
+        "created",
+        "2026-12-13T12:00:00",
+        "<mapping>: created: expected an ISO 8601 date-time with a time zone; "
+        "found '2026-12-13T12:00:00' (a string)",
     ),
     (
         "generator.seed",

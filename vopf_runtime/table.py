@@ -65,6 +65,9 @@ DIAMETER_RTOL = 1e-9
 """Relative tolerance under which a requested diameter equals a table entry's."""
 
 _HEX64 = re.compile(r"[0-9a-f]{64}")
+_DATE_TIME = re.compile(
+    r"[0-9]{4}-[0-9]{2}-[0-9]{2}T.*(Z|[+-][0-9]{2}:?[0-9]{2})\Z"
+)  # as the schema
 _SEMVER = re.compile(r"(0|[1-9][0-9]*)\.(0|[1-9][0-9]*)\.(0|[1-9][0-9]*)")
 _INF = math.inf
 _DIAMETER_CACHE = 256  # diameters remembered per table by lookup(), the table's own first
@@ -694,7 +697,7 @@ def _created(ck: _Checker, value: Any) -> str:
         when = datetime.fromisoformat(text)
     except ValueError:
         when = None
-    if when is None or when.tzinfo is None or "T" not in text:
+    if when is None or when.tzinfo is None or not _DATE_TIME.match(text):
         ck.fail("created", "an ISO 8601 date-time with a time zone", _describe(text))
     return text
 
