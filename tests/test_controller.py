@@ -319,3 +319,56 @@ def test_an_entry_asking_for_an_escape_is_refused() -> None:
     ):
         Controller(table, 0.15)
     Controller(table, 0.2)  # other entries are fine
+
+
+finite_coords = st.floats(-1e6, 1e6, allow_nan=False)
+junk = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.text(max_size=3),
+    st.floats(),
+    st.integers(-5, 5),
+    st.lists(st.floats(), max_size=4),
+    st.dictionaries(st.text(max_size=2), st.floats(), max_size=2),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.tuples(finite_coords, finite_coords),
+    st.tuples(finite_coords, finite_coords),
+    st.lists(
+        st.tuples(finite_coords, finite_coords, st.floats(0.0, 10.0))
+        | st.tuples(finite_coords, finite_coords),
+        max_size=30,
+    ),
+    st.floats(1e-9, 100.0),
+)
+def test_valid_input_gives_finite_results(
+    position: Any, goal: Any, obstacles: Any, step: float
+) -> None:
+    r = Controller(TABLE, 0.2, sensing_range=math.inf).step(position, goal, obstacles, step)
+    assert all(math.isfinite(v) for v in (*r.position, *r.force, r.lam, r.eta))
+    assert r.status in ("moving", "reached", "stalled")
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.one_of(junk, st.tuples(finite_coords, finite_coords)),
+    st.one_of(junk, st.tuples(finite_coords, finite_coords)),
+    st.one_of(
+        junk,
+        st.lists(st.one_of(junk, st.tuples(st.floats(), st.floats(), st.floats())), max_size=5),
+    ),
+    st.one_of(junk, st.floats(1e-3, 1.0)),
+)
+def test_any_input_gives_a_result_or_a_value_error(
+    position: Any, goal: Any, obstacles: Any, step: Any
+) -> None:
+    c = Controller(TABLE, 0.2)
+    try:
+        r = c.step(position, goal, obstacles, step)
+    except ValueError as exc:
+        assert str(exc).startswith("Controller.step(): `")
+        return
+    assert all(math.isfinite(v) for v in (*r.position, r.lam, r.eta))

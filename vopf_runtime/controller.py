@@ -55,6 +55,16 @@ class StepResult(NamedTuple):
 _new_result = tuple.__new__
 
 
+def _point(where: str, name: str, value: object) -> tuple[float, float]:
+    """:func:`_checks.point`, with any failure of an odd container as a ``ValueError``."""
+    try:
+        return _checks.point(where, name, value)
+    except ValueError:
+        raise
+    except Exception:
+        raise ValueError(f"{where}: `{name}` must be a point (x, y); got {value!r:.80}") from None
+
+
 class Controller:
     """A reactive planner for one robot, with ``(lambda, eta)`` from a parameter table.
 
@@ -153,7 +163,7 @@ class Controller:
         dropped; each comes back as a float triple ``(x, y, radius)``. Raises
         ``ValueError`` naming a malformed obstacle.
         """
-        qx, qy = _checks.point("Controller.sense()", "position", position)
+        qx, qy = _point("Controller.sense()", "position", position)
         rows = self._sense("Controller.sense()", qx, qy, obstacles)
         return [(float(r[0]), float(r[1]), float(r[2])) for r in rows]
 
@@ -164,7 +174,7 @@ class Controller:
         if type(obstacles) is not list and type(obstacles) is not tuple:
             try:
                 obstacles = list(obstacles)
-            except TypeError:
+            except Exception:
                 raise ValueError(
                     f"{where}: `obstacles` must be a sequence of (x, y) points or (x, y, radius) "
                     f"discs; got {obstacles!r:.80}"
@@ -208,19 +218,20 @@ class Controller:
         for i, row in enumerate(obstacles):
             try:
                 n = len(row)
-            except TypeError:
+            except Exception:
                 raise ValueError(
                     f"{where}: `obstacles[{i}]` must be (x, y) or (x, y, radius); got {row!r:.80}"
                 ) from None
-            if n == 3:
-                x, y, r = row
-            elif n == 2:
-                x, y = row
-                r = 0.0
-            else:
+            if n != 2 and n != 3:
                 raise ValueError(
                     f"{where}: `obstacles[{i}]` must be (x, y) or (x, y, radius); got {n} values"
                 )
+            try:
+                x, y, r = row if n == 3 else (*row, 0.0)
+            except Exception:
+                raise ValueError(
+                    f"{where}: `obstacles[{i}]` must be (x, y) or (x, y, radius); got {row!r:.80}"
+                ) from None
             x = _checks.finite(where, f"obstacles[{i}][0]", x)
             y = _checks.finite(where, f"obstacles[{i}][1]", y)
             r = _checks.finite(where, f"obstacles[{i}][2]", r)
@@ -264,17 +275,17 @@ class Controller:
         try:
             qx, qy = position
             gx, gy = goal
-        except (TypeError, ValueError):
-            qx, qy = _checks.point(where, "position", position)
-            gx, gy = _checks.point(where, "goal", goal)
+        except Exception:
+            qx, qy = _point(where, "position", position)
+            gx, gy = _point(where, "goal", goal)
         if type(qx) is not float or type(qy) is not float:
-            qx, qy = _checks.point(where, "position", (qx, qy))
+            qx, qy = _point(where, "position", (qx, qy))
         if type(gx) is not float or type(gy) is not float:
-            gx, gy = _checks.point(where, "goal", (gx, gy))
+            gx, gy = _point(where, "goal", (gx, gy))
         if not (qx - qx == 0.0 and qy - qy == 0.0):
-            _checks.point(where, "position", (qx, qy))
+            _point(where, "position", (qx, qy))
         if not (gx - gx == 0.0 and gy - gy == 0.0):
-            _checks.point(where, "goal", (gx, gy))
+            _point(where, "goal", (gx, gy))
         try:
             p = _interpolate(self._levels, step_size)
         except ValueError:
