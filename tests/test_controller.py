@@ -13,6 +13,7 @@ from strategies import scenes
 
 from vopf_runtime import Controller, TableError, default_table, load_table, seal_table
 from vopf_runtime.law import net_force
+from vopf_runtime.policy import StepPolicy, interpolate
 from vopf_runtime.sensing import Sensor
 from vopf_study import simulate
 
@@ -213,21 +214,21 @@ BAD_STEPS = [
         (1.0, 1.0),
         [],
         0.0,
-        "Controller.step(): `step_size` must be a finite number > 0 [m]; got 0.0",
+        "Controller.step(): `step_size` must be a finite number > 0 [m] or a StepPolicy; got 0.0",
     ),
     (
         (0.0, 0.0),
         (1.0, 1.0),
         [],
         math.nan,
-        "Controller.step(): `step_size` must be a finite number > 0 [m]; got nan",
+        "Controller.step(): `step_size` must be a finite number > 0 [m] or a StepPolicy; got nan",
     ),
     (
         (0.0, 0.0),
         (1.0, 1.0),
         [],
         -0.1,
-        "Controller.step(): `step_size` must be a finite number > 0 [m]; got -0.1",
+        "Controller.step(): `step_size` must be a finite number > 0 [m] or a StepPolicy; got -0.1",
     ),
     (
         (0.0, 0.0),
@@ -372,3 +373,67 @@ def test_any_input_gives_a_result_or_a_value_error(
         assert str(exc).startswith("Controller.step(): `")
         return
     assert all(math.isfinite(v) for v in (*r.position, r.lam, r.eta))
+
+
+# --- variable step sizes: the table's interpolation in the kernel and in the controller ---
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.sampled_from(TABLE.diameters), st.floats(1e-4, 1.0) | st.sampled_from([0.015, 0.4]))
+def test_lookup_is_policy_interpolate_bit_for_bit(diameter: float, step: float) -> None:
+    levels = TABLE.levels(diameter)
+    p = TABLE.lookup(step, diameter)
+    assert (p.lam, p.eta, p.extrapolated) == interpolate(levels, len(levels), step)
+
+
+def drive_with_policy(
+    controller: Controller, start: Any, goal: Any, obstacles: Any, policy: StepPolicy, n: int
+) -> tuple[np.ndarray, list[float]]:
+    q = (float(start[0]), float(start[1]))
+    path, steps = [q], []
+    for _ in range(n):
+        res = controller.step(q, goal, obstacles, policy)
+        if res.status == "stalled":
+            break
+        q = res.position
+        path.append(q)
+        steps.append(res.step_size)
+        if res.status == "reached":
+            break
+    return np.array(path), steps
+
+
+@settings(max_examples=150, deadline=None)
+@given(scenes(), st.sampled_from([1.0, 2.0]), st.floats(0.2, 2.0))
+def test_variable_step_controller_equals_simulate_with_levels_and_policy(
+    scene: tuple[Any, ...], sensing: float, slow_within: float
+) -> None:
+    """A clearance-driven step and the table's (lam, eta) at each move: the kernel's path."""
+    start, goal, obstacles, radius, _ = scene
+    rho = [math.hypot(start[0] - x, start[1] - y) - r for x, y, r in obstacles]
+    assume(not rho or min(rho) >= radius)
+    controller = Controller(TABLE, radius, sensing_range=sensing)
+    policy = StepPolicy.by_clearance(0.1 * radius, radius, slow_within=slow_within)
+    sim = simulate(
+        start, goal, obstacles, 0.5, 1.0, radius, robot_radius=radius, max_steps=400,
+        sensor=Sensor.disc(sensing), levels=TABLE.levels(2 * radius), policy=policy,
+    )  # fmt: skip
+    event(f"simulate: {sim.status}")
+    moves = sim.path.shape[0] - 1
+    path, _ = drive_with_policy(controller, start, goal, obstacles, policy, max(moves, 1))
+    n = min(path.shape[0], sim.path.shape[0])
+    assert n == sim.path.shape[0] or sim.status == "stalled"
+    assert np.array_equal(path[:n], sim.path[:n])
+
+
+def test_variable_step_on_the_figure2_case() -> None:
+    c = Controller(TABLE, 0.2)
+    policy = StepPolicy.by_clearance(0.02, 0.2, slow_within=1.0)
+    path, steps = drive_with_policy(c, (0.5, 1.0), (2.0, 1.0), [(1.5, 1.1)], policy, 300)
+    assert tuple(path[-1]) == (2.0, 1.0)
+    assert min(steps) < 0.1 < max(steps)  # slower near the obstacle
+    sim = simulate(
+        (0.5, 1.0), (2.0, 1.0), [(1.5, 1.1, 0.0)], 0.5, 1.0, 0.2, robot_radius=0.2,
+        sensor=Sensor.disc(2.0), levels=TABLE.levels(0.4), policy=policy,
+    )  # fmt: skip
+    assert sim.status == "reached" and np.array_equal(path, sim.path)

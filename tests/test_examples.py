@@ -52,3 +52,14 @@ def test_drive_barn_example_on_a_small_scene(tmp_path: Path) -> None:
     assert min(run["step"]) < max(run["step"])  # slower near the obstacles
     assert len(set(run["lam"])) > 1  # and lambda follows the step size
     assert drive_barn.main(["--scenes", str(tmp_path / "none.json")]) == 2
+    # the example's path is the study kernel's, variable step and interpolated table included
+    from vopf_runtime.sensing import Sensor
+    from vopf_study import simulate
+
+    table = drive_barn.default_table()
+    sim = simulate(
+        scene["start"], scene["goal"], scene["obstacles"], 0.5, 1.0, 0.3, robot_radius=0.3,
+        sensor=Sensor.disc(2.0), levels=table.levels(0.6), policy=drive_barn.step_policy(0.3),
+    )  # fmt: skip
+    assert sim.status == "reached"
+    assert [tuple(p) for p in sim.path] == run["path"]

@@ -18,7 +18,8 @@ from typing import Literal, NamedTuple
 
 from . import _checks
 from .law import ARRIVED, MOVED, RHO0_DEFAULT, STALLED, ZETA_DEFAULT, advance, net_force
-from .sensing import SENSING_RANGE_DEFAULT
+from .policy import StepPolicy
+from .sensing import SENSING_RANGE_DEFAULT, surface_distance
 from .table import ParameterTable, Params, RobotEntry, _interpolate
 
 __all__ = ["SENSING_RANGE_DEFAULT", "Controller", "Status", "StepResult"]
@@ -40,7 +41,7 @@ class StepResult(NamedTuple):
     it) or ``"stalled"`` (|F| is 0 or not finite: no move); ``clearance``: the
     smallest surface distance to a sensed obstacle from the current position
     [m] (``inf`` when none is sensed); ``extrapolated``: the step size lay
-    outside the table's step levels.
+    outside the table's step levels; ``step_size``: the step size used [m].
     """
 
     position: tuple[float, float]
@@ -50,6 +51,7 @@ class StepResult(NamedTuple):
     status: Status
     clearance: float
     extrapolated: bool
+    step_size: float
 
 
 _new_result = tuple.__new__
@@ -262,14 +264,16 @@ class Controller:
         position: Sequence[float],
         goal: Sequence[float],
         obstacles: Iterable[Sequence[float]],
-        step_size: float,
+        step_size: float | StepPolicy,
     ) -> StepResult:
         """One move of ``step_size`` [m] from ``position`` toward ``goal``.
 
         ``obstacles`` are what the robot senses now: ``(x, y)`` points or ``(x,
         y, radius)`` discs [m]; those beyond ``sensing_range`` are ignored.
-        Raises ``ValueError`` naming a bad argument (NaN, wrong shapes, a
-        negative radius, a step size <= 0).
+        ``step_size`` is a number [m], or a :class:`vopf_runtime.policy.StepPolicy`
+        that picks it from the clearance sensed now, exactly as the study's
+        rollouts do (``simulate(..., policy=...)``). Raises ``ValueError`` naming
+        a bad argument (NaN, wrong shapes, a negative radius, a step size <= 0).
         """
         where = "Controller.step()"
         try:
@@ -286,17 +290,28 @@ class Controller:
             _point(where, "position", (qx, qy))
         if not (gx - gx == 0.0 and gy - gy == 0.0):
             _point(where, "goal", (gx, gy))
-        try:
-            p = _interpolate(self._levels, step_size)
-        except ValueError:
-            raise ValueError(
-                f"{where}: `step_size` must be a finite number > 0 [m]; got {step_size!r}"
-            ) from None
-        sensed = self._sense(where, qx, qy, obstacles)
+        if type(step_size) is not float and isinstance(step_size, StepPolicy):
+            sensed = self._sense(where, qx, qy, obstacles)
+            nearest = _INF
+            for row in sensed:
+                c = surface_distance(qx, qy, row[0], row[1], row[2])
+                if c < nearest:
+                    nearest = c
+            p = _interpolate(self._levels, step_size.step(nearest, self._radius))
+        else:
+            try:
+                p = _interpolate(self._levels, step_size)
+            except ValueError:
+                raise ValueError(
+                    f"{where}: `step_size` must be a finite number > 0 [m] or a StepPolicy; "
+                    f"got {step_size!r}"
+                ) from None
+            sensed = self._sense(where, qx, qy, obstacles)
         lam = p[0]
         eta = p[1]
+        step = p[2]
         fx, fy, rho_min = net_force(qx, qy, gx, gy, sensed, lam, eta, self._zeta, self._rho0, True)
-        x, y, outcome = advance(qx, qy, gx, gy, fx, fy, p[2])
+        x, y, outcome = advance(qx, qy, gx, gy, fx, fy, step)
         return _new_result(
-            StepResult, ((x, y), lam, eta, (fx, fy), _STATUS[outcome], rho_min, p[4])
+            StepResult, ((x, y), lam, eta, (fx, fy), _STATUS[outcome], rho_min, p[4], step)
         )

@@ -287,6 +287,15 @@ class ParameterTable:
         """The entry used for ``robot_diameter`` (see :meth:`robot_index`)."""
         return self.robots[self.robot_index(robot_diameter)]
 
+    def levels(self, robot_diameter: float | None = None) -> tuple[tuple[float, float, float], ...]:
+        """The entry's step levels as rows ``(step_size, lam, eta)``, for the study's kernel.
+
+        ``vopf_study.simulate(..., levels=table.levels(D))`` interpolates them
+        at each move as :meth:`lookup` does (:func:`vopf_runtime.policy.interpolate`).
+        """
+        steps, lams, etas, _ = self._levels[self.robot_index(robot_diameter)]
+        return tuple(zip(steps, lams, etas, strict=True))
+
     # -- lookup ---------------------------------------------------------------
 
     def lookup(self, step_size: float, robot_diameter: float | None = None) -> Params:

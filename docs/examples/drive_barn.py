@@ -1,8 +1,9 @@
 """Drive a robot through one BARN scene with the runtime Controller and the default table.
 
 The step size changes along the way: slower near obstacles. At every step the
-robot senses the discs within 2 m, picks its step size from the clearance it
-sees, and the Controller looks up (lambda, eta) for that step in the table.
+Controller senses the discs within 2 m, picks the step size from the clearance
+it sees (a ``vopf_runtime.policy.StepPolicy``) and looks up (lambda, eta) for
+that step in the table.
 The figure shows the path coloured by the lambda in use.
 
 Run from the repository root (the BARN data lives beside the repository, in
@@ -29,6 +30,7 @@ from typing import Any
 
 from vopf_runtime import Controller, default_table, load_table
 from vopf_runtime._atomic import atomic_write_bytes
+from vopf_runtime.policy import StepPolicy
 
 
 def repo_root() -> Path:
@@ -44,39 +46,38 @@ DEFAULT_SCENES = Path("..") / "shared" / "data" / "barn" / "barn-200.json"  # fr
 DEFAULT_OUT = Path("docs") / "figures" / "drive-barn.png"
 
 
-def step_size_for(clearance: float, radius: float) -> float:
-    """Slower near obstacles: R * clip(clearance / 1 m, 0.1, 1) [m].
+def step_policy(radius: float) -> StepPolicy:
+    """Slower near obstacles: 0.1 R at contact, rising linearly to R at a 1 m gap.
 
-    ``clearance`` is the gap between the robot's disc and the nearest sensed
-    obstacle surface [m]; the step spans the table's range 0.1 R .. 1.0 R.
+    The gap is the one between the robot's disc and the nearest sensed surface;
+    the steps span the table's levels 0.1 R .. 1.0 R. The study's rollouts use
+    the same policy (``vopf_study.simulate(..., policy=...)``).
     """
-    return radius * min(max(clearance / 1.0, 0.1), 1.0)
+    return StepPolicy.by_clearance(0.1 * radius, radius, slow_within=1.0)
 
 
 def drive(controller: Controller, scene: dict[str, Any], max_steps: int = 3000) -> dict[str, Any]:
     radius = controller.robot_radius
+    policy = step_policy(radius)
     q = (float(scene["start"][0]), float(scene["start"][1]))
     goal = (float(scene["goal"][0]), float(scene["goal"][1]))
     obstacles = [tuple(o) for o in scene["obstacles"]]
     path, lams, steps, clearances = [q], [], [], []
     status = "max_steps"
     for _ in range(max_steps):
-        sensed = controller.sense(q, obstacles)  # what a disc sensor sees within 2 m
-        surface = min((math.hypot(q[0] - x, q[1] - y) - r for x, y, r in sensed), default=math.inf)
-        clearance = surface - radius
-        if clearance < 0.0:
+        # the controller senses the discs within 2 m and picks the step from the gap
+        res = controller.step(q, goal, obstacles, policy)
+        if res.clearance < radius:
             status = "collision"
             break
-        step = step_size_for(clearance, radius)
-        res = controller.step(q, goal, sensed, step)
         if res.status == "stalled":
             status = "stalled"
             break
         q = res.position
         path.append(q)
         lams.append(res.lam)
-        steps.append(step)
-        clearances.append(clearance)
+        steps.append(res.step_size)
+        clearances.append(res.clearance - radius)
         if res.status == "reached":
             status = "reached"
             break
@@ -119,7 +120,7 @@ def plot(scene: dict[str, Any], run: dict[str, Any], diameter: float, out: Path)
     ratio = f", path ratio {run['length'] / ref:.2f}" if ref else ""
     ax.set_title(
         f"{scene['name']}: {diameter:g} m robot, {run['status']}\n"
-        f"{len(pts) - 1} moves, {run['length']:.2f} m{ratio}; step 0.1R..1R by clearance",
+        f"{len(pts) - 1} moves, {run['length']:.2f} m{ratio}; step 0.1R..R by clearance",
         fontsize=9,
     )
     ax.legend(loc="lower right", fontsize=8)
