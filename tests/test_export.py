@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from vopf_runtime import Controller, TableError, load_table
 from vopf_study import simulate
-from vopf_study.export import choose, export_table, non_dominated, write_table
+from vopf_study.export import choose, export_table, group_by_step, non_dominated, write_table
 from vopf_study.objectives import SEC_3_2
 from vopf_study.scenes import paper_figure2
 from vopf_study.sweeps import sweep
@@ -201,3 +201,22 @@ def test_a_study_run_exported_and_loaded_drives_the_controller_to_the_goal(tmp_p
     sim = simulate(scene.start, scene.goal, scene.obstacles, p.lam, p.eta, 0.1, robot_radius=radius)
     assert sim.status == "reached"
     json.loads(path.read_text("utf-8"))
+
+
+def test_group_by_step_splits_a_joint_front() -> None:
+    pts = [
+        {"step_size": 0.2, **pt(0.1, 0.5, 0.6)},
+        {"step_size": 0.1, **pt(0.3, 0.2, 0.5)},
+        {"step_size": 0.2, **pt(0.2, 0.6, 0.7)},  # dominated at 0.2
+        {"step_size": 0.1, **pt(0.2, 0.4, 0.4)},
+    ]
+    steps = group_by_step(pts)
+    assert [s["step_size"] for s in steps] == [0.1, 0.2]
+    assert steps[0]["pareto"] == [pt(0.2, 0.4, 0.4), pt(0.3, 0.2, 0.5)]
+    assert steps[1]["pareto"] == [pt(0.1, 0.5, 0.6)]
+    doc = export_table(
+        [{"robot_diameter": 0.4, "safety_margin": 0.2, "steps": steps}], "min-F", GEN
+    )
+    assert load_table(doc).lookup(0.1).lam == 0.5  # F: 0.6 vs 0.5
+    with pytest.raises(ValueError, match=r"`points\[0\]` must be a mapping with step_size"):
+        group_by_step([pt(0.1, 0.1)])

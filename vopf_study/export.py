@@ -34,7 +34,7 @@ from vopf_runtime import __version__, dump_table, load_table
 from vopf_runtime._atomic import atomic_write_text
 from vopf_runtime.table import SCHEMA_VERSION, seal_table
 
-__all__ = ["POLICIES", "choose", "export_table", "non_dominated", "write_table"]
+__all__ = ["POLICIES", "choose", "export_table", "group_by_step", "non_dominated", "write_table"]
 
 Point = Mapping[str, float]
 POLICIES = ("min-F", "knee", "safest")
@@ -150,6 +150,24 @@ def choose(front: Sequence[Point], policy: str) -> int:
     if not front:
         raise ValueError("choose(): `front` must hold at least one point; got none")
     return _POLICY_FN[policy](front)
+
+
+def group_by_step(points: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Per-step Pareto sets from points that carry their ``step_size``.
+
+    NSGA-II over (lambda, eta, step) (the paper's section 3.4) yields one front
+    whose members have different step sizes; a table wants, per step size, the
+    points non-dominated *at that step size*. Each point is a mapping with
+    ``step_size``, ``lambda``, ``eta``, ``d``, ``alphapath``; the result is the
+    ``steps`` list of one robot for :func:`export_table`, step sizes increasing.
+    """
+    by_step: dict[float, list[dict[str, float]]] = {}
+    for i, p in enumerate(points):
+        if not isinstance(p, Mapping) or "step_size" not in p:
+            raise ValueError(f"group_by_step(): `points[{i}]` must be a mapping with step_size")
+        step = _number(f"points[{i}].step_size", p["step_size"])
+        by_step.setdefault(step, []).extend(_points(f"points[{i}]", [p]))
+    return [{"step_size": s, "pareto": non_dominated(by_step[s])} for s in sorted(by_step)]
 
 
 def _generator(info: Mapping[str, Any]) -> dict[str, Any]:
