@@ -12,6 +12,7 @@ Run from the repository root (the BARN data lives beside the repository, in
     python docs/examples/drive_barn.py
     python docs/examples/drive_barn.py --scene barn-047 --diameter 0.3 --out /tmp/p.png
     python docs/examples/drive_barn.py --scenes path/to/scenes.json --table my-table.json
+    python docs/examples/drive_barn.py --all --diameter 0.4   # every scene: outcome counts
 
 Needs matplotlib (the ``study`` extra); the Controller itself needs nothing but
 the standard library.
@@ -25,6 +26,7 @@ import itertools
 import json
 import math
 import sys
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -147,6 +149,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--out", type=Path, default=root / DEFAULT_OUT, help=f"figure (default: {DEFAULT_OUT})"
     )
+    parser.add_argument(
+        "--all",
+        action="store_true",
+        help="drive every scene of the file (at most 1500 moves each) and count the outcomes",
+    )
     args = parser.parse_args(argv)
 
     try:
@@ -155,12 +162,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"drive_barn: error: {args.scenes}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     scenes = {s["name"]: s for s in data["scenes"]}
+    table = load_table(args.table) if args.table else default_table()
+    controller = Controller(table, args.diameter / 2)
+    if args.all:
+        counts = Counter(drive(controller, s, max_steps=1500)["status"] for s in data["scenes"])
+        print(f"{args.diameter:g} m robot, {len(scenes)} scenes: {dict(sorted(counts.items()))}")
+        return 0
     if args.scene not in scenes:
         print(f"drive_barn: error: no scene {args.scene!r} in {args.scenes}", file=sys.stderr)
         return 2
     scene = scenes[args.scene]
-    table = load_table(args.table) if args.table else default_table()
-    controller = Controller(table, args.diameter / 2)
     run = drive(controller, scene)
     plot(scene, run, args.diameter, args.out)
     lam = run["lam"]
