@@ -222,7 +222,7 @@ def export_table(
         raise ValueError(
             f"export_table(): `pareto_sets` must be a list of robots; got {pareto_sets!r:.60}"
         )
-    robots = []
+    robots: list[dict[str, Any]] = []
     for ri, robot in enumerate(pareto_sets):
         where = f"pareto_sets[{ri}]"
         if not isinstance(robot, Mapping):
@@ -233,7 +233,7 @@ def export_table(
         raw_steps = robot["steps"]
         if isinstance(raw_steps, (str, bytes, Mapping)) or not isinstance(raw_steps, Sequence):
             raise ValueError(f"export_table(): `{where}.steps` must be a list of step levels")
-        steps = []
+        steps: list[dict[str, Any]] = []
         for si, level in enumerate(raw_steps):
             w = f"{where}.steps[{si}]"
             if not isinstance(level, Mapping) or "step_size" not in level or "pareto" not in level:
