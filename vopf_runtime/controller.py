@@ -1,0 +1,317 @@
+"""The controller: one move of the virtual-obstacle field per call, tuned by the table.
+
+Each :meth:`Controller.step` looks up ``(lambda, eta)`` for the current step
+size, sums the force law of :mod:`vopf_runtime.law` over the obstacles sensed
+now and applies the step rule :func:`vopf_runtime.law.advance`: the very
+functions :func:`vopf_study.simulate` compiles, so a robot driven by the
+controller with a fixed step follows the path ``simulate`` predicts, number for
+number.
+
+Standard library only.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from typing import Literal, NamedTuple
+
+from . import _checks
+from .law import ARRIVED, MOVED, RHO0_DEFAULT, STALLED, ZETA_DEFAULT, advance, net_force
+from .policy import StepPolicy
+from .sensing import SENSING_RANGE_DEFAULT, surface_distance
+from .table import ParameterTable, Params, RobotEntry, _interpolate
+
+__all__ = ["SENSING_RANGE_DEFAULT", "Controller", "Status", "StepResult"]
+
+Status = Literal["moving", "reached", "stalled"]
+_INF = math.inf
+
+
+_STATUS: dict[int, Status] = {MOVED: "moving", ARRIVED: "reached", STALLED: "stalled"}
+
+
+class StepResult(NamedTuple):
+    """The outcome of one :meth:`Controller.step`.
+
+    ``position``: the next position [m] (the goal when ``"reached"``, the
+    current position when ``"stalled"``); ``lam``, ``eta``: the parameters
+    used; ``force``: the total force at the current position; ``status``:
+    ``"moving"``, ``"reached"`` (within one step of the goal: the move lands on
+    it) or ``"stalled"`` (|F| is 0 or not finite: no move); ``clearance``: the
+    smallest surface distance to a sensed obstacle from the current position
+    [m] (``inf`` when none is sensed); ``extrapolated``: the step size lay
+    outside the table's step levels; ``step_size``: the step size used [m].
+    """
+
+    position: tuple[float, float]
+    lam: float
+    eta: float
+    force: tuple[float, float]
+    status: Status
+    clearance: float
+    extrapolated: bool
+    step_size: float
+
+
+_new_result = tuple.__new__
+
+
+def _point(where: str, name: str, value: object) -> tuple[float, float]:
+    """:func:`_checks.point`, with any failure of an odd container as a ``ValueError``."""
+    try:
+        return _checks.point(where, name, value)
+    except ValueError:
+        raise
+    except Exception:
+        raise ValueError(f"{where}: `{name}` must be a point (x, y); got {value!r:.80}") from None
+
+
+class Controller:
+    """A reactive planner for one robot, with ``(lambda, eta)`` from a parameter table.
+
+    ``table``: a :class:`~vopf_runtime.ParameterTable`; the entry used is the
+    one for diameter ``2 * robot_radius`` [m], the nearest no smaller (see
+    :meth:`ParameterTable.robot_index`). ``sensing_range`` [m]: obstacles whose
+    surface is farther than this from the robot's centre are ignored (``inf``
+    senses all). ``zeta``, ``rho0``: the attraction gain of eq. 1 and the
+    distance of influence [m], as in :func:`vopf_study.simulate`. Everything is
+    validated here, once; a bad argument raises ``ValueError`` naming it, a
+    table without a large enough entry :class:`~vopf_runtime.TableError`.
+
+    The controller keeps no state between steps yet; issue 5's escape from
+    local minima will keep its progress monitor here.
+    """
+
+    __slots__ = ("_entry", "_levels", "_radius", "_range", "_rho0", "_table", "_zeta")
+
+    def __init__(
+        self,
+        table: ParameterTable,
+        robot_radius: float,
+        *,
+        sensing_range: float = SENSING_RANGE_DEFAULT,
+        zeta: float = ZETA_DEFAULT,
+        rho0: float = RHO0_DEFAULT,
+    ) -> None:
+        where = "Controller()"
+        if not isinstance(table, ParameterTable):
+            raise ValueError(
+                f"{where}: `table` must be a ParameterTable (see vopf_runtime.load_table); "
+                f"got {type(table).__name__}"
+            )
+        self._radius = _checks.positive(where, "robot_radius", robot_radius)
+        sensing = _checks._real(where, "sensing_range", sensing_range)
+        if not sensing > 0.0:
+            raise ValueError(f"{where}: `sensing_range` must be a number > 0 [m]; got {sensing!r}")
+        self._range = sensing
+        self._zeta = _checks.non_negative(where, "zeta", zeta)
+        self._rho0 = _checks.positive(where, "rho0", rho0)
+        index = table.robot_index(2.0 * self._radius)
+        entry = table.robots[index]
+        if entry.escape is not None:
+            raise ValueError(
+                f"{where}: the table's entry for diameter {entry.robot_diameter!r} m asks "
+                f"for the escape {entry.escape.kind!r}, which this runtime does not implement"
+            )
+        self._entry = entry
+        self._table = table
+        self._levels = table._levels[index]
+
+    # Read-only: validated once, here.
+    @property
+    def table(self) -> ParameterTable:
+        return self._table
+
+    @property
+    def entry(self) -> RobotEntry:
+        """The table's entry this controller uses (the nearest diameter no smaller)."""
+        return self._entry
+
+    @property
+    def robot_radius(self) -> float:
+        return self._radius
+
+    @property
+    def sensing_range(self) -> float:
+        return self._range
+
+    @property
+    def zeta(self) -> float:
+        return self._zeta
+
+    @property
+    def rho0(self) -> float:
+        return self._rho0
+
+    def __repr__(self) -> str:
+        return (
+            f"Controller(robot_radius={self._radius!r}, entry diameter "
+            f"{self._entry.robot_diameter!r} m, sensing_range={self._range!r}, "
+            f"zeta={self._zeta!r}, rho0={self._rho0!r}, table {self._table.content_sha256[:12]})"
+        )
+
+    def params(self, step_size: float) -> Params:
+        """The table's ``(lam, eta)`` for ``step_size`` [m] for this robot."""
+        return _interpolate(self._levels, step_size)
+
+    def sense(
+        self, position: Sequence[float], obstacles: Iterable[Sequence[float]]
+    ) -> list[tuple[float, float, float]]:
+        """The obstacles sensed from ``position`` as ``(x, y, radius)`` discs.
+
+        Each obstacle is ``(x, y)`` (a point, as a lidar hit) or ``(x, y,
+        radius)``; those whose surface is farther than ``sensing_range`` are
+        dropped; each comes back as a float triple ``(x, y, radius)``. Raises
+        ``ValueError`` naming a malformed obstacle.
+        """
+        qx, qy = _point("Controller.sense()", "position", position)
+        rows = self._sense("Controller.sense()", qx, qy, obstacles)
+        return [(float(r[0]), float(r[1]), float(r[2])) for r in rows]
+
+    def _sense(
+        self, where: str, qx: float, qy: float, obstacles: Iterable[Sequence[float]]
+    ) -> list[Sequence[float]]:
+        """The sensed rows; a fast pass, and on any anomaly the careful one that names it."""
+        if type(obstacles) is not list and type(obstacles) is not tuple:
+            try:
+                obstacles = list(obstacles)
+            except Exception:
+                raise ValueError(
+                    f"{where}: `obstacles` must be a sequence of (x, y) points or (x, y, radius) "
+                    f"discs; got {obstacles!r:.80}"
+                ) from None
+        reach = self._range
+        sensed: list[Sequence[float]] = []
+        append = sensed.append
+        sqrt = math.sqrt
+        total = 0.0  # non-finite iff some coordinate is (or a distance overflowed)
+        negative = False
+        try:
+            for row in obstacles:
+                if len(row) == 3:
+                    x, y, r = row
+                    dx = qx - x
+                    dy = qy - y
+                    rho = sqrt(dx * dx + dy * dy) - r
+                    if r < 0.0:
+                        negative = True
+                    if rho <= reach:
+                        append(row)
+                else:
+                    x, y = row
+                    dx = qx - x
+                    dy = qy - y
+                    rho = sqrt(dx * dx + dy * dy)
+                    if rho <= reach:
+                        append((x, y, 0.0))
+                total += rho
+        except Exception:  # a malformed row: let the careful pass name it
+            return self._sense_checked(where, qx, qy, obstacles)
+        if negative or total - total != 0.0:
+            return list(self._sense_checked(where, qx, qy, obstacles))
+        return sensed
+
+    def _sense_checked(
+        self, where: str, qx: float, qy: float, obstacles: Iterable[Sequence[float]]
+    ) -> list[Sequence[float]]:
+        reach = self._range
+        sensed: list[Sequence[float]] = []
+        for i, row in enumerate(obstacles):
+            try:
+                n = len(row)
+            except Exception:
+                raise ValueError(
+                    f"{where}: `obstacles[{i}]` must be (x, y) or (x, y, radius); got {row!r:.80}"
+                ) from None
+            if n != 2 and n != 3:
+                raise ValueError(
+                    f"{where}: `obstacles[{i}]` must be (x, y) or (x, y, radius); got {n} values"
+                )
+            try:
+                x, y, r = row if n == 3 else (*row, 0.0)
+            except Exception:
+                raise ValueError(
+                    f"{where}: `obstacles[{i}]` must be (x, y) or (x, y, radius); got {row!r:.80}"
+                ) from None
+            x = _checks.finite(where, f"obstacles[{i}][0]", x)
+            y = _checks.finite(where, f"obstacles[{i}][1]", y)
+            r = _checks.finite(where, f"obstacles[{i}][2]", r)
+            dx = qx - x
+            dy = qy - y
+            rho = math.sqrt(dx * dx + dy * dy) - r
+            if not (math.isfinite(rho) and r >= 0.0):
+                self._bad_obstacle(where, i, x, y, r)
+            if rho <= reach:
+                sensed.append((x, y, r))
+        return sensed
+
+    @staticmethod
+    def _bad_obstacle(where: str, i: int, x: float, y: float, r: float) -> None:
+        for c, v in enumerate((x, y, r)):
+            if not math.isfinite(v):
+                raise ValueError(
+                    f"{where}: `obstacles[{i}][{c}]` must be a finite number; got {v!r}"
+                )
+        if r < 0.0:
+            raise ValueError(f"{where}: `obstacles[{i}]` radius must be >= 0 [m]; got {r!r}")
+        raise ValueError(  # a sum of finite numbers overflowed
+            f"{where}: `obstacles[{i}]` is too far away to compute with: ({x!r}, {y!r}, {r!r})"
+        )
+
+    def step(
+        self,
+        position: Sequence[float],
+        goal: Sequence[float],
+        obstacles: Iterable[Sequence[float]],
+        step_size: float | StepPolicy,
+    ) -> StepResult:
+        """One move of ``step_size`` [m] from ``position`` toward ``goal``.
+
+        ``obstacles`` are what the robot senses now: ``(x, y)`` points or ``(x,
+        y, radius)`` discs [m]; those beyond ``sensing_range`` are ignored.
+        ``step_size`` is a number [m], or a :class:`vopf_runtime.policy.StepPolicy`
+        that picks it from the clearance sensed now, exactly as the study's
+        rollouts do (``simulate(..., policy=...)``). Raises ``ValueError`` naming
+        a bad argument (NaN, wrong shapes, a negative radius, a step size <= 0).
+        """
+        where = "Controller.step()"
+        try:
+            qx, qy = position
+            gx, gy = goal
+        except Exception:
+            qx, qy = _point(where, "position", position)
+            gx, gy = _point(where, "goal", goal)
+        if type(qx) is not float or type(qy) is not float:
+            qx, qy = _point(where, "position", (qx, qy))
+        if type(gx) is not float or type(gy) is not float:
+            gx, gy = _point(where, "goal", (gx, gy))
+        if not (qx - qx == 0.0 and qy - qy == 0.0):
+            _point(where, "position", (qx, qy))
+        if not (gx - gx == 0.0 and gy - gy == 0.0):
+            _point(where, "goal", (gx, gy))
+        if type(step_size) is not float and isinstance(step_size, StepPolicy):
+            sensed = self._sense(where, qx, qy, obstacles)
+            nearest = _INF
+            for row in sensed:
+                c = surface_distance(qx, qy, row[0], row[1], row[2])
+                if c < nearest:
+                    nearest = c
+            p = _interpolate(self._levels, step_size.step(nearest, self._radius))
+        else:
+            try:
+                p = _interpolate(self._levels, step_size)
+            except ValueError:
+                raise ValueError(
+                    f"{where}: `step_size` must be a finite number > 0 [m] or a StepPolicy; "
+                    f"got {step_size!r}"
+                ) from None
+            sensed = self._sense(where, qx, qy, obstacles)
+        lam = p[0]
+        eta = p[1]
+        step = p[2]
+        fx, fy, rho_min = net_force(qx, qy, gx, gy, sensed, lam, eta, self._zeta, self._rho0, True)
+        x, y, outcome = advance(qx, qy, gx, gy, fx, fy, step)
+        return _new_result(
+            StepResult, ((x, y), lam, eta, (fx, fy), _STATUS[outcome], rho_min, p[4], step)
+        )
