@@ -96,7 +96,8 @@ def register(sub: Any) -> None:
     step = p.add_mutually_exclusive_group()
     step.add_argument("--step", type=_positive, help="constant step size [m] (default 0.05)")
     step.add_argument("--step-policy", type=_step_policy, metavar="clearance:SLOW,FAST[,WITHIN]",
-                      help="step from SLOW at contact to FAST at a gap of WITHIN m (1) or more")  # fmt: skip
+                      help="step from SLOW at contact to FAST at a gap of WITHIN m "
+                           "(1) or more")  # fmt: skip
     p.add_argument("--sensor", choices=["disc", "lidar"], default="disc",
                    help="what the robot senses (disc)")  # fmt: skip
     p.add_argument("--sensing-range", type=_positive, default=None,
@@ -106,7 +107,8 @@ def register(sub: Any) -> None:
                    help="lidar angular resolution [deg] (1)")  # fmt: skip
     esc = p.add_mutually_exclusive_group()
     esc.add_argument("--escape", dest="escape", action="store_true", default=None,
-                     help="switch the local-minimum escape on (default: as the table says)")  # fmt: skip
+                     help="switch the local-minimum escape on "
+                          "(default: as the table says)")  # fmt: skip
     esc.add_argument("--no-escape", dest="escape", action="store_false",
                      help="switch the escape off")  # fmt: skip
     p.add_argument("--max-steps", type=_int_positive, default=4000, help="moves per scene (4000)")
@@ -207,8 +209,8 @@ def run(args: argparse.Namespace) -> int:
     figs.path_overlays(v, args.out / "paths.png", figs.sample_scenes(v, max(1, args.overlays)))
     figs.clearance_histogram(v, args.out / "clearance.png")
     for name, m in doc["planners"].items():
-        print(f"{name:12s} success {m['success_rate']:6.1%}  collisions {m['collision_rate']:6.1%}  "
-              f"stalled {m['stalled_rate']:6.1%}  max_steps {m['max_steps_rate']:6.1%}  "
+        print(f"{name:12s} success {m['success_rate']:6.1%}  "
+              f"collisions {m['collision_rate']:6.1%}  stalled {m['stalled_rate']:6.1%}  max_steps {m['max_steps_rate']:6.1%}  "
               f"min clearance {m['min_clearance']:.3f} m")  # fmt: skip
     print(
         f"{len(scenes)} scenes in {elapsed:.1f} s; wrote {args.out}/metrics.json", file=sys.stderr
