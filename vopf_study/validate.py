@@ -246,6 +246,6 @@ def paths_for(v: Validation, run: PlannerRun, indices: Sequence[int]) -> list[An
                 policy=v.policy,
                 virtual=run.planner.virtual,
                 max_steps=v.max_steps,
-            )  # fmt: skip
+            )
         )
     return out

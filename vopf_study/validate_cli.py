@@ -210,7 +210,8 @@ def run(args: argparse.Namespace) -> int:
     figs.clearance_histogram(v, args.out / "clearance.png")
     for name, m in doc["planners"].items():
         print(f"{name:12s} success {m['success_rate']:6.1%}  "
-              f"collisions {m['collision_rate']:6.1%}  stalled {m['stalled_rate']:6.1%}  max_steps {m['max_steps_rate']:6.1%}  "
+              f"collisions {m['collision_rate']:6.1%}  stalled {m['stalled_rate']:6.1%}  "
+              f"max_steps {m['max_steps_rate']:6.1%}  "
               f"min clearance {m['min_clearance']:.3f} m")  # fmt: skip
     print(
         f"{len(scenes)} scenes in {elapsed:.1f} s; wrote {args.out}/metrics.json", file=sys.stderr
