@@ -70,3 +70,11 @@ def test_boundary_following_tilts_toward_or_away_to_hold_the_clearance():
 def test_escape_parameters_are_validated():
     with pytest.raises(ValueError, match=r"Escape: `window` must be a finite number > 0; got 0.0"):
         esc.Escape(window=0.0)
+
+
+def test_guard_drops_the_inward_part_of_the_field_near_contact():
+    # repulsion along +x (the obstacle is at -x); the field points in and up
+    assert esc._guard(-1.0, 1.0, 2.0, 0.0, 2.0, 0.25, 0.3) == (0.0, 1.0)
+    # outside the guard band, or pointing away already: unchanged
+    assert esc._guard(-1.0, 1.0, 2.0, 0.0, 2.0, 0.35, 0.3) == (-1.0, 1.0)
+    assert esc._guard(1.0, 1.0, 2.0, 0.0, 2.0, 0.25, 0.3) == (1.0, 1.0)

@@ -15,7 +15,9 @@ stuck. It leaves the boundary as soon as it is ``leave`` [m] closer to the goal
 than where it got stuck (the Bug2 leave rule), and the field of eqs. 1-4 takes
 over again. A boundary followed for more than ``give_up`` [m] without leaving is
 followed the other way round from then on; every new stuck event alternates the
-side too.
+side too. In normal mode, within ``gap`` [m] of contact, the part of the field
+that points at the obstacles is dropped (a guard: the robot slides, it does not
+close in).
 
 Like :mod:`vopf_runtime.law`, everything here is scalar Python over ``math``;
 :mod:`vopf_study` compiles these very functions with numba. The mutable state
@@ -100,10 +102,10 @@ def steer(
     if dist < state[BEST] - params[PROGRESS]:
         state[BEST] = dist
         state[SINCE] = 0.0
-        return fx, fy
+        return _guard(fx, fy, rx, ry, rnorm, clearance, params[RADIUS] + params[GAP])
     state[SINCE] += step
     if state[SINCE] < params[WINDOW] or not rnorm > 0.0 or not math.isfinite(rnorm):
-        return fx, fy
+        return _guard(fx, fy, rx, ry, rnorm, clearance, params[RADIUS] + params[GAP])
     # stuck: follow the boundary, alternating the side with every event
     state[MODE] = FOLLOWING
     state[EVENTS] += 1.0
@@ -116,6 +118,24 @@ def steer(
     return _along_boundary(
         state[SIDE], rx / rnorm, ry / rnorm, clearance, state[TARGET], params[RADIUS]
     )
+
+
+def _guard(
+    fx: float, fy: float, rx: float, ry: float, rnorm: float, clearance: float, least: float
+) -> tuple[float, float]:
+    """Within ``least`` [m] of a surface, drop the part of the field that points at the obstacles.
+
+    The field then slides along the repulsion's tangent instead of closing in.
+    Farther away, or where the field points away already, it is unchanged.
+    """
+    if not (clearance < least and rnorm > 0.0 and math.isfinite(rnorm)):
+        return fx, fy
+    nx = rx / rnorm
+    ny = ry / rnorm
+    inward = fx * nx + fy * ny
+    if not inward < 0.0:
+        return fx, fy
+    return fx - inward * nx, fy - inward * ny
 
 
 def _along_boundary(
