@@ -45,6 +45,30 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_run(args: argparse.Namespace) -> int:
+    """Run one study file into a run directory."""
+    from .commands import run_command
+
+    return run_command(args)
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    """Run the three paper studies; write reproduction.json, REPORT.md and the figures."""
+    from .commands import reproduce_command
+
+    return reproduce_command(args)
+
+
+def _seed(text: str) -> int:
+    try:
+        x = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0; got {text!r}") from None
+    if x < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0; got {text!r}")
+    return x
+
+
 def _positive_float(text: str) -> float:
     try:
         x = float(text)
@@ -73,6 +97,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--window", choices=["influence", "a-to-b", "path"], default="influence",
                    help="positions that d sums over (influence)")  # fmt: skip
     p.set_defaults(func=_cmd_sweep, diameter_default=[0.3, 0.4])
+
+    p = sub.add_parser("run", help="run one study file into a run directory")
+    p.add_argument("study", metavar="STUDY.toml", help="the study file")
+    p.add_argument("--out", metavar="DIR",
+                   help="run directory (default: runs/<study name>)")  # fmt: skip
+    p.add_argument("--seed", type=_seed, help="random seed (default: the study file's)")
+    p.add_argument("--force", action="store_true", help="replace an existing run directory")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("reproduce", help="run the paper's three studies and write the report")
+    p.add_argument("--out", metavar="DIR", default="reproduction",
+                   help="output directory (default: reproduction)")  # fmt: skip
+    p.add_argument("--studies", metavar="DIR",
+                   help="folder holding paper_3_2/3_3/3_4.toml (default: the packaged ones)")  # fmt: skip
+    p.add_argument("--seed", type=_seed, help="random seed (default: each study file's)")
+    p.add_argument("--force", action="store_true", help="replace an existing output directory")
+    p.set_defaults(func=_cmd_reproduce)
     return parser
 
 

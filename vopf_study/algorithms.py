@@ -1,0 +1,288 @@
+"""NSGA-II as the paper's Algorithm 1, and the plain per-level alternative.
+
+**Algorithm 1** (section 3.4) is one NSGA-II over (lam, eta, step level) whose
+survival and crowding are "based on step size and eta density", so that the
+final population keeps a Pareto set for every step level. Here that is
+:class:`StepNichedSurvival`: the merged population of 2N is split by step
+level; each level keeps an equal share of the N survivors (a level with fewer
+members than its share keeps them all and the rest is shared among the
+others); inside a level, the survivors are chosen by NSGA-II's rank and
+crowding, feasible before infeasible (least constraint violation first). The
+crowding distance of a front member is computed over (d, alphapath, eta) --
+objective-space crowding with eta's density beside it -- or over (d, alphapath)
+alone (``crowding="objectives"``). Parents are chosen by binary tournament on
+the within-level rank, then crowding (the paper's step 5); SBX and polynomial
+mutation act on (lam, eta, level) with the level rounded back to an integer,
+so children may move to a neighbouring level and levels share what they learn.
+
+**Per level** is the plain alternative: one two-variable NSGA-II per step
+level, with population N / L and the same number of generations, so both use
+the same number of evaluations.
+
+Both loops step the algorithm one generation at a time (``setup``/``next``),
+so a caller can report progress or checkpoint between generations.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from pymoo.algorithms.moo.nsga2 import NSGA2
+from pymoo.core.algorithm import Algorithm
+from pymoo.core.population import Population
+from pymoo.core.survival import Survival
+from pymoo.operators.crossover.sbx import SBX
+from pymoo.operators.mutation.pm import PM
+from pymoo.operators.survival.rank_and_crowding.metrics import calc_crowding_distance
+from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
+from pymoo.util.randomized_argsort import randomized_argsort
+
+from .problem import Setting, StepIndexRepair, StratifiedSampling, VOPFProblem, score
+
+Crowding = Literal["objectives+eta", "objectives"]
+Progress = Callable[[Algorithm], None]
+
+_NDS = NonDominatedSorting()
+
+
+def shares(n_survive: int, counts: Sequence[int]) -> np.ndarray:
+    """Split ``n_survive`` places among groups of ``counts`` members as evenly as possible.
+
+    Water-filling: a group smaller than its share keeps all its members and its
+    spare places go to the others; remainders go to the lowest group indices.
+    """
+    counts = np.asarray(counts, dtype=np.int64)
+    out = np.zeros_like(counts)
+    left = min(int(n_survive), int(counts.sum()))
+    open_ = counts > 0
+    while left > 0 and open_.any():
+        idx = np.flatnonzero(open_)
+        base, extra = divmod(left, idx.size)
+        give = np.full(idx.size, base)
+        give[:extra] += 1
+        room = counts[idx] - out[idx]
+        give = np.minimum(give, room)
+        out[idx] += give
+        left -= int(give.sum())
+        open_ = out < counts
+    return out
+
+
+class StepNichedSurvival(Survival):
+    """Rank-and-crowding survival inside each step level, an equal share per level."""
+
+    def __init__(self, level_column: int = 2, crowding: Crowding = "objectives+eta") -> None:
+        super().__init__(filter_infeasible=False)
+        if crowding not in ("objectives+eta", "objectives"):
+            raise ValueError(
+                f"StepNichedSurvival: `crowding` must be 'objectives+eta' or 'objectives'; "
+                f"got {crowding!r}"
+            )
+        self.level_column = level_column
+        self.crowding = crowding
+
+    def _do(self, problem: Any, pop: Population, *args: Any, n_survive: int | None = None,
+            random_state: Any = None, **kwargs: Any) -> Population:  # fmt: skip
+        X = pop.get("X")
+        F = pop.get("F").astype(float, copy=False)
+        CV = pop.get("CV")[:, 0]
+        levels = np.rint(X[:, self.level_column]).astype(np.int64)
+        uniq = np.unique(levels)
+        members = [np.flatnonzero(levels == u) for u in uniq]
+        quota = shares(len(pop) if n_survive is None else n_survive, [m.size for m in members])
+        survivors: list[int] = []
+        rank = np.full(len(pop), np.iinfo(np.int64).max // 2, dtype=np.int64)
+        crowd = np.zeros(len(pop))
+        for idx, q in zip(members, quota, strict=True):
+            if q == 0:
+                continue
+            feas = idx[CV[idx] <= 0.0]
+            infeas = idx[CV[idx] > 0.0]
+            chosen = self._rank_and_crowd(X, F, feas, int(q), rank, crowd, random_state)
+            if len(chosen) < q:  # fill up with the least infeasible of this level
+                order = infeas[np.argsort(CV[infeas], kind="stable")]
+                chosen.extend(order[: q - len(chosen)].tolist())
+            survivors.extend(chosen)
+        pop.set("rank", rank, "crowding", crowd)
+        return pop[survivors]
+
+    def _rank_and_crowd(self, X: np.ndarray, F: np.ndarray, idx: np.ndarray, q: int,
+                        rank: np.ndarray, crowd: np.ndarray, rng: Any) -> list[int]:  # fmt: skip
+        if idx.size == 0:
+            return []
+        chosen: list[int] = []
+        fronts = _NDS.do(F[idx], n_stop_if_ranked=q)
+        for k, front in enumerate(fronts):
+            members = idx[front]
+            cd = self._crowding_of(X, F, members)
+            rank[members] = k
+            crowd[members] = cd
+            if len(chosen) + members.size > q:
+                n_remove = len(chosen) + members.size - q
+                order = randomized_argsort(cd, order="descending", method="numpy", random_state=rng)
+                members = members[order[:-n_remove]]
+            chosen.extend(members.tolist())
+            if len(chosen) >= q:
+                break
+        return chosen
+
+    def _crowding_of(self, X: np.ndarray, F: np.ndarray, members: np.ndarray) -> np.ndarray:
+        if self.crowding == "objectives+eta":
+            space = np.column_stack([F[members], X[members, 1]])
+        else:
+            space = F[members]
+        return calc_crowding_distance(space)
+
+
+@dataclass(frozen=True)
+class NSGASettings:
+    """Population size N, generations, and the SBX / polynomial-mutation settings."""
+
+    pop_size: int = 200
+    n_gen: int = 100
+    crossover_prob: float = 0.9
+    crossover_eta: float = 15.0
+    mutation_eta: float = 20.0
+    mutation_prob: float | None = None  # per variable; None: 1 / n_var (pymoo's default)
+    crowding: Crowding = "objectives+eta"
+
+
+def algorithm1(settings: NSGASettings) -> NSGA2:
+    """The paper's Algorithm 1: NSGA-II over (lam, eta, level) with :class:`StepNichedSurvival`."""
+    repair = StepIndexRepair()
+    algo = NSGA2(
+        pop_size=settings.pop_size,
+        sampling=StratifiedSampling(),
+        crossover=SBX(prob=settings.crossover_prob, eta=settings.crossover_eta),
+        mutation=PM(prob_var=settings.mutation_prob, eta=settings.mutation_eta),
+        survival=StepNichedSurvival(crowding=settings.crowding),
+        repair=repair,
+        eliminate_duplicates=True,
+    )
+    algo.tournament_type = "comp_by_rank_and_crowding"  # the within-level rank of step 5
+    return algo
+
+
+def plain_nsga2(settings: NSGASettings, pop_size: int) -> NSGA2:
+    """pymoo's stock NSGA-II (two variables, objective-space crowding)."""
+    return NSGA2(
+        pop_size=pop_size,
+        sampling=StratifiedSampling(),
+        crossover=SBX(prob=settings.crossover_prob, eta=settings.crossover_eta),
+        mutation=PM(prob_var=settings.mutation_prob, eta=settings.mutation_eta),
+        eliminate_duplicates=True,
+    )
+
+
+def drive(algo: Algorithm, problem: VOPFProblem, n_gen: int, seed: int,
+          progress: Progress | None = None) -> Algorithm:  # fmt: skip
+    """Run ``algo`` on ``problem`` for ``n_gen`` generations, one ``next()`` at a time."""
+    algo.setup(problem, termination=("n_gen", int(n_gen)), seed=int(seed), verbose=False)
+    while algo.has_next():
+        algo.next()
+        if progress is not None:
+            progress(algo)
+    return algo
+
+
+def sub_seed(seed: int, *key: int) -> int:
+    """A seed for a sub-run, derived from the study seed (numpy's SeedSequence)."""
+    return int(np.random.SeedSequence([int(seed), *map(int, key)]).generate_state(1)[0])
+
+
+@dataclass(frozen=True, eq=False)
+class LevelFront:
+    """The feasible non-dominated set at one step level, sorted by d."""
+
+    step_size: float  # [m]
+    lam: np.ndarray
+    eta: np.ndarray
+    d: np.ndarray
+    alphapath: np.ndarray
+    min_safe: np.ndarray  # [m]
+
+    @property
+    def F(self) -> np.ndarray:
+        return np.column_stack([self.d, self.alphapath])
+
+    def __len__(self) -> int:
+        return int(self.lam.size)
+
+
+@dataclass(frozen=True, eq=False)
+class ParetoRun:
+    """Fronts per step level from one method, with its evaluation count and wall time."""
+
+    method: str
+    fronts: tuple[LevelFront, ...]
+    evaluations: int
+    generations: int
+    seconds: float
+
+
+def non_dominated(F: np.ndarray) -> np.ndarray:
+    """Indices of the non-dominated rows of ``F`` (minimisation), first of exact duplicates."""
+    if F.shape[0] == 0:
+        return np.zeros(0, dtype=np.int64)
+    _, first = np.unique(F, axis=0, return_index=True)
+    first = np.sort(first)
+    nd = _NDS.do(F[first], only_non_dominated_front=True)
+    return np.sort(first[nd])
+
+
+def front_of(setting: Setting, step: float, lam: np.ndarray, eta: np.ndarray) -> LevelFront:
+    """Re-evaluate candidates at one step level; keep the feasible non-dominated ones."""
+    lam = np.asarray(lam, dtype=np.float64)
+    eta = np.asarray(eta, dtype=np.float64)
+    if lam.size == 0:
+        e = np.zeros(0)
+        return LevelFront(float(step), e, e, e, e, e)
+    s = score(setting.evaluate(np.column_stack([lam, eta, np.full(lam.size, step)])))
+    ok = np.flatnonzero(s.feasible)
+    F = np.column_stack([s.d[ok], s.alphapath[ok]])
+    keep = ok[non_dominated(F)]
+    keep = keep[np.lexsort((s.alphapath[keep], s.d[keep]))]
+    return LevelFront(float(step), lam[keep], eta[keep], s.d[keep], s.alphapath[keep],
+                      s.min_safe[keep])  # fmt: skip
+
+
+def run_algorithm1(setting: Setting, step_sizes: Sequence[float], settings: NSGASettings,
+                   seed: int, *, lambda_bounds: tuple[float, float],
+                   eta_bounds: tuple[float, float],
+                   progress: Progress | None = None) -> ParetoRun:  # fmt: skip
+    """One NSGA-II over (lam, eta, level); the final population's front at every level."""
+    t0 = time.perf_counter()
+    problem = VOPFProblem(setting, step_sizes, lambda_bounds=lambda_bounds, eta_bounds=eta_bounds)
+    algo = drive(algorithm1(settings), problem, settings.n_gen, seed, progress)
+    X = algo.pop.get("X")
+    levels = problem.levels_of(X) if problem.multi_level else np.zeros(len(X), dtype=int)
+    fronts = tuple(
+        front_of(setting, float(step), X[levels == k, 0], X[levels == k, 1])
+        for k, step in enumerate(problem.step_sizes)
+    )
+    return ParetoRun("algorithm-1", fronts, int(algo.evaluator.n_eval), int(algo.n_gen),
+                     time.perf_counter() - t0)  # fmt: skip
+
+
+def run_per_level(setting: Setting, step_sizes: Sequence[float], settings: NSGASettings,
+                  seed: int, *, lambda_bounds: tuple[float, float],
+                  eta_bounds: tuple[float, float],
+                  progress: Progress | None = None) -> ParetoRun:  # fmt: skip
+    """One two-variable NSGA-II per level, population N / L, the same generations."""
+    t0 = time.perf_counter()
+    steps = np.asarray(step_sizes, dtype=np.float64)
+    pop = max(4, settings.pop_size // steps.size)
+    fronts = []
+    n_eval = 0
+    for k, step in enumerate(steps):
+        problem = VOPFProblem(setting, [step], lambda_bounds=lambda_bounds, eta_bounds=eta_bounds)
+        algo = drive(plain_nsga2(settings, pop), problem, settings.n_gen, sub_seed(seed, k),
+                     progress)  # fmt: skip
+        X = algo.pop.get("X")
+        fronts.append(front_of(setting, float(step), X[:, 0], X[:, 1]))
+        n_eval += int(algo.evaluator.n_eval)
+    return ParetoRun("per-level", tuple(fronts), n_eval, settings.n_gen, time.perf_counter() - t0)

@@ -1,0 +1,59 @@
+"""``vopf run`` and ``vopf reproduce``: argument handling around runs and the report."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from vopf_runtime._atomic import atomic_write_bytes
+
+from .config import load_study
+from .runs import Progress, RunDirError, prepare_dir, run_study
+
+PAPER_STUDIES = ("paper_3_2", "paper_3_3", "paper_3_4")
+
+
+def default_studies_dir() -> Path:
+    """``studies/`` beside the package (a source checkout or an editable install)."""
+    return Path(__file__).resolve().parent.parent / "studies"
+
+
+def run_command(args: argparse.Namespace) -> int:
+    study = load_study(args.study)
+    out = Path(args.out) if args.out else Path("runs") / study.name
+    text = Path(args.study).read_text(encoding="utf-8")
+    info = run_study(study, out, seed=args.seed, force=args.force, study_text=text,
+                     progress=Progress())  # fmt: skip
+    print(f"{study.name}: run directory {info.path} ({info.timings['total']:.1f} s, "
+          f"seed {info.seed})")  # fmt: skip
+    return 0
+
+
+def reproduce_command(args: argparse.Namespace) -> int:
+    from .report import write_report
+
+    t0 = time.perf_counter()
+    folder = Path(args.studies) if args.studies else default_studies_dir()
+    files = [folder / f"{name}.toml" for name in PAPER_STUDIES]
+    missing = [f for f in files if not f.is_file()]
+    if missing:
+        raise RunDirError(f"{missing[0]}: study file not found (use --studies DIR)")
+    studies = [load_study(f) for f in files]  # every file checked before any work
+    out = prepare_dir(args.out, force=args.force, marker="reproduction.json")
+    progress = Progress()
+    infos = []
+    for f, study in zip(files, studies, strict=True):
+        progress.phase(f"running {f}")
+        infos.append(run_study(study, out / "runs" / study.name, seed=args.seed,
+                               study_text=f.read_text(encoding="utf-8"), progress=progress,
+                               command=list(sys.argv)))  # fmt: skip
+    (out / "figures").mkdir(exist_ok=True)
+    for info in infos:
+        for fig in info.figures:
+            atomic_write_bytes(out / "figures" / fig.name, fig.read_bytes())
+    paths = write_report(out, infos, seconds=time.perf_counter() - t0)
+    print(f"reproduction: {', '.join(str(p) for p in paths)} "
+          f"({time.perf_counter() - t0:.1f} s)")  # fmt: skip
+    return 0

@@ -1,0 +1,286 @@
+"""Run directories: one study run, with everything needed to trust and reuse it.
+
+Layout of a run directory (docs/studies.md)::
+
+    study.toml      the study file as given
+    config.json     the resolved configuration (every default filled in) and its sha256
+    run.json        seed, package and library versions, git commit, command, times, timings
+    results.json    the results (the study's part of reproduction.json, and more)
+    pareto.json     Pareto studies: Algorithm 1's Pareto set per robot and step size
+    csv/            sweeps and Pareto sets as CSV
+    figures/        PNG figures
+    complete        written last: the run finished and every file above is whole
+
+Every file is written atomically. An existing directory is refused unless
+``force``; even then only an empty directory or an earlier run directory (one
+holding ``run.json``) is cleared, never another folder.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any, TextIO
+
+from vopf_runtime import __version__
+from vopf_runtime._atomic import atomic_write_text
+
+from .config import Study
+
+COMPLETE = "complete"
+
+
+class RunDirError(ValueError):
+    """A run directory that cannot be used (exists without --force, not a run directory)."""
+
+
+def _now() -> str:
+    return datetime.now(UTC).isoformat(timespec="seconds")
+
+
+def write_json(path: Path, data: Any) -> Path:
+    return atomic_write_text(path, json.dumps(data, indent=1, allow_nan=False) + "\n")
+
+
+def prepare_dir(path: str | os.PathLike[str], *, force: bool, marker: str = "run.json") -> Path:
+    """Create ``path``; refuse an existing one unless ``force`` (then clear an earlier run)."""
+    p = Path(path)
+    if p.exists() or p.is_symlink():
+        if not p.is_dir():
+            raise RunDirError(f"{p}: exists and is not a directory")
+        entries = list(p.iterdir())
+        if not force:
+            raise RunDirError(f"{p}: directory exists; use --force to replace it")
+        if entries and not (p / marker).exists():
+            raise RunDirError(
+                f"{p}: not a vopf run directory (no {marker}); refusing to clear it even with "
+                "--force"
+            )
+        for e in entries:
+            if e.is_dir() and not e.is_symlink():
+                shutil.rmtree(e)
+            else:
+                e.unlink()
+    p.mkdir(parents=True, exist_ok=True)
+    return p
+
+
+def git_commit() -> tuple[str | None, bool | None]:
+    """(commit, dirty) of the source tree this package runs from, or (None, None)."""
+    here = Path(__file__).resolve().parent.parent
+    try:
+        head = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,
+                              text=True, timeout=10, check=True).stdout.strip()  # fmt: skip
+        status = subprocess.run(["git", "-C", str(here), "status", "--porcelain",
+                                 "--untracked-files=no"], capture_output=True, text=True,
+                                timeout=10, check=True).stdout  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return None, None
+    return head or None, bool(status.strip())
+
+
+def environment() -> dict[str, Any]:
+    import numba
+    import numpy
+    import pymoo
+
+    commit, dirty = git_commit()
+    return {
+        "package_version": __version__,
+        "git_commit": commit,
+        "git_dirty": dirty,
+        "python": platform.python_version(),
+        "numpy": numpy.__version__,
+        "numba": numba.__version__,
+        "pymoo": pymoo.__version__,
+        "numba_threads": int(numba.get_num_threads()),
+        "platform": platform.platform(),
+    }
+
+
+class Progress:
+    """Progress lines on a terminal (``stream.isatty()``); silent in logs and pipes."""
+
+    def __init__(self, stream: TextIO | None = None) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._last = 0.0
+
+    def phase(self, text: str) -> None:
+        if self.enabled:
+            print(f"\r\033[K{text}", file=self.stream, flush=True)
+
+    def generations(self, name: str) -> Callable[[Any], None] | None:
+        if not self.enabled:
+            return None
+
+        def show(algo: Any) -> None:
+            now = time.monotonic()
+            last_gen = algo.termination.n_max_gen if hasattr(algo.termination, "n_max_gen") else 0
+            if now - self._last < 0.2 and algo.n_gen != last_gen:
+                return
+            self._last = now
+            F = algo.pop.get("F")
+            feas = algo.pop.get("CV")[:, 0] <= 0
+            best = f"min d {F[feas, 0].min():.4g}, min alphapath {F[feas, 1].min():.4g}" if (
+                feas.any()) else "no feasible member yet"  # fmt: skip
+            print(f"\r\033[K  {name}: generation {algo.n_gen}, {algo.evaluator.n_eval} "
+                  f"evaluations, {int(feas.sum())}/{len(feas)} feasible, {best}",
+                  end="", file=self.stream, flush=True)  # fmt: skip
+
+        return show
+
+    def done(self) -> None:
+        if self.enabled:
+            print("\r\033[K", end="", file=self.stream, flush=True)
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    path: Path
+    study: Study
+    seed: int
+    results: dict[str, Any]
+    figures: tuple[Path, ...]
+    timings: dict[str, float]
+
+
+def run_study(study: Study, out: str | os.PathLike[str], *, seed: int | None = None,
+              force: bool = False, study_text: str | None = None,
+              progress: Progress | None = None,
+              command: list[str] | None = None) -> RunInfo:  # fmt: skip
+    """Run ``study`` into the run directory ``out`` (see the module docstring)."""
+    from . import figures as fig
+    from . import results as res_
+    from .studies import run_pareto_study, run_sweep_study, scenes_of
+
+    progress = progress or Progress()
+    seed = study.study.seed if seed is None else int(seed)
+    if seed < 0:
+        raise ValueError(f"run: `seed` must be an integer >= 0; got {seed}")
+    path = prepare_dir(out, force=force)
+    started = _now()
+    t0 = time.perf_counter()
+    atomic_write_text(path / "study.toml", study_text if study_text is not None else "")
+    write_json(path / "config.json", {"sha256": study.sha256(), "config": study.to_json()})
+    (path / "csv").mkdir()
+    (path / "figures").mkdir()
+    timings: dict[str, float] = {}
+    figures: list[Path] = []
+
+    t = time.perf_counter()
+    if study.kind == "sweep":
+        sres = run_sweep_study(study, phase=progress.phase)
+        timings.update({f"compute/{k}": v for k, v in sres.timings.items()})
+        results = res_.sweep_json(sres)
+    else:
+        pres = run_pareto_study(study, seed, phase=progress.phase,
+                                progress=progress.generations)  # fmt: skip
+        progress.done()
+        timings.update({f"compute/{k}": v for k, v in pres.timings.items()})
+        results = res_.pareto_json(pres)
+    timings["compute"] = time.perf_counter() - t
+    results = {"seed": seed, **results}
+
+    t = time.perf_counter()
+    write_json(path / "results.json", results)
+    if study.kind == "sweep":
+        for cr in sres.cases:
+            atomic_write_text(path / "csv" / f"{cr.case.label}_lambda.csv",
+                              res_.sweep_csv(cr, which="lambda"))  # fmt: skip
+            if cr.lambda_eta is not None:
+                atomic_write_text(path / "csv" / f"{cr.case.label}_lambda_eta.csv",
+                                  res_.sweep_csv(cr, which="lambda_eta"))  # fmt: skip
+    else:
+        write_json(path / "pareto.json", res_.pareto_sets_json(pres))
+        for rr in pres.robots:
+            for run in (rr.algorithm1, rr.per_level, rr.grid):
+                if run is not None:
+                    name = run.method.replace("-", "_")
+                    atomic_write_text(path / "csv" / f"{rr.robot.label}_{name}.csv",
+                                      res_.fronts_csv(run))  # fmt: skip
+    timings["write"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    progress.phase(f"{study.name}: figures")
+    fdir = path / "figures"
+    if study.kind == "sweep":
+        scene = scenes_of(study)[0]
+        cases = sres.cases
+        f5 = [c for c in cases if "figure_5" in c.case.figures]
+        if f5:
+            figures.append(fig.save(fig.figure_5(f5, scene), fdir / "figure_5.png"))
+        for c in cases:
+            if "figure_3" in c.case.figures:
+                figures.append(fig.save(fig.figure_3(c, scene), fdir / "figure_3.png"))
+        f6 = [c for c in cases if "figure_6" in c.case.figures]
+        for c in f6[:1]:
+            panels = _optimum_panels(c, scene, fig)
+            figures.append(fig.save(fig.path_figure(panels, f"Figure 6: robot diameter "
+                                                    f"{c.case.robot_diameter:g} m, safety margin "
+                                                    f"{c.case.safety_margin:g} m"),
+                                    fdir / "figure_6.png"))  # fmt: skip
+        f7 = [c for c in cases if "figure_7" in c.case.figures]
+        if f7:
+            panels = [_optimum_panels(c, scene, fig)[-1] for c in f7]
+            figures.append(fig.save(fig.path_figure(panels, "Figure 7: other robots (lambda x eta "
+                                                    "optimum)"), fdir / "figure_7.png"))  # fmt: skip
+    else:
+        by_label = {rr.robot.label: rr for rr in pres.robots}
+        if pres.figure_8 is not None:
+            rr = by_label[pres.figure_8.robot.label]
+            figures.append(fig.save(fig.figure_8(pres.figure_8, rr), fdir / "figure_8.png"))
+        if study.figure_9 is not None:
+            figures.append(fig.save(fig.figure_9(by_label[study.figure_9.robot]),
+                                    fdir / "figure_9.png"))  # fmt: skip
+        for rr in pres.robots:
+            if rr.grid is not None:
+                figures.append(fig.save(fig.hypervolume_figure(rr),
+                                        fdir / f"hypervolume_{rr.robot.label}.png"))  # fmt: skip
+    timings["figures"] = time.perf_counter() - t
+    timings["total"] = time.perf_counter() - t0
+
+    run = {
+        "study": study.name,
+        "study_file": study.source,
+        "config_sha256": study.sha256(),
+        "seed": seed,
+        **environment(),
+        "command": command if command is not None else list(sys.argv),
+        "started": started,
+        "finished": _now(),
+        "timings": {k: round(v, 4) for k, v in timings.items()},
+    }
+    write_json(path / "run.json", run)
+    files = sorted(str(p.relative_to(path)) for p in path.rglob("*") if p.is_file())
+    write_json(path / COMPLETE, {"finished": run["finished"], "files": files})
+    return RunInfo(path, study, seed, results, tuple(figures), timings)
+
+
+def _optimum_panels(cr: Any, scene: Any, fig: Any) -> list[Any]:
+    """Path panels at the lambda-only optimum and, if any, the lambda x eta optimum."""
+    c = cr.case
+    panels = []
+    b = cr.lambda_only.best
+    if b is not None:
+        lam = float(cr.lambda_only.lam[b])
+        panels.append(fig.PathPanel(f"(a) lambda alone: lambda* = {lam:.2f}, eta = {c.eta:g}",
+                                    scene, lam, c.eta, c.step_size, c.robot_radius,
+                                    c.safety_margin))  # fmt: skip
+    if cr.lambda_eta is not None and cr.lambda_eta.best is not None:
+        b = cr.lambda_eta.best
+        lam, eta = float(cr.lambda_eta.lam[b]), float(cr.lambda_eta.eta[b])
+        panels.append(fig.PathPanel(f"(b) lambda and eta: lambda* = {lam:.2f}, eta* = {eta:.2f}; "
+                                    f"robot {c.robot_diameter:g} m, step {c.step_size:g} m",
+                                    scene, lam, eta, c.step_size, c.robot_radius,
+                                    c.safety_margin))  # fmt: skip
+    return panels

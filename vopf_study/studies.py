@@ -1,0 +1,273 @@
+"""The paper's studies as computations: sweeps (3.2, 3.3) and Pareto sets (3.4).
+
+:func:`run_sweep_study` and :func:`run_pareto_study` take a parsed
+:class:`~vopf_study.config.Study` and return plain results; they write no file
+(that is :mod:`vopf_study.runs`) and draw nothing (:mod:`vopf_study.figures`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .algorithms import NSGASettings, ParetoRun, run_algorithm1, run_per_level, sub_seed
+from .config import Case, Robot, Study, StudyError, Variant
+from .grid import LevelScore, axis, compare_to_grid, grid_fronts
+from .objectives import SEC_3_2, SEC_3_4, ObjectiveSpec
+from .problem import Setting, score, step_levels
+from .scenes import Scene, load_scenes, paper_figure1, paper_figure2
+from .sweeps import lambda_grid
+
+Phase = Callable[[str], None]
+Progress = Callable[[Any], None]
+
+
+# --- shared ------------------------------------------------------------------
+
+
+def scenes_of(study: Study, *, offset: float | None = None,
+              goal: tuple[float, float] | None = None) -> list[Scene]:  # fmt: skip
+    """The study's test case(s), with optional figure 2 ``offset`` and ``goal`` overrides."""
+    cfg = study.scene
+    if cfg.file is not None:
+        path = Path(cfg.file)
+        if not path.is_absolute():
+            path = Path(study.base_dir) / path
+        scenes = load_scenes(path)
+        if cfg.names:
+            by_name = {s.name: s for s in scenes}
+            missing = [n for n in cfg.names if n not in by_name]
+            if missing:
+                raise StudyError(f"{study.source}: `scene.names` names {missing[0]!r}, "
+                                 f"which is not a scene of {path}")  # fmt: skip
+            scenes = [by_name[n] for n in cfg.names]
+    elif cfg.builtin == "paper-figure-1":
+        scenes = [paper_figure1()]
+    else:
+        scenes = [paper_figure2(cfg.offset if offset is None else offset)]
+    start = cfg.start
+    goal = cfg.goal if goal is None else goal
+    if start is not None or goal is not None:
+        scenes = [
+            dataclasses.replace(s, start=start or s.start, goal=goal or s.goal) for s in scenes
+        ]
+    return scenes
+
+
+def spec_of(study: Study, *, window: str | None = None) -> ObjectiveSpec:
+    """The study's :class:`ObjectiveSpec`: its preset with the file's overrides."""
+    cfg = study.objectives
+    base = SEC_3_2 if cfg.preset == "sec_3_2" else SEC_3_4
+    changes = {
+        k: getattr(cfg, k)
+        for k in ("window", "penalty", "scale", "sharp_factor", "inside_tolerance", "w1", "w2")
+        if getattr(cfg, k) is not None
+    }
+    if window is not None:
+        changes["window"] = window
+    return dataclasses.replace(base, **changes)
+
+
+def _noop(_: Any) -> None:
+    return None
+
+
+# --- sweeps (sections 3.2 and 3.3) ------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class Sweep:
+    """Every candidate of one exhaustive sweep with its objectives; ``best`` the least F."""
+
+    lam: np.ndarray
+    eta: np.ndarray
+    step: float
+    d: np.ndarray
+    alphapath: np.ndarray
+    F: np.ndarray  # eq. 8; inf where the goal was not reached
+    min_safe: np.ndarray
+    reached: np.ndarray
+
+    @property
+    def best(self) -> int | None:
+        return int(np.argmin(self.F)) if self.reached.any() else None
+
+    def optimum(self, *, with_eta: bool) -> dict[str, Any]:
+        """The optimum as JSON data: lambda_opt[, eta_opt], F_opt, min_safe, d, alphapath."""
+        b = self.best
+        keys = ["lambda_opt", *(["eta_opt"] if with_eta else []), "F_opt", "min_safe", "d",
+                "alphapath"]  # fmt: skip
+        if b is None:
+            return dict.fromkeys(keys)
+        out = {"lambda_opt": round(float(self.lam[b]), 10)}
+        if with_eta:
+            out["eta_opt"] = round(float(self.eta[b]), 10)
+        out.update(F_opt=float(self.F[b]), min_safe=float(self.min_safe[b]),
+                   d=float(self.d[b]), alphapath=float(self.alphapath[b]))  # fmt: skip
+        return out
+
+
+def sweep(setting: Setting, lam: np.ndarray, eta: np.ndarray, step: float) -> Sweep:
+    """Candidates ``(lam[i], eta[i])`` at one step size, in one batch call."""
+    lam = np.asarray(lam, dtype=np.float64).ravel()
+    eta = np.asarray(eta, dtype=np.float64).ravel()
+    s = score(setting.evaluate(np.column_stack([lam, eta, np.full(lam.size, step)])))
+    spec = setting.spec
+    F = np.where(s.feasible, spec.w1 * s.alphapath + spec.w2 * s.d, np.inf)
+    return Sweep(lam, eta, float(step), s.d, s.alphapath, F, s.min_safe, s.feasible)
+
+
+@dataclass(frozen=True, eq=False)
+class CaseResult:
+    case: Case
+    lambda_only: Sweep
+    lambda_eta: Sweep | None
+
+
+@dataclass(frozen=True, eq=False)
+class VariantResult:
+    variant: Variant
+    lambda_only: Sweep
+    lambda_eta: Sweep | None
+
+
+@dataclass(frozen=True, eq=False)
+class SweepStudyResult:
+    study: Study
+    cases: tuple[CaseResult, ...]
+    variants: tuple[VariantResult, ...]
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+def _run_case(study: Study, case: Case, *, scenes: list[Scene], spec: ObjectiveSpec,
+              eta: float, margin: float) -> tuple[Sweep, Sweep | None]:  # fmt: skip
+    setting = Setting(scenes, case.robot_radius, margin, spec)
+    lam = lambda_grid(study.sweep.lambda_count)
+    alone = sweep(setting, lam, np.full_like(lam, eta), case.step_size)
+    both = None
+    if case.lambda_eta:
+        L, E = np.meshgrid(lam, axis(study.sweep.eta_bounds, study.sweep.eta_count), indexing="ij")
+        both = sweep(setting, L.ravel(), E.ravel(), case.step_size)
+    return alone, both
+
+
+def run_sweep_study(study: Study, *, phase: Phase = _noop) -> SweepStudyResult:
+    """Every case's lambda sweep (and lam x eta grid), then every sensitivity variant."""
+    t0 = time.perf_counter()
+    scenes = scenes_of(study)
+    spec = spec_of(study)
+    cases = []
+    for case in study.cases:
+        phase(f"{study.name}: case {case.label}")
+        alone, both = _run_case(study, case, scenes=scenes, spec=spec, eta=case.eta,
+                                margin=case.safety_margin)  # fmt: skip
+        cases.append(CaseResult(case, alone, both))
+    t1 = time.perf_counter()
+    by_label = {c.label: c for c in study.cases}
+    variants = []
+    for v in study.sensitivity:
+        phase(f"{study.name}: sensitivity {v.label}")
+        case = by_label[v.case]
+        alone, both = _run_case(
+            study, case,
+            scenes=scenes_of(study, offset=v.offset, goal=v.goal),
+            spec=spec_of(study, window=v.window),
+            eta=case.eta if v.eta is None else v.eta,
+            margin=case.safety_margin if v.safety_margin is None else v.safety_margin,
+        )  # fmt: skip
+        variants.append(VariantResult(v, alone, both))
+    t2 = time.perf_counter()
+    return SweepStudyResult(study, tuple(cases), tuple(variants),
+                            {"cases": t1 - t0, "sensitivity": t2 - t1})  # fmt: skip
+
+
+# --- Pareto sets (section 3.4) -----------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class RobotResult:
+    robot: Robot
+    step_sizes: np.ndarray
+    algorithm1: ParetoRun
+    per_level: ParetoRun | None
+    grid: ParetoRun | None
+    algorithm1_scores: list[LevelScore] | None
+    per_level_scores: list[LevelScore] | None
+    seed: int
+
+
+@dataclass(frozen=True, eq=False)
+class Figure8Data:
+    robot: Robot
+    step: float
+    sweep: Sweep  # lam x eta on the paper's coarse grid
+    eta_values: tuple[float, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class ParetoStudyResult:
+    study: Study
+    robots: tuple[RobotResult, ...]
+    figure_8: Figure8Data | None
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+def nsga_settings(study: Study) -> NSGASettings:
+    n = study.nsga
+    return NSGASettings(pop_size=n.pop_size, n_gen=n.n_gen, crossover_prob=n.crossover_prob,
+                        crossover_eta=n.crossover_eta, mutation_eta=n.mutation_eta,
+                        crowding=n.crowding)  # type: ignore[arg-type]  # fmt: skip
+
+
+def run_pareto_study(study: Study, seed: int, *, phase: Phase = _noop,
+                     progress: Callable[[str], Progress] | None = None) -> ParetoStudyResult:  # fmt: skip
+    """Algorithm 1 for every robot; the per-level runs and the grid where asked for."""
+    scenes = scenes_of(study)
+    spec = spec_of(study)
+    settings = nsga_settings(study)
+    bounds = {"lambda_bounds": study.pareto.lambda_bounds, "eta_bounds": study.pareto.eta_bounds}
+    timings: dict[str, float] = {}
+    robots = []
+    for i, robot in enumerate(study.robots):
+        setting = Setting(scenes, robot.robot_radius, robot.safety_margin, spec)
+        steps = step_levels(robot.robot_radius, study.pareto.step_levels)
+        rseed = sub_seed(seed, i)
+
+        def prog(name: str) -> Progress | None:
+            return progress(f"{study.name} {robot.label} {name}") if progress else None
+
+        phase(f"{study.name}: {robot.label}: algorithm 1")
+        a1 = run_algorithm1(setting, steps, settings, rseed, progress=prog("algorithm-1"),
+                            **bounds)  # fmt: skip
+        timings[f"{robot.label}/algorithm-1"] = a1.seconds
+        pl = None
+        if robot.per_level:
+            phase(f"{study.name}: {robot.label}: per-level NSGA-II")
+            pl = run_per_level(setting, steps, settings, rseed, progress=prog("per-level"),
+                               **bounds)  # fmt: skip
+            timings[f"{robot.label}/per-level"] = pl.seconds
+        grid = a1_scores = pl_scores = None
+        if robot.grid:
+            phase(f"{study.name}: {robot.label}: reference grid")
+            grid = grid_fronts(setting, steps, axis(study.pareto.lambda_bounds,
+                                                    study.grid.lambda_count),
+                               axis(study.pareto.eta_bounds, study.grid.eta_count))  # fmt: skip
+            timings[f"{robot.label}/grid"] = grid.seconds
+            a1_scores = compare_to_grid(a1, grid)
+            pl_scores = compare_to_grid(pl, grid) if pl is not None else None
+        robots.append(RobotResult(robot, steps, a1, pl, grid, a1_scores, pl_scores, rseed))
+    fig8 = None
+    if study.figure_8 is not None:
+        f8 = study.figure_8
+        robot = next(r for r in study.robots if r.label == f8.robot)
+        setting = Setting(scenes, robot.robot_radius, robot.safety_margin, spec)
+        L, E = np.meshgrid(np.array(f8.lambda_values), np.array(f8.eta_values), indexing="ij")
+        step = round(f8.step_factor * robot.robot_radius, 12)
+        fig8 = Figure8Data(robot, step, sweep(setting, L.ravel(), E.ravel(), step), f8.eta_values)
+    return ParetoStudyResult(study, tuple(robots), fig8, timings)
