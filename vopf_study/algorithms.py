@@ -85,8 +85,15 @@ class StepNichedSurvival(Survival):
         self.level_column = level_column
         self.crowding = crowding
 
-    def _do(self, problem: Any, pop: Population, *args: Any, n_survive: int | None = None,
-            random_state: Any = None, **kwargs: Any) -> Population:  # fmt: skip
+    def _do(
+        self,
+        problem: Any,
+        pop: Population,
+        *args: Any,
+        n_survive: int | None = None,
+        random_state: Any = None,
+        **kwargs: Any,
+    ) -> Population:
         X = pop.get("X")
         F = pop.get("F").astype(float, copy=False)
         CV = pop.get("CV")[:, 0]
@@ -110,8 +117,16 @@ class StepNichedSurvival(Survival):
         pop.set("rank", rank, "crowding", crowd)
         return pop[survivors]
 
-    def _rank_and_crowd(self, X: np.ndarray, F: np.ndarray, idx: np.ndarray, q: int,
-                        rank: np.ndarray, crowd: np.ndarray, rng: Any) -> list[int]:  # fmt: skip
+    def _rank_and_crowd(
+        self,
+        X: np.ndarray,
+        F: np.ndarray,
+        idx: np.ndarray,
+        q: int,
+        rank: np.ndarray,
+        crowd: np.ndarray,
+        rng: Any,
+    ) -> list[int]:
         if idx.size == 0:
             return []
         chosen: list[int] = []
@@ -178,8 +193,9 @@ def plain_nsga2(settings: NSGASettings, pop_size: int) -> NSGA2:
     )
 
 
-def drive(algo: Algorithm, problem: VOPFProblem, n_gen: int, seed: int,
-          progress: Progress | None = None) -> Algorithm:  # fmt: skip
+def drive(
+    algo: Algorithm, problem: VOPFProblem, n_gen: int, seed: int, progress: Progress | None = None
+) -> Algorithm:
     """Run ``algo`` on ``problem`` for ``n_gen`` generations, one ``next()`` at a time."""
     algo.setup(problem, termination=("n_gen", int(n_gen)), seed=int(seed), verbose=False)
     while algo.has_next():
@@ -246,14 +262,21 @@ def front_of(setting: Setting, step: float, lam: np.ndarray, eta: np.ndarray) ->
     F = np.column_stack([s.d[ok], s.alphapath[ok]])
     keep = ok[non_dominated(F)]
     keep = keep[np.lexsort((s.alphapath[keep], s.d[keep]))]
-    return LevelFront(float(step), lam[keep], eta[keep], s.d[keep], s.alphapath[keep],
-                      s.min_safe[keep])  # fmt: skip
+    return LevelFront(
+        float(step), lam[keep], eta[keep], s.d[keep], s.alphapath[keep], s.min_safe[keep]
+    )
 
 
-def run_algorithm1(setting: Setting, step_sizes: Sequence[float], settings: NSGASettings,
-                   seed: int, *, lambda_bounds: tuple[float, float],
-                   eta_bounds: tuple[float, float],
-                   progress: Progress | None = None) -> ParetoRun:  # fmt: skip
+def run_algorithm1(
+    setting: Setting,
+    step_sizes: Sequence[float],
+    settings: NSGASettings,
+    seed: int,
+    *,
+    lambda_bounds: tuple[float, float],
+    eta_bounds: tuple[float, float],
+    progress: Progress | None = None,
+) -> ParetoRun:
     """One NSGA-II over (lam, eta, level); the final population's front at every level."""
     t0 = time.perf_counter()
     problem = VOPFProblem(setting, step_sizes, lambda_bounds=lambda_bounds, eta_bounds=eta_bounds)
@@ -264,14 +287,21 @@ def run_algorithm1(setting: Setting, step_sizes: Sequence[float], settings: NSGA
         front_of(setting, float(step), X[levels == k, 0], X[levels == k, 1])
         for k, step in enumerate(problem.step_sizes)
     )
-    return ParetoRun("algorithm-1", fronts, int(algo.evaluator.n_eval), int(algo.n_gen),
-                     time.perf_counter() - t0)  # fmt: skip
+    return ParetoRun(
+        "algorithm-1", fronts, int(algo.evaluator.n_eval), int(algo.n_gen), time.perf_counter() - t0
+    )
 
 
-def run_per_level(setting: Setting, step_sizes: Sequence[float], settings: NSGASettings,
-                  seed: int, *, lambda_bounds: tuple[float, float],
-                  eta_bounds: tuple[float, float],
-                  progress: Progress | None = None) -> ParetoRun:  # fmt: skip
+def run_per_level(
+    setting: Setting,
+    step_sizes: Sequence[float],
+    settings: NSGASettings,
+    seed: int,
+    *,
+    lambda_bounds: tuple[float, float],
+    eta_bounds: tuple[float, float],
+    progress: Progress | None = None,
+) -> ParetoRun:
     """One two-variable NSGA-II per level, population N / L, the same generations."""
     t0 = time.perf_counter()
     steps = np.asarray(step_sizes, dtype=np.float64)
@@ -280,8 +310,9 @@ def run_per_level(setting: Setting, step_sizes: Sequence[float], settings: NSGAS
     n_eval = 0
     for k, step in enumerate(steps):
         problem = VOPFProblem(setting, [step], lambda_bounds=lambda_bounds, eta_bounds=eta_bounds)
-        algo = drive(plain_nsga2(settings, pop), problem, settings.n_gen, sub_seed(seed, k),
-                     progress)  # fmt: skip
+        algo = drive(
+            plain_nsga2(settings, pop), problem, settings.n_gen, sub_seed(seed, k), progress
+        )
         X = algo.pop.get("X")
         fronts.append(front_of(setting, float(step), X[:, 0], X[:, 1]))
         n_eval += int(algo.evaluator.n_eval)

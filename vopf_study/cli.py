@@ -100,17 +100,20 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="run one study file into a run directory")
     p.add_argument("study", metavar="STUDY.toml", help="the study file")
-    p.add_argument("--out", metavar="DIR",
-                   help="run directory (default: runs/<study name>)")  # fmt: skip
+    p.add_argument("--out", metavar="DIR", help="run directory (default: runs/<study name>)")
     p.add_argument("--seed", type=_seed, help="random seed (default: the study file's)")
     p.add_argument("--force", action="store_true", help="replace an existing run directory")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("reproduce", help="run the paper's three studies and write the report")
-    p.add_argument("--out", metavar="DIR", default="reproduction",
-                   help="output directory (default: reproduction)")  # fmt: skip
-    p.add_argument("--studies", metavar="DIR",
-                   help="folder holding paper_3_2/3_3/3_4.toml (default: the packaged ones)")  # fmt: skip
+    p.add_argument(
+        "--out", metavar="DIR", default="reproduction", help="output directory (reproduction)"
+    )
+    p.add_argument(
+        "--studies",
+        metavar="DIR",
+        help="folder holding paper_3_2.toml, paper_3_3.toml, paper_3_4.toml (default: studies/)",
+    )
     p.add_argument("--seed", type=_seed, help="random seed (default: each study file's)")
     p.add_argument("--force", action="store_true", help="replace an existing output directory")
     p.set_defaults(func=_cmd_reproduce)

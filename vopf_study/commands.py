@@ -24,10 +24,12 @@ def run_command(args: argparse.Namespace) -> int:
     study = load_study(args.study)
     out = Path(args.out) if args.out else Path("runs") / study.name
     text = Path(args.study).read_text(encoding="utf-8")
-    info = run_study(study, out, seed=args.seed, force=args.force, study_text=text,
-                     progress=Progress())  # fmt: skip
-    print(f"{study.name}: run directory {info.path} ({info.timings['total']:.1f} s, "
-          f"seed {info.seed})")  # fmt: skip
+    info = run_study(
+        study, out, seed=args.seed, force=args.force, study_text=text, progress=Progress()
+    )
+    print(
+        f"{study.name}: run directory {info.path} ({info.timings['total']:.1f} s, seed {info.seed})"
+    )
     return 0
 
 
@@ -46,14 +48,20 @@ def reproduce_command(args: argparse.Namespace) -> int:
     infos = []
     for f, study in zip(files, studies, strict=True):
         progress.phase(f"running {f}")
-        infos.append(run_study(study, out / "runs" / study.name, seed=args.seed,
-                               study_text=f.read_text(encoding="utf-8"), progress=progress,
-                               command=list(sys.argv)))  # fmt: skip
+        infos.append(
+            run_study(
+                study,
+                out / "runs" / study.name,
+                seed=args.seed,
+                study_text=f.read_text(encoding="utf-8"),
+                progress=progress,
+                command=list(sys.argv),
+            )
+        )
     (out / "figures").mkdir(exist_ok=True)
     for info in infos:
         for fig in info.figures:
             atomic_write_bytes(out / "figures" / fig.name, fig.read_bytes())
     paths = write_report(out, infos, seconds=time.perf_counter() - t0)
-    print(f"reproduction: {', '.join(str(p) for p in paths)} "
-          f"({time.perf_counter() - t0:.1f} s)")  # fmt: skip
+    print(f"reproduction: {', '.join(str(p) for p in paths)} ({time.perf_counter() - t0:.1f} s)")
     return 0

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import itertools
 import json
 import math
 import os
@@ -248,8 +249,14 @@ class _Reader:
             raise StudyError(f"{self.where}: missing required key `{self.key(name)}`")
         return self.raw(name)
 
-    def string(self, name: str, default: Any = None, *, choices: tuple[str, ...] = (),
-               required: bool = False) -> Any:  # fmt: skip
+    def string(
+        self,
+        name: str,
+        default: Any = None,
+        *,
+        choices: tuple[str, ...] = (),
+        required: bool = False,
+    ) -> Any:
         v = self.required(name) if required else self.raw(name, default)
         if v is None:
             return None
@@ -275,17 +282,31 @@ class _Reader:
             raise self.fail(name, f"an integer >= {low}", v)
         return v
 
-    def number(self, name: str, default: Any = None, *, low: float | None = None,
-               strict: bool = True, high: float | None = None,
-               required: bool = False) -> Any:  # fmt: skip
+    def number(
+        self,
+        name: str,
+        default: Any = None,
+        *,
+        low: float | None = None,
+        strict: bool = True,
+        high: float | None = None,
+        required: bool = False,
+    ) -> Any:
         v = self.required(name) if required else self.raw(name, default)
         if v is None:
             return None
         return _number_value(self, name, v, low=low, strict=strict, high=high)
 
-    def numbers(self, name: str, default: Any, *, length: int | None = None,
-                low: float | None = None, strict: bool = True,
-                increasing: bool = False) -> Any:  # fmt: skip
+    def numbers(
+        self,
+        name: str,
+        default: Any,
+        *,
+        length: int | None = None,
+        low: float | None = None,
+        strict: bool = True,
+        increasing: bool = False,
+    ) -> Any:
         v = self.raw(name, default)
         if v is None:
             return None
@@ -295,7 +316,7 @@ class _Reader:
         out = tuple(
             _number_value(self, f"{name}[{i}]", x, low=low, strict=strict) for i, x in enumerate(v)
         )
-        if increasing and any(b <= a for a, b in zip(out, out[1:], strict=False)):
+        if increasing and any(b <= a for a, b in itertools.pairwise(out)):
             raise self.fail(name, "strictly increasing", list(v))
         return out
 
@@ -317,8 +338,15 @@ class _Reader:
             )
 
 
-def _number_value(r: _Reader, name: str, v: Any, *, low: float | None = None,
-                  strict: bool = True, high: float | None = None) -> float:  # fmt: skip
+def _number_value(
+    r: _Reader,
+    name: str,
+    v: Any,
+    *,
+    low: float | None = None,
+    strict: bool = True,
+    high: float | None = None,
+) -> float:
     bound = ""
     if low is not None:
         bound = f" {'>' if strict else '>='} {low:g}"
@@ -371,8 +399,7 @@ def _label(r: _Reader, seen: set[str]) -> str:
     return label
 
 
-def parse_study(data: Mapping[str, Any], *, where: str = "study",
-                base_dir: str = ".") -> Study:  # fmt: skip
+def parse_study(data: Mapping[str, Any], *, where: str = "study", base_dir: str = ".") -> Study:
     """A :class:`Study` from the TOML mapping ``data``; ``where`` names it in errors."""
     top = _Reader(where, "", data)
     if not top.has("study"):
@@ -391,8 +418,9 @@ def parse_study(data: Mapping[str, Any], *, where: str = "study",
 
     r = _Reader(where, "scene", top.raw("scene", {}))
     scene = SceneConfig(
-        builtin=r.string("builtin", None if r.has("file") else "paper-figure-2",
-                         choices=BUILTIN_SCENES),  # fmt: skip
+        builtin=r.string(
+            "builtin", None if r.has("file") else "paper-figure-2", choices=BUILTIN_SCENES
+        ),
         offset=r.number("offset", 0.1, low=0.0, strict=False),
         file=r.string("file"),
         names=r.strings("names", ()),
@@ -431,8 +459,9 @@ def _parse_sweep(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str,
     r = _Reader(where, "sweep", top.raw("sweep", {}))
     sweep = SweepConfig(
         lambda_count=r.integer("lambda_count", 99),
-        eta_bounds=r.numbers("eta_bounds", (1.0, 6.0), length=2, low=0.0, strict=False,
-                             increasing=True),  # fmt: skip
+        eta_bounds=r.numbers(
+            "eta_bounds", (1.0, 6.0), length=2, low=0.0, strict=False, increasing=True
+        ),
         eta_count=r.integer("eta_count", 101),
     )
     r.done()
@@ -443,17 +472,19 @@ def _parse_sweep(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str,
         label = _label(r, seen)
         diameter = r.number("robot_diameter", low=0.0, required=True)
         pl = r.numbers("paper_lambda_eta", None, length=2, low=0.0)
-        cases.append(Case(
-            label=label,
-            robot_diameter=diameter,
-            step_size=r.number("step_size", low=0.0, required=True),
-            safety_margin=_margin(r, diameter / 2.0),
-            eta=r.number("eta", 1.0, low=0.0),
-            lambda_eta=r.boolean("lambda_eta", False),
-            paper_lambda=r.number("paper_lambda", low=0.0),
-            paper_lambda_eta=pl,
-            figures=r.strings("figures", (), FIGURES),
-        ))  # fmt: skip
+        cases.append(
+            Case(
+                label=label,
+                robot_diameter=diameter,
+                step_size=r.number("step_size", low=0.0, required=True),
+                safety_margin=_margin(r, diameter / 2.0),
+                eta=r.number("eta", 1.0, low=0.0),
+                lambda_eta=r.boolean("lambda_eta", False),
+                paper_lambda=r.number("paper_lambda", low=0.0),
+                paper_lambda_eta=pl,
+                figures=r.strings("figures", (), FIGURES),
+            )
+        )
         r.done()
     if not cases:
         raise StudyError(f"{where}: a sweep study needs at least one [[case]]; got none")
@@ -487,8 +518,9 @@ def _parse_pareto(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str
     pareto = ParetoConfig(
         step_levels=r.integer("step_levels", 10),
         lambda_bounds=lb,
-        eta_bounds=r.numbers("eta_bounds", (0.0, 6.0), length=2, low=0.0, strict=False,
-                             increasing=True),  # fmt: skip
+        eta_bounds=r.numbers(
+            "eta_bounds", (0.0, 6.0), length=2, low=0.0, strict=False, increasing=True
+        ),
     )
     r.done()
     r = _Reader(where, "nsga", top.raw("nsga", {}))
@@ -517,13 +549,15 @@ def _parse_pareto(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str
     for r in _tables(where, data, "robot"):
         label = _label(r, seen)
         diameter = r.number("robot_diameter", low=0.0, required=True)
-        robots.append(Robot(
-            label=label,
-            robot_diameter=diameter,
-            safety_margin=_margin(r, diameter / 2.0),
-            grid=r.boolean("grid", True),
-            per_level=r.boolean("per_level", True),
-        ))  # fmt: skip
+        robots.append(
+            Robot(
+                label=label,
+                robot_diameter=diameter,
+                safety_margin=_margin(r, diameter / 2.0),
+                grid=r.boolean("grid", True),
+                per_level=r.boolean("per_level", True),
+            )
+        )
         r.done()
     if not robots:
         raise StudyError(f"{where}: a pareto study needs at least one [[robot]]; got none")
@@ -534,10 +568,8 @@ def _parse_pareto(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str
         figure_8 = Figure8Config(
             robot=r.string("robot", required=True),
             step_factor=r.number("step_factor", 0.7, low=0.0),
-            eta_values=r.numbers("eta_values", (1.0, 3.0, 5.0, 7.0, 9.0), low=0.0,
-                                 strict=False),  # fmt: skip
-            lambda_values=r.numbers("lambda_values", tuple(k / 10 for k in range(1, 10)),
-                                    low=0.0),  # fmt: skip
+            eta_values=r.numbers("eta_values", (1.0, 3.0, 5.0, 7.0, 9.0), low=0.0, strict=False),
+            lambda_values=r.numbers("lambda_values", tuple(k / 10 for k in range(1, 10)), low=0.0),
         )
         if figure_8.robot not in labels:
             raise r.fail("robot", f"the label of a [[robot]] ({sorted(labels)})", figure_8.robot)
@@ -548,8 +580,14 @@ def _parse_pareto(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str
         if figure_9.robot not in labels:
             raise r.fail("robot", f"the label of a [[robot]] ({sorted(labels)})", figure_9.robot)
         r.done()
-    return {"pareto": pareto, "nsga": nsga, "grid": grid, "robots": tuple(robots),
-            "figure_8": figure_8, "figure_9": figure_9}  # fmt: skip
+    return {
+        "pareto": pareto,
+        "nsga": nsga,
+        "grid": grid,
+        "robots": tuple(robots),
+        "figure_8": figure_8,
+        "figure_9": figure_9,
+    }
 
 
 def load_study(path: str | os.PathLike[str]) -> Study:

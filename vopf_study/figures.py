@@ -49,17 +49,34 @@ class PathPanel:
     margin: float
 
     def rollout(self) -> Rollout:
-        return simulate(self.scene.start, self.scene.goal, self.scene.obstacles, self.lam,
-                        self.eta, self.step, robot_radius=self.robot_radius)  # fmt: skip
+        return simulate(
+            self.scene.start,
+            self.scene.goal,
+            self.scene.obstacles,
+            self.lam,
+            self.eta,
+            self.step,
+            robot_radius=self.robot_radius,
+        )
 
 
 def _draw_scene(ax, scene: Scene, robot_radius: float, margin: float) -> None:  # type: ignore[no-untyped-def]
     for x, y, r in scene.obstacles:
         ax.add_patch(Circle((x, y), max(r, 0.01), color="black", zorder=3))
-        ax.add_patch(Circle((x, y), r + robot_radius, fill=False, ls="-", lw=0.8,
-                            color="tab:red", zorder=2))  # fmt: skip
-        ax.add_patch(Circle((x, y), r + robot_radius + margin, fill=False, ls="--", lw=0.8,
-                            color="tab:orange", zorder=2))  # fmt: skip
+        ax.add_patch(
+            Circle((x, y), r + robot_radius, fill=False, ls="-", lw=0.8, color="tab:red", zorder=2)
+        )
+        ax.add_patch(
+            Circle(
+                (x, y),
+                r + robot_radius + margin,
+                fill=False,
+                ls="--",
+                lw=0.8,
+                color="tab:orange",
+                zorder=2,
+            )
+        )
     ax.plot(*scene.start, "o", color="tab:green", ms=6, zorder=4)
     ax.plot(*scene.goal, "*", color="tab:purple", ms=11, zorder=4)
     ax.set_aspect("equal")
@@ -68,8 +85,15 @@ def _draw_scene(ax, scene: Scene, robot_radius: float, margin: float) -> None:  
     ax.set_ylabel("y [m]")
 
 
-def _draw_path(ax, ro: Rollout, robot_radius: float, *, label: str, color: str,  # type: ignore[no-untyped-def]
-               discs: bool = False) -> None:  # fmt: skip
+def _draw_path(
+    ax,
+    ro: Rollout,
+    robot_radius: float,
+    *,
+    label: str,
+    color: str,  # type: ignore[no-untyped-def]
+    discs: bool = False,
+) -> None:
     ax.plot(ro.path[:, 0], ro.path[:, 1], ".-", ms=3, lw=1, color=color, label=label, zorder=5)
     if discs:
         for x, y in ro.path:
@@ -90,8 +114,9 @@ def path_figure(panels: Sequence[PathPanel], suptitle: str) -> Figure:
     return fig
 
 
-def figure_5(results: Sequence[CaseResult], scene: Scene, *, show_lam: Sequence[float] = (0.3, 0.5)
-             ) -> Figure:  # fmt: skip
+def figure_5(
+    results: Sequence[CaseResult], scene: Scene, *, show_lam: Sequence[float] = (0.3, 0.5)
+) -> Figure:
     """Figure 5: d and alphapath (top), F (middle) against lam, and paths (bottom), per robot."""
     fig = Figure(figsize=(5.5 * len(results), 10.5), layout="constrained")
     n = len(results)
@@ -112,8 +137,13 @@ def figure_5(results: Sequence[CaseResult], scene: Scene, *, show_lam: Sequence[
         if b is not None:
             mid.axvline(s.lam[b], color="tab:blue", lw=1, label=f"ours lambda* = {s.lam[b]:.2f}")
         if c.paper_lambda is not None:
-            mid.axvline(c.paper_lambda, color="tab:red", ls="--", lw=1,
-                        label=f"paper lambda* = {c.paper_lambda:g}")  # fmt: skip
+            mid.axvline(
+                c.paper_lambda,
+                color="tab:red",
+                ls="--",
+                lw=1,
+                label=f"paper lambda* = {c.paper_lambda:g}",
+            )
         mid.set_yscale("log")
         mid.set_xlabel("lambda")
         mid.legend(fontsize=7)
@@ -123,10 +153,18 @@ def figure_5(results: Sequence[CaseResult], scene: Scene, *, show_lam: Sequence[
         lams = [*show_lam, *([float(s.lam[b])] if b is not None else [])]
         colors = ["tab:gray", "tab:olive", "tab:blue"]
         for lam, color in zip(lams, colors, strict=False):
-            ro = simulate(scene.start, scene.goal, scene.obstacles, lam, c.eta, c.step_size,
-                          robot_radius=c.robot_radius)  # fmt: skip
-            _draw_path(bot, ro, c.robot_radius, label=f"lambda {lam:.2f} ({ro.status})",
-                       color=color)  # fmt: skip
+            ro = simulate(
+                scene.start,
+                scene.goal,
+                scene.obstacles,
+                lam,
+                c.eta,
+                c.step_size,
+                robot_radius=c.robot_radius,
+            )
+            _draw_path(
+                bot, ro, c.robot_radius, label=f"lambda {lam:.2f} ({ro.status})", color=color
+            )
         bot.legend(fontsize=7, loc="lower left")
     fig.suptitle("Figure 5: objectives, fitness and test-case paths against lambda", fontsize=10)
     return fig
@@ -155,23 +193,40 @@ def figure_3(cr: CaseResult, scene: Scene) -> Figure:
         ax.set_title("no value of lambda reaches the goal")
         return fig
     lam = float(s.lam[b])
-    ro = simulate(scene.start, scene.goal, scene.obstacles, lam, c.eta, c.step_size,
-                  robot_radius=c.robot_radius)  # fmt: skip
+    ro = simulate(
+        scene.start,
+        scene.goal,
+        scene.obstacles,
+        lam,
+        c.eta,
+        c.step_size,
+        robot_radius=c.robot_radius,
+    )
     _draw_path(ax, ro, c.robot_radius, label=f"lambda* = {lam:.2f}", color="tab:blue", discs=True)
     ia, ib = a_to_b(ro, c.robot_radius, c.safety_margin)
     for idx, name in ((ia, "A"), (ib, "B")):
         if idx is not None:
             x, y = ro.path[idx]
-            ax.annotate(name, (x, y), xytext=(6, 6), textcoords="offset points", fontsize=11,
-                        color="tab:red", weight="bold")  # fmt: skip
+            ax.annotate(
+                name,
+                (x, y),
+                xytext=(6, 6),
+                textcoords="offset points",
+                fontsize=11,
+                color="tab:red",
+                weight="bold",
+            )
             ax.plot(x, y, "s", color="tab:red", ms=5, zorder=6)
     ox, oy, _ = scene.obstacles[0]
     half = c.robot_radius + c.safety_margin + 0.25
     ax.set_xlim(ox - half, scene.goal[0] + 0.3)
     ax.set_ylim(oy - half, oy + half)
     ax.legend(fontsize=8, loc="lower left")
-    ax.set_title(f"Figure 3: robot diameter {c.robot_diameter:g} m, step {c.step_size:g} m; "
-                 "solid: robot radius, dashed: radius + safety margin", fontsize=8)  # fmt: skip
+    ax.set_title(
+        f"Figure 3: robot diameter {c.robot_diameter:g} m, step {c.step_size:g} m; "
+        "solid: robot radius, dashed: radius + safety margin",
+        fontsize=8,
+    )
     return fig
 
 
@@ -192,8 +247,14 @@ def figure_8(data: Figure8Data, robot_result: RobotResult | None = None) -> Figu
         k = int(np.argmin(np.abs(robot_result.step_sizes - data.step)))
         f = robot_result.algorithm1.fronts[k]
         if math.isclose(float(robot_result.step_sizes[k]), data.step, rel_tol=1e-9) and len(f):
-            ax.plot(f.alphapath, f.d, "x", color="tab:red", ms=5,
-                    label="NSGA-II (Algorithm 1) front, eta in (0, 6)")  # fmt: skip
+            ax.plot(
+                f.alphapath,
+                f.d,
+                "x",
+                color="tab:red",
+                ms=5,
+                label="NSGA-II (Algorithm 1) front, eta in (0, 6)",
+            )
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("alphapath (eq 11)")
@@ -201,8 +262,11 @@ def figure_8(data: Figure8Data, robot_result: RobotResult | None = None) -> Figu
     ax.grid(True, which="both", lw=0.3)
     ax.legend(fontsize=7)
     r = data.robot
-    ax.set_title(f"Figure 8: robot radius {r.robot_radius:g} m, step {data.step:g} m, "
-                 f"margin {r.safety_margin:g} m; lambda 0.1 ... 0.9", fontsize=9)  # fmt: skip
+    ax.set_title(
+        f"Figure 8: robot radius {r.robot_radius:g} m, step {data.step:g} m, "
+        f"margin {r.safety_margin:g} m; lambda 0.1 ... 0.9",
+        fontsize=9,
+    )
     return fig
 
 
@@ -217,8 +281,9 @@ def figure_9(rr: RobotResult) -> Figure:
     ax.set_ylabel("alphapath")
     ax.set_zlabel("step size [m]")
     r = rr.robot
-    ax.set_title(f"Figure 9: Pareto fronts per step size, robot diameter {r.robot_diameter:g} m",
-                 fontsize=9)  # fmt: skip
+    ax.set_title(
+        f"Figure 9: Pareto fronts per step size, robot diameter {r.robot_diameter:g} m", fontsize=9
+    )
     return fig
 
 
@@ -228,11 +293,19 @@ def hypervolume_figure(rr: RobotResult) -> Figure:
     ax = fig.add_subplot(1, 1, 1)
     x = np.arange(rr.step_sizes.size)
     if rr.algorithm1_scores is not None:
-        ax.bar(x - 0.2, [s.ratio or 0 for s in rr.algorithm1_scores], 0.4,
-               label=f"Algorithm 1 ({rr.algorithm1.evaluations} evaluations)")  # fmt: skip
+        ax.bar(
+            x - 0.2,
+            [s.ratio or 0 for s in rr.algorithm1_scores],
+            0.4,
+            label=f"Algorithm 1 ({rr.algorithm1.evaluations} evaluations)",
+        )
     if rr.per_level_scores is not None and rr.per_level is not None:
-        ax.bar(x + 0.2, [s.ratio or 0 for s in rr.per_level_scores], 0.4,
-               label=f"NSGA-II per level ({rr.per_level.evaluations} evaluations)")  # fmt: skip
+        ax.bar(
+            x + 0.2,
+            [s.ratio or 0 for s in rr.per_level_scores],
+            0.4,
+            label=f"NSGA-II per level ({rr.per_level.evaluations} evaluations)",
+        )
     ax.axhline(1.0, color="k", lw=0.8)
     ax.axhline(0.98, color="tab:red", ls="--", lw=0.8, label="98 % of the grid")
     ax.set_xticks(x, [f"{s:.3g}" for s in rr.step_sizes])

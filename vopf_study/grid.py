@@ -31,16 +31,18 @@ def axis(bounds: tuple[float, float], count: int) -> np.ndarray:
     return np.linspace(float(bounds[0]), float(bounds[1]), int(count))
 
 
-def grid_fronts(setting: Setting, step_sizes: Sequence[float], lam: np.ndarray,
-                eta: np.ndarray) -> ParetoRun:  # fmt: skip
+def grid_fronts(
+    setting: Setting, step_sizes: Sequence[float], lam: np.ndarray, eta: np.ndarray
+) -> ParetoRun:
     """Every (lam, eta) of the grid at every step level, in one batch; the front per level."""
     t0 = time.perf_counter()
     L, E = np.meshgrid(np.asarray(lam, float), np.asarray(eta, float), indexing="ij")
     lam_, eta_ = L.ravel(), E.ravel()
     steps = np.asarray(step_sizes, dtype=np.float64)
     m = lam_.size
-    params = np.column_stack([np.tile(lam_, steps.size), np.tile(eta_, steps.size),
-                              np.repeat(steps, m)])  # fmt: skip
+    params = np.column_stack(
+        [np.tile(lam_, steps.size), np.tile(eta_, steps.size), np.repeat(steps, m)]
+    )
     s = score(setting.evaluate(params))
     fronts = []
     for k, step in enumerate(steps):
@@ -88,6 +90,9 @@ def compare_to_grid(run: ParetoRun, grid: ParetoRun) -> list[LevelScore]:
     out = []
     for mine, ref_front in zip(run.fronts, grid.fronts, strict=True):
         ref = reference_point(ref_front)
-        out.append(LevelScore(mine.step_size, hypervolume(mine, ref),
-                              hypervolume(ref_front, ref), len(mine)))  # fmt: skip
+        out.append(
+            LevelScore(
+                mine.step_size, hypervolume(mine, ref), hypervolume(ref_front, ref), len(mine)
+            )
+        )
     return out

@@ -71,9 +71,15 @@ class Setting:
     def evaluate(self, params: np.ndarray) -> BatchResult:
         """:func:`vopf_study.evaluate_batch` of (m, 3) rows (lam, eta, step), one call."""
         return evaluate_batch(
-            params, self.packed, robot_radius=self.robot_radius, margin=self.margin,
-            spec=self.spec, virtual=self.virtual, rho0=self.rho0, max_steps=self.max_steps,
-        )  # fmt: skip
+            params,
+            self.packed,
+            robot_radius=self.robot_radius,
+            margin=self.margin,
+            spec=self.spec,
+            virtual=self.virtual,
+            rho0=self.rho0,
+            max_steps=self.max_steps,
+        )
 
 
 @dataclass(frozen=True)
@@ -128,10 +134,14 @@ class VOPFProblem(Problem):
             _checks.positive(where, f"step_sizes[{i}]", float(s))
         lo, hi = (_checks.finite(where, "lambda_bounds", float(b)) for b in lambda_bounds)
         if not 0.0 < lo < hi:
-            raise ValueError(f"{where}: `lambda_bounds` must satisfy 0 < low < high; got {(lo, hi)}")
+            raise ValueError(
+                f"{where}: `lambda_bounds` must satisfy 0 < low < high; got {(lo, hi)}"
+            )
         elo, ehi = (_checks.finite(where, "eta_bounds", float(b)) for b in eta_bounds)
         if not 0.0 <= elo < ehi:
-            raise ValueError(f"{where}: `eta_bounds` must satisfy 0 <= low < high; got {(elo, ehi)}")
+            raise ValueError(
+                f"{where}: `eta_bounds` must satisfy 0 <= low < high; got {(elo, ehi)}"
+            )
         self.setting = setting
         self.step_sizes = steps
         self.multi_level = steps.size > 1

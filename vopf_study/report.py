@@ -35,54 +35,101 @@ def reproduction(infos: Sequence[RunInfo], *, seconds: float) -> dict[str, Any]:
     out: dict[str, Any] = {"format": FORMAT}
     r32 = by_section.get("3.2")
     out["sec_3_2"] = [
-        {**_pick(c, ("robot_diameter", "step_size", "safety_margin", "eta", "lambda_opt", "F_opt",
-                     "min_safe")),
-         "label": c["label"], "d": c["d"], "alphapath": c["alphapath"],
-         "paper_lambda_opt": c["paper"]["lambda_opt"]}
+        {
+            **_pick(
+                c,
+                (
+                    "robot_diameter",
+                    "step_size",
+                    "safety_margin",
+                    "eta",
+                    "lambda_opt",
+                    "F_opt",
+                    "min_safe",
+                ),
+            ),
+            "label": c["label"],
+            "d": c["d"],
+            "alphapath": c["alphapath"],
+            "paper_lambda_opt": c["paper"]["lambda_opt"],
+        }
         for c in (r32.results["cases"] if r32 else [])
-    ]  # fmt: skip
+    ]
     r33 = by_section.get("3.3")
     out["sec_3_3"] = [
-        {**_pick(c, ("robot_diameter", "step_size", "safety_margin")),
-         "label": c["label"], "eta": c["eta"],
-         "lambda_only": _pick(c["lambda_only"], ("lambda_opt", "F_opt", "min_safe")),
-         "lambda_eta": _pick(c.get("lambda_eta") or {}, ("lambda_opt", "eta_opt", "F_opt",
-                                                         "min_safe")),
-         "paper": c["paper"]}
+        {
+            **_pick(c, ("robot_diameter", "step_size", "safety_margin")),
+            "label": c["label"],
+            "eta": c["eta"],
+            "lambda_only": _pick(c["lambda_only"], ("lambda_opt", "F_opt", "min_safe")),
+            "lambda_eta": _pick(
+                c.get("lambda_eta") or {}, ("lambda_opt", "eta_opt", "F_opt", "min_safe")
+            ),
+            "paper": c["paper"],
+        }
         for c in (r33.results["cases"] if r33 else [])
-    ]  # fmt: skip
+    ]
     out["sec_3_3_sensitivity"] = [
-        {"label": v["label"], "choice": v["choice"], "case": v["case"], "changes": v["changes"],
-         "safety_margin": v["safety_margin"], "eta": v["eta"],
-         "lambda_only": _pick(v["lambda_only"], ("lambda_opt", "F_opt", "min_safe")),
-         "lambda_eta": _pick(v.get("lambda_eta") or {}, ("lambda_opt", "eta_opt", "F_opt",
-                                                         "min_safe"))}
+        {
+            "label": v["label"],
+            "choice": v["choice"],
+            "case": v["case"],
+            "changes": v["changes"],
+            "safety_margin": v["safety_margin"],
+            "eta": v["eta"],
+            "lambda_only": _pick(v["lambda_only"], ("lambda_opt", "F_opt", "min_safe")),
+            "lambda_eta": _pick(
+                v.get("lambda_eta") or {}, ("lambda_opt", "eta_opt", "F_opt", "min_safe")
+            ),
+        }
         for v in (r33.results["sensitivity"] if r33 else [])
-    ]  # fmt: skip
+    ]
     r34 = by_section.get("3.4")
     out["sec_3_4"] = [
-        {**_pick(r, ("robot_radius", "safety_margin", "evaluations", "grid_evaluations")),
-         "label": r["label"], "robot_diameter": r["robot_diameter"], "seed": r["seed"],
-         "fronts": [{"step_size": f["step_size"],
-                     "hypervolume_ratio_to_grid": f["hypervolume_ratio_to_grid"],
-                     "points": [_pick(p, ("lambda", "eta", "d", "alphapath", "min_safe"))
-                                for p in f["points"]]}
-                    for f in r["fronts"]],
-         "per_level": ({"evaluations": r["per_level"]["evaluations"],
-                        "fronts": [_pick(f, ("step_size", "hypervolume_ratio_to_grid",
-                                             "n_points"))
-                                   for f in r["per_level"]["fronts"]]}
-                       if r.get("per_level") else None)}
+        {
+            **_pick(r, ("robot_radius", "safety_margin", "evaluations", "grid_evaluations")),
+            "label": r["label"],
+            "robot_diameter": r["robot_diameter"],
+            "seed": r["seed"],
+            "fronts": [
+                {
+                    "step_size": f["step_size"],
+                    "hypervolume_ratio_to_grid": f["hypervolume_ratio_to_grid"],
+                    "points": [
+                        _pick(p, ("lambda", "eta", "d", "alphapath", "min_safe"))
+                        for p in f["points"]
+                    ],
+                }
+                for f in r["fronts"]
+            ],
+            "per_level": (
+                {
+                    "evaluations": r["per_level"]["evaluations"],
+                    "fronts": [
+                        _pick(f, ("step_size", "hypervolume_ratio_to_grid", "n_points"))
+                        for f in r["per_level"]["fronts"]
+                    ],
+                }
+                if r.get("per_level")
+                else None
+            ),
+        }
         for r in (r34.results["robots"] if r34 else [])
-    ]  # fmt: skip
+    ]
     env = environment()
     out["meta"] = {
         "package_version": __version__,
         "git_commit": env["git_commit"],
         "git_dirty": env["git_dirty"],
         "seconds": round(seconds, 3),
-        "runs": {i.study.name: {"dir": f"runs/{i.study.name}", "seed": i.seed,
-                                "config_sha256": i.study.sha256()} for i in infos},  # fmt: skip
+        "runs": {
+            i.study.name: {
+                "dir": f"runs/{i.study.name}",
+                "seed": i.seed,
+                "config_sha256": i.study.sha256(),
+            }
+            for i in infos
+        },
     }
     return out
 
@@ -99,7 +146,7 @@ def _n(x: Any, fmt: str = ".3f") -> str:
 def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
-    return lines + [""]
+    return [*lines, ""]
 
 
 def _verdict(ours: float | None, paper: float | None, tol: float) -> str:
@@ -114,8 +161,10 @@ def _goal_note(case: dict[str, Any], geometry: dict[str, float]) -> str:
     need = case["robot_diameter"] / 2 + case["safety_margin"]
     gap = geometry["goal_to_obstacle"]
     if gap < need:
-        return (f"goal {gap:.2f} m from the obstacle, inside radius + margin = {need:.2f} m: "
-                f"min_safe = {gap - need:.3f} m at the goal whatever lambda and eta")  # fmt: skip
+        return (
+            f"goal {gap:.2f} m from the obstacle, inside radius + margin = {need:.2f} m: "
+            f"min_safe = {gap - need:.3f} m at the goal whatever lambda and eta"
+        )
     return f"goal outside the margin ({gap:.2f} m >= {need:.2f} m)"
 
 
@@ -123,113 +172,215 @@ def report_markdown(rep: dict[str, Any], *, geometry: dict[str, float]) -> str:
     L: list[str] = []
     meta = rep["meta"]
     L += ["# Reproduction of Shehata & Schlattmann, sections 3.2-3.4", ""]
-    L += [f"Made by `vopf reproduce` (vopf {meta['package_version']}, commit "
-          f"{meta['git_commit'] or 'none'}{' with local changes' if meta['git_dirty'] else ''}) "
-          f"in {meta['seconds']:.1f} s. Run directories: "
-          + ", ".join(f"`{v['dir']}` (seed {v['seed']})" for v in meta["runs"].values())
-          + ". Figures are in `figures/`.", ""]  # fmt: skip
-    L += ["Test case: the paper's figure 2 (robot (0.5, 1), point obstacle (1.5, 1.1), goal "
-          "(2, 1)); the goal lies "
-          f"{geometry['goal_to_obstacle']:.3f} m from the obstacle. Readings of the places where "
-          "the paper is silent are in docs/model.md; defaults here: d sums over the positions "
-          "within rho0 = 2 m of the obstacle (`window = influence`), eta = 1 where the paper "
-          "does not give it, optimum = least F (eq 8) over the rollouts that reach the goal.",
-          ""]  # fmt: skip
+    L += [
+        f"Made by `vopf reproduce` (vopf {meta['package_version']}, commit "
+        f"{meta['git_commit'] or 'none'}{' with local changes' if meta['git_dirty'] else ''}) "
+        f"in {meta['seconds']:.1f} s. Run directories: "
+        + ", ".join(f"`{v['dir']}` (seed {v['seed']})" for v in meta["runs"].values())
+        + ". Figures are in `figures/`.",
+        "",
+    ]
+    L += [
+        "Test case: the paper's figure 2 (robot (0.5, 1), point obstacle (1.5, 1.1), goal "
+        "(2, 1)); the goal lies "
+        f"{geometry['goal_to_obstacle']:.3f} m from the obstacle. Readings of the places where "
+        "the paper is silent are in docs/model.md; defaults here: d sums over the positions "
+        "within rho0 = 2 m of the obstacle (`window = influence`), eta = 1 where the paper "
+        "does not give it, optimum = least F (eq 8) over the rollouts that reach the goal.",
+        "",
+    ]
 
     L += ["## Paper against ours", ""]
     rows = []
     for c in rep["sec_3_2"]:
-        rows.append(["3.2", f"{c['robot_diameter']:g} m robot, step {c['step_size']:g} m, margin "
-                     f"{c['safety_margin']:g} m, eta {c['eta']:g}", "lambda*",
-                     _n(c["paper_lambda_opt"], ".2f"), _n(c["lambda_opt"], ".2f"),
-                     _verdict(c["lambda_opt"], c["paper_lambda_opt"], LAMBDA_TOL)])  # fmt: skip
+        rows.append(
+            [
+                "3.2",
+                f"{c['robot_diameter']:g} m robot, step {c['step_size']:g} m, margin "
+                f"{c['safety_margin']:g} m, eta {c['eta']:g}",
+                "lambda*",
+                _n(c["paper_lambda_opt"], ".2f"),
+                _n(c["lambda_opt"], ".2f"),
+                _verdict(c["lambda_opt"], c["paper_lambda_opt"], LAMBDA_TOL),
+            ]
+        )
     for c in rep["sec_3_3"]:
         paper = c["paper"]
-        where = (f"{c['robot_diameter']:g} m robot, step {c['step_size']:g} m, margin "
-                 f"{c['safety_margin']:g} m")  # fmt: skip
-        rows.append(["3.3", where + ", lambda alone (eta 1)", "lambda*",
-                     _n(paper["lambda_opt"], ".2f"), _n(c["lambda_only"]["lambda_opt"], ".2f"),
-                     _verdict(c["lambda_only"]["lambda_opt"], paper["lambda_opt"],
-                              LAMBDA_TOL)])  # fmt: skip
+        where = (
+            f"{c['robot_diameter']:g} m robot, step {c['step_size']:g} m, margin "
+            f"{c['safety_margin']:g} m"
+        )
+        rows.append(
+            [
+                "3.3",
+                where + ", lambda alone (eta 1)",
+                "lambda*",
+                _n(paper["lambda_opt"], ".2f"),
+                _n(c["lambda_only"]["lambda_opt"], ".2f"),
+                _verdict(c["lambda_only"]["lambda_opt"], paper["lambda_opt"], LAMBDA_TOL),
+            ]
+        )
         pe = paper["lambda_eta"] or [None, None]
         le = c["lambda_eta"]
-        rows.append(["3.3", where + ", lambda x eta, eta in (1, 6)", "lambda*", _n(pe[0], ".2f"),
-                     _n(le.get("lambda_opt"), ".2f"),
-                     _verdict(le.get("lambda_opt"), pe[0], LAMBDA_TOL)])  # fmt: skip
-        rows.append(["3.3", where + ", lambda x eta, eta in (1, 6)", "eta*", _n(pe[1], ".2f"),
-                     _n(le.get("eta_opt"), ".2f"),
-                     _verdict(le.get("eta_opt"), pe[1], ETA_TOL)])  # fmt: skip
+        rows.append(
+            [
+                "3.3",
+                where + ", lambda x eta, eta in (1, 6)",
+                "lambda*",
+                _n(pe[0], ".2f"),
+                _n(le.get("lambda_opt"), ".2f"),
+                _verdict(le.get("lambda_opt"), pe[0], LAMBDA_TOL),
+            ]
+        )
+        rows.append(
+            [
+                "3.3",
+                where + ", lambda x eta, eta in (1, 6)",
+                "eta*",
+                _n(pe[1], ".2f"),
+                _n(le.get("eta_opt"), ".2f"),
+                _verdict(le.get("eta_opt"), pe[1], ETA_TOL),
+            ]
+        )
     for r in rep["sec_3_4"]:
         sizes = [len(f["points"]) for f in r["fronts"]]
-        rows.append(["3.4", f"radius {r['robot_radius']:g} m, margin {r['safety_margin']:g} m",
-                     "front shape", "a Pareto front at each step size (figures 8, 9)",
-                     f"{sum(1 for s in sizes if s > 1)}/{len(sizes)} step levels with a front "
-                     f"of 2+ points ({min(sizes)}-{max(sizes)} points)",
-                     "reproduced" if all(s > 1 for s in sizes) else "**partly**"])  # fmt: skip
+        rows.append(
+            [
+                "3.4",
+                f"radius {r['robot_radius']:g} m, margin {r['safety_margin']:g} m",
+                "front shape",
+                "a Pareto front at each step size (figures 8, 9)",
+                f"{sum(1 for s in sizes if s > 1)}/{len(sizes)} step levels with a front "
+                f"of 2+ points ({min(sizes)}-{max(sizes)} points)",
+                "reproduced" if all(s > 1 for s in sizes) else "**partly**",
+            ]
+        )
     L += _table(["section", "case", "quantity", "paper", "ours", "verdict"], rows)
 
     L += ["### The optima in full", ""]
     rows = []
     for c in rep["sec_3_2"]:
-        rows.append(["3.2", f"{c['robot_diameter']:g}", "lambda alone", _n(c["lambda_opt"], ".2f"),
-                     _n(c["eta"], ".2f"), _n(c["F_opt"], ".4f"), _n(c["min_safe"], ".4f"),
-                     _goal_note(c, geometry)])  # fmt: skip
+        rows.append(
+            [
+                "3.2",
+                f"{c['robot_diameter']:g}",
+                "lambda alone",
+                _n(c["lambda_opt"], ".2f"),
+                _n(c["eta"], ".2f"),
+                _n(c["F_opt"], ".4f"),
+                _n(c["min_safe"], ".4f"),
+                _goal_note(c, geometry),
+            ]
+        )
     for c in rep["sec_3_3"]:
         for name, o in (("lambda alone", c["lambda_only"]), ("lambda x eta", c["lambda_eta"])):
-            rows.append(["3.3", f"{c['robot_diameter']:g}", name, _n(o.get("lambda_opt"), ".2f"),
-                         _n(o.get("eta_opt", c["eta"]), ".2f"), _n(o.get("F_opt"), ".4f"),
-                         _n(o.get("min_safe"), ".4f"), _goal_note(c, geometry)])  # fmt: skip
-    L += _table(["section", "diameter [m]", "search", "lambda*", "eta", "F*", "min_safe [m]",
-                 "note"], rows)  # fmt: skip
+            rows.append(
+                [
+                    "3.3",
+                    f"{c['robot_diameter']:g}",
+                    name,
+                    _n(o.get("lambda_opt"), ".2f"),
+                    _n(o.get("eta_opt", c["eta"]), ".2f"),
+                    _n(o.get("F_opt"), ".4f"),
+                    _n(o.get("min_safe"), ".4f"),
+                    _goal_note(c, geometry),
+                ]
+            )
+    L += _table(
+        ["section", "diameter [m]", "search", "lambda*", "eta", "F*", "min_safe [m]", "note"], rows
+    )
 
     if rep["sec_3_3_sensitivity"]:
         L += ["## Sensitivity of the 3.3 optimum to the unstated choices", ""]
-        L += ["Each row changes one choice for the 0.7 m robot (step 0.35 m) and re-runs both "
-              "searches. `geometry`: the obstacle's offset from the start-goal line; `window`: "
-              "the positions d sums over; `eta`: eta of the lambda-alone search; `goal` and "
-              "`margin`: put the goal outside the safety margin.", ""]  # fmt: skip
+        L += [
+            "Each row changes one choice for the 0.7 m robot (step 0.35 m) and re-runs both "
+            "searches. `geometry`: the obstacle's offset from the start-goal line; `window`: "
+            "the positions d sums over; `eta`: eta of the lambda-alone search; `goal` and "
+            "`margin`: put the goal outside the safety margin.",
+            "",
+        ]
         rows = []
         for v in rep["sec_3_3_sensitivity"]:
             a, b = v["lambda_only"], v["lambda_eta"]
             ch = ", ".join(f"{k} = {val}" for k, val in v["changes"].items()) or "(none)"
-            rows.append([v["label"], v["choice"], ch, _n(a["lambda_opt"], ".2f"),
-                         _n(a["min_safe"], ".3f"), _n(b.get("lambda_opt"), ".2f"),
-                         _n(b.get("eta_opt"), ".2f"), _n(b.get("min_safe"), ".3f")])  # fmt: skip
-        L += _table(["variant", "choice", "change", "lambda* alone (paper 0.8)", "min_safe",
-                     "lambda* (paper 0.6)", "eta* (paper 5.15)", "min_safe"], rows)  # fmt: skip
+            rows.append(
+                [
+                    v["label"],
+                    v["choice"],
+                    ch,
+                    _n(a["lambda_opt"], ".2f"),
+                    _n(a["min_safe"], ".3f"),
+                    _n(b.get("lambda_opt"), ".2f"),
+                    _n(b.get("eta_opt"), ".2f"),
+                    _n(b.get("min_safe"), ".3f"),
+                ]
+            )
+        L += _table(
+            [
+                "variant",
+                "choice",
+                "change",
+                "lambda* alone (paper 0.8)",
+                "min_safe",
+                "lambda* (paper 0.6)",
+                "eta* (paper 5.15)",
+                "min_safe",
+            ],
+            rows,
+        )
         L += _sensitivity_findings(rep)
 
     L += ["## Section 3.4: Algorithm 1 against per-level NSGA-II and the grid", ""]
-    L += [f"Hypervolume per step level as a fraction of an exhaustive (lambda, eta) grid's, "
-          f"with reference point nadir + 0.1 (nadir - ideal) of the grid's front at that level "
-          f"(docs/studies.md). Goal: at least {HV_GOAL:.0%} on every level with at most "
-          f"{EVAL_GOAL:.0%} of the grid's evaluations.", ""]  # fmt: skip
+    L += [
+        f"Hypervolume per step level as a fraction of an exhaustive (lambda, eta) grid's, "
+        f"with reference point nadir + 0.1 (nadir - ideal) of the grid's front at that level "
+        f"(docs/studies.md). Goal: at least {HV_GOAL:.0%} on every level with at most "
+        f"{EVAL_GOAL:.0%} of the grid's evaluations.",
+        "",
+    ]
     for r in rep["sec_3_4"]:
         pl = r.get("per_level")
         grid_n = r["grid_evaluations"]
         L += [f"### Robot radius {r['robot_radius']:g} m, margin {r['safety_margin']:g} m", ""]
-        L += [f"Algorithm 1: {r['evaluations']} evaluations"
-              + (f" ({r['evaluations'] / grid_n:.1%} of the grid's {grid_n})" if grid_n else "")
-              + (f"; per level: {pl['evaluations']} evaluations" if pl else "") + ".", ""]
+        L += [
+            f"Algorithm 1: {r['evaluations']} evaluations"
+            + (f" ({r['evaluations'] / grid_n:.1%} of the grid's {grid_n})" if grid_n else "")
+            + (f"; per level: {pl['evaluations']} evaluations" if pl else "")
+            + ".",
+            "",
+        ]
         rows = []
         for k, f in enumerate(r["fronts"]):
             p = pl["fronts"][k] if pl else {}
-            rows.append([_n(f["step_size"], ".4g"), _n(f["hypervolume_ratio_to_grid"], ".3f"),
-                         len(f["points"]), _n(p.get("hypervolume_ratio_to_grid"), ".3f"),
-                         p.get("n_points", "-")])  # fmt: skip
-        L += _table(["step [m]", "Algorithm 1 HV / grid", "points", "per-level HV / grid",
-                     "points"], rows)  # fmt: skip
+            rows.append(
+                [
+                    _n(f["step_size"], ".4g"),
+                    _n(f["hypervolume_ratio_to_grid"], ".3f"),
+                    len(f["points"]),
+                    _n(p.get("hypervolume_ratio_to_grid"), ".3f"),
+                    p.get("n_points", "-"),
+                ]
+            )
+        L += _table(
+            ["step [m]", "Algorithm 1 HV / grid", "points", "per-level HV / grid", "points"], rows
+        )
         ratios = [f["hypervolume_ratio_to_grid"] for f in r["fronts"]]
         if grid_n and all(x is not None for x in ratios):
             ok = min(ratios) >= HV_GOAL and r["evaluations"] <= EVAL_GOAL * grid_n
-            L += [f"Goal {'met' if ok else '**not met**'}: least ratio {min(ratios):.3f} "
-                  f"with {r['evaluations'] / grid_n:.1%} of the grid's evaluations.", ""]  # fmt: skip
+            L += [
+                f"Goal {'met' if ok else '**not met**'}: least ratio {min(ratios):.3f} "
+                f"with {r['evaluations'] / grid_n:.1%} of the grid's evaluations.",
+                "",
+            ]
         if pl:
             pr = [f["hypervolume_ratio_to_grid"] for f in pl["fronts"]]
             if all(x is not None for x in pr):
-                L += [f"Per-level NSGA-II at equal evaluations: least ratio {min(pr):.3f}, "
-                      f"mean {sum(pr) / len(pr):.3f} (Algorithm 1: mean "
-                      f"{sum(ratios) / len(ratios):.3f}).", ""]  # fmt: skip
+                L += [
+                    f"Per-level NSGA-II at equal evaluations: least ratio {min(pr):.3f}, "
+                    f"mean {sum(pr) / len(pr):.3f} (Algorithm 1: mean "
+                    f"{sum(ratios) / len(ratios):.3f}).",
+                    "",
+                ]
 
     L += ["## What did not reproduce", ""]
     L += _not_reproduced(rep)
@@ -242,17 +393,22 @@ def _sensitivity_findings(rep: dict[str, Any]) -> list[str]:
     for v in rep["sec_3_3_sensitivity"]:
         a = v["lambda_only"]["lambda_opt"]
         if a is not None and abs(a - 0.8) <= LAMBDA_TOL:
-            out.append(f"- `{v['label']}` gives the paper's lambda = 0.8 for lambda alone "
-                       f"(ours {a:.2f}).")  # fmt: skip
+            out.append(
+                f"- `{v['label']}` gives the paper's lambda = 0.8 for lambda alone (ours {a:.2f})."
+            )
         b = v["lambda_eta"]
         if b.get("lambda_opt") is not None and abs(b["lambda_opt"] - 0.6) <= LAMBDA_TOL:
-            out.append(f"- `{v['label']}` gives the paper's lambda = 0.6 on the lambda x eta "
-                       f"grid (ours {b['lambda_opt']:.2f}, eta {b['eta_opt']:.2f}).")  # fmt: skip
+            out.append(
+                f"- `{v['label']}` gives the paper's lambda = 0.6 on the lambda x eta "
+                f"grid (ours {b['lambda_opt']:.2f}, eta {b['eta_opt']:.2f})."
+            )
     if base is not None:
         ms = base["lambda_only"]["min_safe"]
-        out.append(f"- At the baseline the smallest `safe` is {_n(ms, '.3f')} m for every "
-                   "optimum: it is set by the goal, which lies inside the safety margin, so no "
-                   "choice of lambda or eta can keep the 0.7 m robot outside its margin there.")  # fmt: skip
+        out.append(
+            f"- At the baseline the smallest `safe` is {_n(ms, '.3f')} m for every "
+            "optimum: it is set by the goal, which lies inside the safety margin, so no "
+            "choice of lambda or eta can keep the 0.7 m robot outside its margin there."
+        )
     return [*out, ""] if out else []
 
 
@@ -261,31 +417,46 @@ def _not_reproduced(rep: dict[str, Any]) -> list[str]:
     for c in rep["sec_3_2"]:
         p, o = c["paper_lambda_opt"], c["lambda_opt"]
         if p is not None and (o is None or abs(o - p) > LAMBDA_TOL):
-            out.append(f"- 3.2, {c['robot_diameter']:g} m robot: lambda* {_n(o, '.2f')} against "
-                       f"the paper's {p:g}.")  # fmt: skip
+            out.append(
+                f"- 3.2, {c['robot_diameter']:g} m robot: lambda* {_n(o, '.2f')} against "
+                f"the paper's {p:g}."
+            )
     for c in rep["sec_3_3"]:
         p = c["paper"]
         o = c["lambda_only"]["lambda_opt"]
         if p["lambda_opt"] is not None and (o is None or abs(o - p["lambda_opt"]) > LAMBDA_TOL):
-            out.append(f"- 3.3, {c['robot_diameter']:g} m robot, lambda alone: lambda* "
-                       f"{_n(o, '.2f')} against the paper's {p['lambda_opt']:g}.")  # fmt: skip
+            out.append(
+                f"- 3.3, {c['robot_diameter']:g} m robot, lambda alone: lambda* "
+                f"{_n(o, '.2f')} against the paper's {p['lambda_opt']:g}."
+            )
         if p["lambda_eta"]:
             le = c["lambda_eta"]
             lo, eo = le.get("lambda_opt"), le.get("eta_opt")
-            if (lo is None or abs(lo - p["lambda_eta"][0]) > LAMBDA_TOL
-                    or abs(eo - p["lambda_eta"][1]) > ETA_TOL):  # fmt: skip
-                out.append(f"- 3.3, {c['robot_diameter']:g} m robot, lambda x eta: "
-                           f"({_n(lo, '.2f')}, {_n(eo, '.2f')}) against the paper's "
-                           f"({p['lambda_eta'][0]:g}, {p['lambda_eta'][1]:g}).")  # fmt: skip
+            if (
+                lo is None
+                or abs(lo - p["lambda_eta"][0]) > LAMBDA_TOL
+                or abs(eo - p["lambda_eta"][1]) > ETA_TOL
+            ):
+                out.append(
+                    f"- 3.3, {c['robot_diameter']:g} m robot, lambda x eta: "
+                    f"({_n(lo, '.2f')}, {_n(eo, '.2f')}) against the paper's "
+                    f"({p['lambda_eta'][0]:g}, {p['lambda_eta'][1]:g})."
+                )
     for r in rep["sec_3_4"]:
         bad = [f for f in r["fronts"] if (f["hypervolume_ratio_to_grid"] or 0) < HV_GOAL]
         if r["grid_evaluations"] and bad:
-            out.append(f"- 3.4, radius {r['robot_radius']:g} m: Algorithm 1 below {HV_GOAL:.0%} "
-                       "of the grid's hypervolume at step "
-                       + ", ".join(f"{f['step_size']:.4g} m ({_n(f['hypervolume_ratio_to_grid'])})"
-                                   for f in bad) + ".")  # fmt: skip
-    out.append("- 3.4 has no numbers in the paper to compare; figures 8 and 9 are compared by "
-               "shape only (a trade-off front at every step size).")  # fmt: skip
+            out.append(
+                f"- 3.4, radius {r['robot_radius']:g} m: Algorithm 1 below {HV_GOAL:.0%} "
+                "of the grid's hypervolume at step "
+                + ", ".join(
+                    f"{f['step_size']:.4g} m ({_n(f['hypervolume_ratio_to_grid'])})" for f in bad
+                )
+                + "."
+            )
+    out.append(
+        "- 3.4 has no numbers in the paper to compare; figures 8 and 9 are compared by "
+        "shape only (a trade-off front at every step size)."
+    )
     return [*(out or ["- Everything above reproduced."]), ""]
 
 

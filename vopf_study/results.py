@@ -51,8 +51,7 @@ def _case_json(cr: CaseResult | VariantResult, case: Any) -> dict[str, Any]:
         "alphapath": alone["alphapath"],
         "reached": int(cr.lambda_only.reached.sum()),
         "candidates": int(cr.lambda_only.lam.size),
-        "lambda_only": {k: alone[k] for k in ("lambda_opt", "F_opt", "min_safe", "d",
-                                               "alphapath")},  # fmt: skip
+        "lambda_only": {k: alone[k] for k in ("lambda_opt", "F_opt", "min_safe", "d", "alphapath")},
     }
     if cr.lambda_eta is not None:
         out["lambda_eta"] = cr.lambda_eta.optimum(with_eta=True)
@@ -77,23 +76,41 @@ def sweep_json(res: SweepStudyResult) -> dict[str, Any]:
         v = vr.variant
         case = by_label[v.case]
         entry = _case_json(vr, case)
-        entry.update(label=v.label, case=v.case, choice=v.choice,
-                     changes={k: getattr(v, k) for k in ("offset", "goal", "window", "eta",
-                                                         "safety_margin")
-                              if getattr(v, k) is not None})  # fmt: skip
+        entry.update(
+            label=v.label,
+            case=v.case,
+            choice=v.choice,
+            changes={
+                k: getattr(v, k)
+                for k in ("offset", "goal", "window", "eta", "safety_margin")
+                if getattr(v, k) is not None
+            },
+        )
         entry["eta"] = case.eta if v.eta is None else v.eta
         entry["safety_margin"] = case.safety_margin if v.safety_margin is None else v.safety_margin
         variants.append(entry)
-    return _clean({"study": res.study.name, "section": res.study.study.section, "kind": "sweep",
-                   "cases": cases, "sensitivity": variants})  # fmt: skip
+    return _clean(
+        {
+            "study": res.study.name,
+            "section": res.study.study.section,
+            "kind": "sweep",
+            "cases": cases,
+            "sensitivity": variants,
+        }
+    )
 
 
 def front_points(front: LevelFront) -> list[dict[str, float | None]]:
     return [
-        {"lambda": _f(front.lam[i]), "eta": _f(front.eta[i]), "d": _f(front.d[i]),
-         "alphapath": _f(front.alphapath[i]), "min_safe": _f(front.min_safe[i])}
+        {
+            "lambda": _f(front.lam[i]),
+            "eta": _f(front.eta[i]),
+            "d": _f(front.d[i]),
+            "alphapath": _f(front.alphapath[i]),
+            "min_safe": _f(front.min_safe[i]),
+        }
         for i in range(len(front))
-    ]  # fmt: skip
+    ]
 
 
 def _scores(run: ParetoRun, scores: list[LevelScore] | None, *, points: bool) -> dict[str, Any]:
@@ -110,8 +127,13 @@ def _scores(run: ParetoRun, scores: list[LevelScore] | None, *, points: bool) ->
         if points:
             entry["points"] = front_points(f)
         fronts.append(entry)
-    return {"method": run.method, "evaluations": run.evaluations, "generations": run.generations,
-            "seconds": run.seconds, "fronts": fronts}  # fmt: skip
+    return {
+        "method": run.method,
+        "evaluations": run.evaluations,
+        "generations": run.generations,
+        "seconds": run.seconds,
+        "fronts": fronts,
+    }
 
 
 def robot_json(rr: RobotResult) -> dict[str, Any]:
@@ -126,13 +148,23 @@ def robot_json(rr: RobotResult) -> dict[str, Any]:
         "grid_evaluations": rr.grid.evaluations if rr.grid is not None else None,
         "fronts": a1["fronts"],
         "algorithm_1": {k: a1[k] for k in ("method", "evaluations", "generations", "seconds")},
-        "per_level": (_scores(rr.per_level, rr.per_level_scores, points=False)
-                      if rr.per_level is not None else None),  # fmt: skip
-        "grid": ({"evaluations": rr.grid.evaluations, "seconds": rr.grid.seconds,
-                  "front_sizes": [len(f) for f in rr.grid.fronts],
-                  "fronts": [{"step_size": f.step_size, "points": front_points(f)}
-                             for f in rr.grid.fronts]}
-                 if rr.grid is not None else None),  # fmt: skip
+        "per_level": (
+            _scores(rr.per_level, rr.per_level_scores, points=False)
+            if rr.per_level is not None
+            else None
+        ),
+        "grid": (
+            {
+                "evaluations": rr.grid.evaluations,
+                "seconds": rr.grid.seconds,
+                "front_sizes": [len(f) for f in rr.grid.fronts],
+                "fronts": [
+                    {"step_size": f.step_size, "points": front_points(f)} for f in rr.grid.fronts
+                ],
+            }
+            if rr.grid is not None
+            else None
+        ),
     }
     return out
 
@@ -141,28 +173,52 @@ def pareto_json(res: ParetoStudyResult) -> dict[str, Any]:
     f8 = None
     if res.figure_8 is not None:
         s = res.figure_8.sweep
-        f8 = {"robot": res.figure_8.robot.label, "step_size": res.figure_8.step,
-              "points": [{"lambda": _f(s.lam[i]), "eta": _f(s.eta[i]), "d": _f(s.d[i]),
-                          "alphapath": _f(s.alphapath[i]), "reached": bool(s.reached[i])}
-                         for i in range(s.lam.size)]}  # fmt: skip
-    return _clean({"study": res.study.name, "section": res.study.study.section, "kind": "pareto",
-                   "robots": [robot_json(rr) for rr in res.robots], "figure_8": f8})  # fmt: skip
+        f8 = {
+            "robot": res.figure_8.robot.label,
+            "step_size": res.figure_8.step,
+            "points": [
+                {
+                    "lambda": _f(s.lam[i]),
+                    "eta": _f(s.eta[i]),
+                    "d": _f(s.d[i]),
+                    "alphapath": _f(s.alphapath[i]),
+                    "reached": bool(s.reached[i]),
+                }
+                for i in range(s.lam.size)
+            ],
+        }
+    return _clean(
+        {
+            "study": res.study.name,
+            "section": res.study.study.section,
+            "kind": "pareto",
+            "robots": [robot_json(rr) for rr in res.robots],
+            "figure_8": f8,
+        }
+    )
 
 
 def pareto_sets_json(res: ParetoStudyResult) -> dict[str, Any]:
     """``pareto.json``: Algorithm 1's Pareto set per robot and step size (for export)."""
-    return _clean({
-        "format": "vopf-pareto/1",
-        "study": res.study.name,
-        "objectives": ["d", "alphapath"],
-        "robots": [
-            {"label": rr.robot.label, "robot_diameter": rr.robot.robot_diameter,
-             "safety_margin": rr.robot.safety_margin,
-             "steps": [{"step_size": f.step_size, "points": front_points(f)}
-                       for f in rr.algorithm1.fronts]}
-            for rr in res.robots
-        ],
-    })  # fmt: skip
+    return _clean(
+        {
+            "format": "vopf-pareto/1",
+            "study": res.study.name,
+            "objectives": ["d", "alphapath"],
+            "robots": [
+                {
+                    "label": rr.robot.label,
+                    "robot_diameter": rr.robot.robot_diameter,
+                    "safety_margin": rr.robot.safety_margin,
+                    "steps": [
+                        {"step_size": f.step_size, "points": front_points(f)}
+                        for f in rr.algorithm1.fronts
+                    ],
+                }
+                for rr in res.robots
+            ],
+        }
+    )
 
 
 FRONT_COLUMNS = ("step_size", "lambda", "eta", "d", "alphapath", "F", "min_safe")
@@ -175,8 +231,20 @@ def fronts_csv(run: ParetoRun) -> str:
     w.writerow(FRONT_COLUMNS)
     for f in run.fronts:
         for i in range(len(f)):
-            w.writerow([repr(float(x)) for x in (f.step_size, f.lam[i], f.eta[i], f.d[i],
-                        f.alphapath[i], f.d[i] + f.alphapath[i], f.min_safe[i])])  # fmt: skip
+            w.writerow(
+                [
+                    repr(float(x))
+                    for x in (
+                        f.step_size,
+                        f.lam[i],
+                        f.eta[i],
+                        f.d[i],
+                        f.alphapath[i],
+                        f.d[i] + f.alphapath[i],
+                        f.min_safe[i],
+                    )
+                ]
+            )
     return buf.getvalue()
 
 
@@ -188,7 +256,16 @@ def sweep_csv(cr: CaseResult | VariantResult, *, which: str) -> str:
     w.writerow(("lambda", "eta", "step_size", "d", "alphapath", "F", "min_safe", "reached"))
     for i in range(s.lam.size):
         F = repr(float(s.F[i])) if math.isfinite(s.F[i]) else ""
-        w.writerow([repr(float(s.lam[i])), repr(float(s.eta[i])), repr(s.step),
-                    repr(float(s.d[i])), repr(float(s.alphapath[i])), F,
-                    repr(float(s.min_safe[i])), int(bool(s.reached[i]))])  # fmt: skip
+        w.writerow(
+            [
+                repr(float(s.lam[i])),
+                repr(float(s.eta[i])),
+                repr(s.step),
+                repr(float(s.d[i])),
+                repr(float(s.alphapath[i])),
+                F,
+                repr(float(s.min_safe[i])),
+                int(bool(s.reached[i])),
+            ]
+        )
     return buf.getvalue()

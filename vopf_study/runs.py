@@ -78,11 +78,20 @@ def git_commit() -> tuple[str | None, bool | None]:
     """(commit, dirty) of the source tree this package runs from, or (None, None)."""
     here = Path(__file__).resolve().parent.parent
     try:
-        head = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True,
-                              text=True, timeout=10, check=True).stdout.strip()  # fmt: skip
-        status = subprocess.run(["git", "-C", str(here), "status", "--porcelain",
-                                 "--untracked-files=no"], capture_output=True, text=True,
-                                timeout=10, check=True).stdout  # fmt: skip
+        head = subprocess.run(
+            ["git", "-C", str(here), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        ).stdout.strip()
+        status = subprocess.run(
+            ["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        ).stdout
     except (OSError, subprocess.SubprocessError):
         return None, None
     return head or None, bool(status.strip())
@@ -131,11 +140,18 @@ class Progress:
             self._last = now
             F = algo.pop.get("F")
             feas = algo.pop.get("CV")[:, 0] <= 0
-            best = f"min d {F[feas, 0].min():.4g}, min alphapath {F[feas, 1].min():.4g}" if (
-                feas.any()) else "no feasible member yet"  # fmt: skip
-            print(f"\r\033[K  {name}: generation {algo.n_gen}, {algo.evaluator.n_eval} "
-                  f"evaluations, {int(feas.sum())}/{len(feas)} feasible, {best}",
-                  end="", file=self.stream, flush=True)  # fmt: skip
+            best = (
+                f"min d {F[feas, 0].min():.4g}, min alphapath {F[feas, 1].min():.4g}"
+                if (feas.any())
+                else "no feasible member yet"
+            )
+            print(
+                f"\r\033[K  {name}: generation {algo.n_gen}, {algo.evaluator.n_eval} "
+                f"evaluations, {int(feas.sum())}/{len(feas)} feasible, {best}",
+                end="",
+                file=self.stream,
+                flush=True,
+            )
 
         return show
 
@@ -154,10 +170,16 @@ class RunInfo:
     timings: dict[str, float]
 
 
-def run_study(study: Study, out: str | os.PathLike[str], *, seed: int | None = None,
-              force: bool = False, study_text: str | None = None,
-              progress: Progress | None = None,
-              command: list[str] | None = None) -> RunInfo:  # fmt: skip
+def run_study(
+    study: Study,
+    out: str | os.PathLike[str],
+    *,
+    seed: int | None = None,
+    force: bool = False,
+    study_text: str | None = None,
+    progress: Progress | None = None,
+    command: list[str] | None = None,
+) -> RunInfo:
     """Run ``study`` into the run directory ``out`` (see the module docstring)."""
     from . import figures as fig
     from . import results as res_
@@ -183,8 +205,7 @@ def run_study(study: Study, out: str | os.PathLike[str], *, seed: int | None = N
         timings.update({f"compute/{k}": v for k, v in sres.timings.items()})
         results = res_.sweep_json(sres)
     else:
-        pres = run_pareto_study(study, seed, phase=progress.phase,
-                                progress=progress.generations)  # fmt: skip
+        pres = run_pareto_study(study, seed, phase=progress.phase, progress=progress.generations)
         progress.done()
         timings.update({f"compute/{k}": v for k, v in pres.timings.items()})
         results = res_.pareto_json(pres)
@@ -195,19 +216,23 @@ def run_study(study: Study, out: str | os.PathLike[str], *, seed: int | None = N
     write_json(path / "results.json", results)
     if study.kind == "sweep":
         for cr in sres.cases:
-            atomic_write_text(path / "csv" / f"{cr.case.label}_lambda.csv",
-                              res_.sweep_csv(cr, which="lambda"))  # fmt: skip
+            atomic_write_text(
+                path / "csv" / f"{cr.case.label}_lambda.csv", res_.sweep_csv(cr, which="lambda")
+            )
             if cr.lambda_eta is not None:
-                atomic_write_text(path / "csv" / f"{cr.case.label}_lambda_eta.csv",
-                                  res_.sweep_csv(cr, which="lambda_eta"))  # fmt: skip
+                atomic_write_text(
+                    path / "csv" / f"{cr.case.label}_lambda_eta.csv",
+                    res_.sweep_csv(cr, which="lambda_eta"),
+                )
     else:
         write_json(path / "pareto.json", res_.pareto_sets_json(pres))
         for rr in pres.robots:
             for run in (rr.algorithm1, rr.per_level, rr.grid):
                 if run is not None:
                     name = run.method.replace("-", "_")
-                    atomic_write_text(path / "csv" / f"{rr.robot.label}_{name}.csv",
-                                      res_.fronts_csv(run))  # fmt: skip
+                    atomic_write_text(
+                        path / "csv" / f"{rr.robot.label}_{name}.csv", res_.fronts_csv(run)
+                    )
     timings["write"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -225,27 +250,40 @@ def run_study(study: Study, out: str | os.PathLike[str], *, seed: int | None = N
         f6 = [c for c in cases if "figure_6" in c.case.figures]
         for c in f6[:1]:
             panels = _optimum_panels(c, scene, fig)
-            figures.append(fig.save(fig.path_figure(panels, f"Figure 6: robot diameter "
-                                                    f"{c.case.robot_diameter:g} m, safety margin "
-                                                    f"{c.case.safety_margin:g} m"),
-                                    fdir / "figure_6.png"))  # fmt: skip
+            figures.append(
+                fig.save(
+                    fig.path_figure(
+                        panels,
+                        f"Figure 6: robot diameter "
+                        f"{c.case.robot_diameter:g} m, safety margin "
+                        f"{c.case.safety_margin:g} m",
+                    ),
+                    fdir / "figure_6.png",
+                )
+            )
         f7 = [c for c in cases if "figure_7" in c.case.figures]
         if f7:
             panels = [_optimum_panels(c, scene, fig)[-1] for c in f7]
-            figures.append(fig.save(fig.path_figure(panels, "Figure 7: other robots (lambda x eta "
-                                                    "optimum)"), fdir / "figure_7.png"))  # fmt: skip
+            figures.append(
+                fig.save(
+                    fig.path_figure(panels, "Figure 7: other robots (lambda x eta optimum)"),
+                    fdir / "figure_7.png",
+                )
+            )
     else:
         by_label = {rr.robot.label: rr for rr in pres.robots}
         if pres.figure_8 is not None:
             rr = by_label[pres.figure_8.robot.label]
             figures.append(fig.save(fig.figure_8(pres.figure_8, rr), fdir / "figure_8.png"))
         if study.figure_9 is not None:
-            figures.append(fig.save(fig.figure_9(by_label[study.figure_9.robot]),
-                                    fdir / "figure_9.png"))  # fmt: skip
+            figures.append(
+                fig.save(fig.figure_9(by_label[study.figure_9.robot]), fdir / "figure_9.png")
+            )
         for rr in pres.robots:
             if rr.grid is not None:
-                figures.append(fig.save(fig.hypervolume_figure(rr),
-                                        fdir / f"hypervolume_{rr.robot.label}.png"))  # fmt: skip
+                figures.append(
+                    fig.save(fig.hypervolume_figure(rr), fdir / f"hypervolume_{rr.robot.label}.png")
+                )
     timings["figures"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t0
 
@@ -273,14 +311,30 @@ def _optimum_panels(cr: Any, scene: Any, fig: Any) -> list[Any]:
     b = cr.lambda_only.best
     if b is not None:
         lam = float(cr.lambda_only.lam[b])
-        panels.append(fig.PathPanel(f"(a) lambda alone: lambda* = {lam:.2f}, eta = {c.eta:g}",
-                                    scene, lam, c.eta, c.step_size, c.robot_radius,
-                                    c.safety_margin))  # fmt: skip
+        panels.append(
+            fig.PathPanel(
+                f"(a) lambda alone: lambda* = {lam:.2f}, eta = {c.eta:g}",
+                scene,
+                lam,
+                c.eta,
+                c.step_size,
+                c.robot_radius,
+                c.safety_margin,
+            )
+        )
     if cr.lambda_eta is not None and cr.lambda_eta.best is not None:
         b = cr.lambda_eta.best
         lam, eta = float(cr.lambda_eta.lam[b]), float(cr.lambda_eta.eta[b])
-        panels.append(fig.PathPanel(f"(b) lambda and eta: lambda* = {lam:.2f}, eta* = {eta:.2f}; "
-                                    f"robot {c.robot_diameter:g} m, step {c.step_size:g} m",
-                                    scene, lam, eta, c.step_size, c.robot_radius,
-                                    c.safety_margin))  # fmt: skip
+        panels.append(
+            fig.PathPanel(
+                f"(b) lambda and eta: lambda* = {lam:.2f}, eta* = {eta:.2f}; "
+                f"robot {c.robot_diameter:g} m, step {c.step_size:g} m",
+                scene,
+                lam,
+                eta,
+                c.step_size,
+                c.robot_radius,
+                c.safety_margin,
+            )
+        )
     return panels

@@ -31,8 +31,9 @@ Progress = Callable[[Any], None]
 # --- shared ------------------------------------------------------------------
 
 
-def scenes_of(study: Study, *, offset: float | None = None,
-              goal: tuple[float, float] | None = None) -> list[Scene]:  # fmt: skip
+def scenes_of(
+    study: Study, *, offset: float | None = None, goal: tuple[float, float] | None = None
+) -> list[Scene]:
     """The study's test case(s), with optional figure 2 ``offset`` and ``goal`` overrides."""
     cfg = study.scene
     if cfg.file is not None:
@@ -44,8 +45,10 @@ def scenes_of(study: Study, *, offset: float | None = None,
             by_name = {s.name: s for s in scenes}
             missing = [n for n in cfg.names if n not in by_name]
             if missing:
-                raise StudyError(f"{study.source}: `scene.names` names {missing[0]!r}, "
-                                 f"which is not a scene of {path}")  # fmt: skip
+                raise StudyError(
+                    f"{study.source}: `scene.names` names {missing[0]!r}, "
+                    f"which is not a scene of {path}"
+                )
             scenes = [by_name[n] for n in cfg.names]
     elif cfg.builtin == "paper-figure-1":
         scenes = [paper_figure1()]
@@ -101,15 +104,25 @@ class Sweep:
     def optimum(self, *, with_eta: bool) -> dict[str, Any]:
         """The optimum as JSON data: lambda_opt[, eta_opt], F_opt, min_safe, d, alphapath."""
         b = self.best
-        keys = ["lambda_opt", *(["eta_opt"] if with_eta else []), "F_opt", "min_safe", "d",
-                "alphapath"]  # fmt: skip
+        keys = [
+            "lambda_opt",
+            *(["eta_opt"] if with_eta else []),
+            "F_opt",
+            "min_safe",
+            "d",
+            "alphapath",
+        ]
         if b is None:
             return dict.fromkeys(keys)
         out = {"lambda_opt": round(float(self.lam[b]), 10)}
         if with_eta:
             out["eta_opt"] = round(float(self.eta[b]), 10)
-        out.update(F_opt=float(self.F[b]), min_safe=float(self.min_safe[b]),
-                   d=float(self.d[b]), alphapath=float(self.alphapath[b]))  # fmt: skip
+        out.update(
+            F_opt=float(self.F[b]),
+            min_safe=float(self.min_safe[b]),
+            d=float(self.d[b]),
+            alphapath=float(self.alphapath[b]),
+        )
         return out
 
 
@@ -145,8 +158,9 @@ class SweepStudyResult:
     timings: dict[str, float] = field(default_factory=dict)
 
 
-def _run_case(study: Study, case: Case, *, scenes: list[Scene], spec: ObjectiveSpec,
-              eta: float, margin: float) -> tuple[Sweep, Sweep | None]:  # fmt: skip
+def _run_case(
+    study: Study, case: Case, *, scenes: list[Scene], spec: ObjectiveSpec, eta: float, margin: float
+) -> tuple[Sweep, Sweep | None]:
     setting = Setting(scenes, case.robot_radius, margin, spec)
     lam = lambda_grid(study.sweep.lambda_count)
     alone = sweep(setting, lam, np.full_like(lam, eta), case.step_size)
@@ -165,8 +179,9 @@ def run_sweep_study(study: Study, *, phase: Phase = _noop) -> SweepStudyResult:
     cases = []
     for case in study.cases:
         phase(f"{study.name}: case {case.label}")
-        alone, both = _run_case(study, case, scenes=scenes, spec=spec, eta=case.eta,
-                                margin=case.safety_margin)  # fmt: skip
+        alone, both = _run_case(
+            study, case, scenes=scenes, spec=spec, eta=case.eta, margin=case.safety_margin
+        )
         cases.append(CaseResult(case, alone, both))
     t1 = time.perf_counter()
     by_label = {c.label: c for c in study.cases}
@@ -175,16 +190,18 @@ def run_sweep_study(study: Study, *, phase: Phase = _noop) -> SweepStudyResult:
         phase(f"{study.name}: sensitivity {v.label}")
         case = by_label[v.case]
         alone, both = _run_case(
-            study, case,
+            study,
+            case,
             scenes=scenes_of(study, offset=v.offset, goal=v.goal),
             spec=spec_of(study, window=v.window),
             eta=case.eta if v.eta is None else v.eta,
             margin=case.safety_margin if v.safety_margin is None else v.safety_margin,
-        )  # fmt: skip
+        )
         variants.append(VariantResult(v, alone, both))
     t2 = time.perf_counter()
-    return SweepStudyResult(study, tuple(cases), tuple(variants),
-                            {"cases": t1 - t0, "sensitivity": t2 - t1})  # fmt: skip
+    return SweepStudyResult(
+        study, tuple(cases), tuple(variants), {"cases": t1 - t0, "sensitivity": t2 - t1}
+    )
 
 
 # --- Pareto sets (section 3.4) -----------------------------------------------
@@ -220,13 +237,23 @@ class ParetoStudyResult:
 
 def nsga_settings(study: Study) -> NSGASettings:
     n = study.nsga
-    return NSGASettings(pop_size=n.pop_size, n_gen=n.n_gen, crossover_prob=n.crossover_prob,
-                        crossover_eta=n.crossover_eta, mutation_eta=n.mutation_eta,
-                        crowding=n.crowding)  # type: ignore[arg-type]  # fmt: skip
+    return NSGASettings(
+        pop_size=n.pop_size,
+        n_gen=n.n_gen,
+        crossover_prob=n.crossover_prob,
+        crossover_eta=n.crossover_eta,
+        mutation_eta=n.mutation_eta,
+        crowding=n.crowding,
+    )  # type: ignore[arg-type]
 
 
-def run_pareto_study(study: Study, seed: int, *, phase: Phase = _noop,
-                     progress: Callable[[str], Progress] | None = None) -> ParetoStudyResult:  # fmt: skip
+def run_pareto_study(
+    study: Study,
+    seed: int,
+    *,
+    phase: Phase = _noop,
+    progress: Callable[[str], Progress] | None = None,
+) -> ParetoStudyResult:
     """Algorithm 1 for every robot; the per-level runs and the grid where asked for."""
     scenes = scenes_of(study)
     spec = spec_of(study)
@@ -239,25 +266,28 @@ def run_pareto_study(study: Study, seed: int, *, phase: Phase = _noop,
         steps = step_levels(robot.robot_radius, study.pareto.step_levels)
         rseed = sub_seed(seed, i)
 
-        def prog(name: str) -> Progress | None:
-            return progress(f"{study.name} {robot.label} {name}") if progress else None
+        def prog(name: str, label: str = robot.label) -> Progress | None:
+            return progress(f"{study.name} {label} {name}") if progress else None
 
         phase(f"{study.name}: {robot.label}: algorithm 1")
-        a1 = run_algorithm1(setting, steps, settings, rseed, progress=prog("algorithm-1"),
-                            **bounds)  # fmt: skip
+        a1 = run_algorithm1(setting, steps, settings, rseed, progress=prog("algorithm-1"), **bounds)
         timings[f"{robot.label}/algorithm-1"] = a1.seconds
         pl = None
         if robot.per_level:
             phase(f"{study.name}: {robot.label}: per-level NSGA-II")
-            pl = run_per_level(setting, steps, settings, rseed, progress=prog("per-level"),
-                               **bounds)  # fmt: skip
+            pl = run_per_level(
+                setting, steps, settings, rseed, progress=prog("per-level"), **bounds
+            )
             timings[f"{robot.label}/per-level"] = pl.seconds
         grid = a1_scores = pl_scores = None
         if robot.grid:
             phase(f"{study.name}: {robot.label}: reference grid")
-            grid = grid_fronts(setting, steps, axis(study.pareto.lambda_bounds,
-                                                    study.grid.lambda_count),
-                               axis(study.pareto.eta_bounds, study.grid.eta_count))  # fmt: skip
+            grid = grid_fronts(
+                setting,
+                steps,
+                axis(study.pareto.lambda_bounds, study.grid.lambda_count),
+                axis(study.pareto.eta_bounds, study.grid.eta_count),
+            )
             timings[f"{robot.label}/grid"] = grid.seconds
             a1_scores = compare_to_grid(a1, grid)
             pl_scores = compare_to_grid(pl, grid) if pl is not None else None
