@@ -97,7 +97,10 @@ class StepNichedSurvival(Survival):
         X = pop.get("X")
         F = pop.get("F").astype(float, copy=False)
         CV = pop.get("CV")[:, 0]
-        levels = np.rint(X[:, self.level_column]).astype(np.int64)
+        if X.shape[1] > self.level_column:
+            levels = np.rint(X[:, self.level_column]).astype(np.int64)
+        else:  # one step level: the problem has (lam, eta) alone
+            levels = np.zeros(len(pop), dtype=np.int64)
         uniq = np.unique(levels)
         members = [np.flatnonzero(levels == u) for u in uniq]
         quota = shares(len(pop) if n_survive is None else n_survive, [m.size for m in members])
