@@ -25,18 +25,22 @@ so a caller can report progress or checkpoint between generations.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from pymoo.algorithms.moo.nsga2 import NSGA2
+from pymoo.algorithms.moo.nsga2 import NSGA2, binary_tournament
 from pymoo.core.algorithm import Algorithm
+from pymoo.core.duplicate import DefaultDuplicateElimination
+from pymoo.core.mating import Mating
 from pymoo.core.population import Population
 from pymoo.core.survival import Survival
 from pymoo.operators.crossover.sbx import SBX
 from pymoo.operators.mutation.pm import PM
+from pymoo.operators.selection.tournament import TournamentSelection
 from pymoo.operators.survival.rank_and_crowding.metrics import calc_crowding_distance
 from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 from pymoo.util.randomized_argsort import randomized_argsort
@@ -94,9 +98,11 @@ class StepNichedSurvival(Survival):
         random_state: Any = None,
         **kwargs: Any,
     ) -> Population:
-        X = pop.get("X")
-        F = pop.get("F").astype(float, copy=False)
-        CV = pop.get("CV")[:, 0]
+        # direct attribute reads: Population.get costs ~1 ms per key at 2N = 200
+        X = np.array([ind.X for ind in pop], dtype=np.float64)
+        F = np.array([ind.F for ind in pop], dtype=np.float64)
+        # pymoo's default CV of inequality constraints: the sum of max(0, G)
+        CV = np.maximum(np.array([ind.G for ind in pop], dtype=np.float64), 0.0).sum(axis=1)
         if X.shape[1] > self.level_column:
             levels = np.rint(X[:, self.level_column]).astype(np.int64)
         else:  # one step level: the problem has (lam, eta) alone
@@ -117,7 +123,9 @@ class StepNichedSurvival(Survival):
                 order = infeas[np.argsort(CV[infeas], kind="stable")]
                 chosen.extend(order[: q - len(chosen)].tolist())
             survivors.extend(chosen)
-        pop.set("rank", rank, "crowding", crowd)
+        for i in survivors:  # what the binary tournament of step 5 reads
+            pop[i].data["rank"] = int(rank[i])
+            pop[i].data["crowding"] = float(crowd[i])
         return pop[survivors]
 
     def _rank_and_crowd(
@@ -169,14 +177,42 @@ class NSGASettings:
     crowding: Crowding = "objectives+eta"
 
 
+class OversamplingMating(Mating):
+    """pymoo's mating, asked for ``factor`` times the offspring it still needs.
+
+    With three variables, a child often equals a parent (SBX leaves a variable
+    alone with probability 1/2, polynomial mutation touches 1/n_var of them), so
+    duplicate elimination rejects some 15 % of each round and pymoo's infill
+    loop runs a second and third round for the rest. Asking for a little more
+    in the first round fills it at once; the surplus is dropped unevaluated.
+    """
+
+    def __init__(self, *args: Any, factor: float = 1.25, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.factor = factor
+
+    def _do(self, problem: Any, pop: Any, n_offsprings: int, **kwargs: Any) -> Any:
+        return super()._do(problem, pop, math.ceil(n_offsprings * self.factor) + 1, **kwargs)
+
+
+def _mating(settings: NSGASettings, repair: Any) -> Mating:
+    return OversamplingMating(
+        TournamentSelection(func_comp=binary_tournament),
+        SBX(prob=settings.crossover_prob, eta=settings.crossover_eta),
+        PM(prob_var=settings.mutation_prob, eta=settings.mutation_eta),
+        repair=repair,
+        eliminate_duplicates=DefaultDuplicateElimination(),
+        n_max_iterations=100,
+    )
+
+
 def algorithm1(settings: NSGASettings) -> NSGA2:
     """The paper's Algorithm 1: NSGA-II over (lam, eta, level) with :class:`StepNichedSurvival`."""
     repair = StepIndexRepair()
     algo = NSGA2(
         pop_size=settings.pop_size,
         sampling=StratifiedSampling(),
-        crossover=SBX(prob=settings.crossover_prob, eta=settings.crossover_eta),
-        mutation=PM(prob_var=settings.mutation_prob, eta=settings.mutation_eta),
+        mating=_mating(settings, repair),
         survival=StepNichedSurvival(crowding=settings.crowding),
         repair=repair,
         eliminate_duplicates=True,
@@ -186,12 +222,11 @@ def algorithm1(settings: NSGASettings) -> NSGA2:
 
 
 def plain_nsga2(settings: NSGASettings, pop_size: int) -> NSGA2:
-    """pymoo's stock NSGA-II (two variables, objective-space crowding)."""
+    """pymoo's stock NSGA-II (two variables, objective-space crowding), the same operators."""
     return NSGA2(
         pop_size=pop_size,
         sampling=StratifiedSampling(),
-        crossover=SBX(prob=settings.crossover_prob, eta=settings.crossover_eta),
-        mutation=PM(prob_var=settings.mutation_prob, eta=settings.mutation_eta),
+        mating=_mating(settings, None),
         eliminate_duplicates=True,
     )
 

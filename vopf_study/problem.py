@@ -30,6 +30,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numba
 import numpy as np
 from pymoo.core.problem import Problem
 from pymoo.core.repair import Repair
@@ -41,6 +42,7 @@ from .objectives import SEC_3_4, ObjectiveSpec
 from .rollout import MAX_STEPS_DEFAULT, BatchResult, PackedScenes, evaluate_batch
 from .scenes import Scene
 
+SERIAL_BELOW = 2048  # rollouts: smaller batches run on one numba thread
 BIG = 1e12  # stands in for a non-finite objective of a failed rollout (never NaN)
 
 
@@ -69,7 +71,25 @@ class Setting:
         object.__setattr__(self, "packed", PackedScenes.of(list(self.scenes)))
 
     def evaluate(self, params: np.ndarray) -> BatchResult:
-        """:func:`vopf_study.evaluate_batch` of (m, 3) rows (lam, eta, step), one call."""
+        """:func:`vopf_study.evaluate_batch` of (m, 3) rows (lam, eta, step), one call.
+
+        Batches of fewer than :data:`SERIAL_BELOW` rollouts run on one numba
+        thread: a rollout costs about a microsecond, and waking the thread pool
+        costs more than that saves (milliseconds when the cores are busy). The
+        results do not depend on the number of threads.
+        """
+        params = np.asarray(params, dtype=np.float64)
+        n = params.reshape(-1, 3).shape[0] * self.packed.n_scenes
+        if n >= SERIAL_BELOW:
+            return self._evaluate(params)
+        previous = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            return self._evaluate(params)
+        finally:
+            numba.set_num_threads(previous)
+
+    def _evaluate(self, params: np.ndarray) -> BatchResult:
         return evaluate_batch(
             params,
             self.packed,

@@ -1,0 +1,163 @@
+"""Benchmarks of the studies (issue 3); figures go to docs/performance.md.
+
+    PYTHONPATH=. python benchmarks/bench_study.py            # all three parts
+    PYTHONPATH=. python benchmarks/bench_study.py --part generation
+    PYTHONPATH=. python benchmarks/bench_study.py --part reproduce --repeat 3
+    PYTHONPATH=. python benchmarks/bench_study.py --part seeds --seeds 1 2 3 4 5
+
+(a) ``reproduce``: wall time of ``vopf reproduce`` in a fresh process, with numba's
+    cache warm (one untimed run first).
+(b) ``generation``: seconds per NSGA-II generation at population 100: pymoo's
+    stock NSGA-II on ZDT1 (a trivial vectorised problem) beside Algorithm 1 (the
+    step-niched survival, the rounding repair, the stratified sampling) on the
+    same ZDT1 with a step-level variable added, and Algorithm 1 on the real
+    section 3.4 problem (100 rollouts per generation); ratios to pymoo's.
+(c) ``seeds``: Algorithm 1 and per-level NSGA-II against the grid of
+    studies/paper_3_4.toml for several seeds: the least hypervolume ratio per step level.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def bench_reproduce(repeat: int) -> None:
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    cmd = [sys.executable, "-m", "vopf_study.cli", "reproduce", "--force"]
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "rep"
+        subprocess.run([*cmd, "--out", str(out)], env=env, check=True, capture_output=True)
+        times = []
+        for _ in range(repeat):
+            shutil.rmtree(out)
+            t = time.perf_counter()
+            subprocess.run([*cmd, "--out", str(out)], env=env, check=True, capture_output=True)
+            times.append(time.perf_counter() - t)
+    print(f"(a) vopf reproduce, warm numba cache, {repeat} runs: "
+          f"median {statistics.median(times):.1f} s, min {min(times):.1f} s, "
+          f"max {max(times):.1f} s (budget 60 s)")  # fmt: skip
+
+
+def _per_generation(make_algo, problem, n_gen: int, seed: int) -> float:  # type: ignore[no-untyped-def]
+    from vopf_study.algorithms import drive
+
+    algo = make_algo()
+    t = time.perf_counter()
+    drive(algo, problem, n_gen, seed)
+    return (time.perf_counter() - t) / n_gen
+
+
+def bench_generation(n_gen: int, repeat: int) -> None:
+    from pymoo.algorithms.moo.nsga2 import NSGA2
+    from pymoo.core.problem import Problem
+    from pymoo.problems import get_problem
+
+    from vopf_study import SEC_3_4, paper_figure2
+    from vopf_study.algorithms import NSGASettings, algorithm1
+    from vopf_study.problem import Setting, VOPFProblem, step_levels
+
+    zdt1 = get_problem("zdt1", n_var=30)
+
+    class ZDT1Levels(Problem):
+        """ZDT1 over x[0], x[1] and 28 more variables, plus a step level in column 2."""
+
+        def __init__(self) -> None:
+            xl = np.zeros(31)
+            xu = np.ones(31)
+            xu[2] = 9.0
+            super().__init__(n_var=31, n_obj=2, n_ieq_constr=1, xl=xl, xu=xu)
+
+        def _evaluate(self, X, out, *args, **kwargs):  # type: ignore[no-untyped-def]
+            Z = np.delete(X, 2, axis=1)
+            out["F"] = zdt1.evaluate(Z)
+            out["G"] = np.zeros((X.shape[0], 1))
+
+    settings = NSGASettings(pop_size=100, n_gen=n_gen)
+    R = 0.35
+    vopf = VOPFProblem(Setting([paper_figure2()], R, 0.75 * R, SEC_3_4), step_levels(R))
+    cases = [
+        ("pymoo NSGA-II on ZDT1", lambda: NSGA2(pop_size=100), zdt1),
+        ("Algorithm 1 on ZDT1 + step level", lambda: algorithm1(settings), ZDT1Levels()),
+        ("Algorithm 1 on the 3.4 problem", lambda: algorithm1(settings), vopf),
+    ]
+    for _, make, problem in cases:  # warm-up: imports, numba dispatch
+        _per_generation(make, problem, 5, 0)
+    res = {name: [] for name, _, _ in cases}
+    for r in range(repeat):
+        for name, make, problem in cases:
+            res[name].append(_per_generation(make, problem, n_gen, r))
+    # the machine is shared: the least of the interleaved repeats is the least disturbed
+    base = min(res[cases[0][0]])
+    print(f"(b) seconds per generation at population 100 ({n_gen} generations, least of "
+          f"{repeat} interleaved runs; median in brackets):")  # fmt: skip
+    for name, _, _ in cases:
+        m = min(res[name])
+        print(f"    {name:34s} {m * 1e3:7.2f} ms ({statistics.median(res[name]) * 1e3:6.2f})"
+              f"   ratio to pymoo {m / base:5.2f}")  # fmt: skip
+
+
+def bench_seeds(seeds: list[int]) -> None:
+    from vopf_study.algorithms import run_algorithm1, run_per_level, sub_seed
+    from vopf_study.commands import default_studies_dir
+    from vopf_study.config import load_study
+    from vopf_study.grid import axis, compare_to_grid, grid_fronts
+    from vopf_study.problem import Setting, step_levels
+    from vopf_study.studies import nsga_settings, scenes_of, spec_of
+
+    study = load_study(default_studies_dir() / "paper_3_4.toml")
+    settings = nsga_settings(study)
+    bounds = {"lambda_bounds": study.pareto.lambda_bounds, "eta_bounds": study.pareto.eta_bounds}
+    for i, robot in enumerate(study.robots):
+        setting = Setting(scenes_of(study), robot.robot_radius, robot.safety_margin,
+                          spec_of(study))  # fmt: skip
+        steps = step_levels(robot.robot_radius, study.pareto.step_levels)
+        g = grid_fronts(setting, steps, axis(study.pareto.lambda_bounds, study.grid.lambda_count),
+                        axis(study.pareto.eta_bounds, study.grid.eta_count))  # fmt: skip
+        a1r, plr = [], []
+        for seed in seeds:
+            s = sub_seed(seed, i)
+            a1 = run_algorithm1(setting, steps, settings, s, **bounds)
+            pl = run_per_level(setting, steps, settings, s, **bounds)
+            a1r.append([x.ratio for x in compare_to_grid(a1, g)])
+            plr.append([x.ratio for x in compare_to_grid(pl, g)])
+        a1r_, plr_ = np.array(a1r), np.array(plr)
+        print(f"(c) {robot.label}: {a1.evaluations} evaluations per method, grid {g.evaluations} "
+              f"({a1.evaluations / g.evaluations:.1%}); seeds {seeds}")  # fmt: skip
+        print("    step [m]   A1 min   A1 mean   per-level min   per-level mean")
+        for k, step in enumerate(steps):
+            print(f"    {step:8.4f}   {a1r_[:, k].min():6.3f}   {a1r_[:, k].mean():7.3f}   "
+                  f"{plr_[:, k].min():13.3f}   {plr_[:, k].mean():14.3f}")  # fmt: skip
+        print(f"    runs with every level >= 0.98: Algorithm 1 "
+              f"{int((a1r_.min(axis=1) >= 0.98).sum())}/{len(seeds)}, per level "
+              f"{int((plr_.min(axis=1) >= 0.98).sum())}/{len(seeds)}")  # fmt: skip
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--part", choices=["reproduce", "generation", "seeds", "all"], default="all")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--n-gen", type=int, default=100)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
+    args = ap.parse_args()
+    if args.part in ("generation", "all"):
+        bench_generation(args.n_gen, args.repeat)
+    if args.part in ("reproduce", "all"):
+        bench_reproduce(args.repeat)
+    if args.part in ("seeds", "all"):
+        bench_seeds(args.seeds)
+
+
+if __name__ == "__main__":
+    main()
