@@ -204,6 +204,19 @@ def figure_3(cr: CaseResult, scene: Scene) -> Figure:
     )
     _draw_path(ax, ro, c.robot_radius, label=f"lambda* = {lam:.2f}", color="tab:blue", discs=True)
     ia, ib = a_to_b(ro, c.robot_radius, c.safety_margin)
+    if ia is None:
+        safe = float((ro.clearance - c.robot_radius - c.safety_margin).min())
+        ax.text(
+            0.02,
+            0.97,
+            f"the path stays outside the margin (least safe = {safe:+.4f} m):\n"
+            "no A and B; the closest approach is marked",
+            transform=ax.transAxes,
+            fontsize=8,
+            va="top",
+        )
+        k = int(np.argmin(ro.clearance))
+        ax.plot(*ro.path[k], "s", color="tab:red", ms=5, zorder=6)
     for idx, name in ((ia, "A"), (ib, "B")):
         if idx is not None:
             x, y = ro.path[idx]

@@ -18,6 +18,7 @@ holding ``run.json``) is cleared, never another folder.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import platform
@@ -250,6 +251,8 @@ def run_study(
         f6 = [c for c in cases if "figure_6" in c.case.figures]
         for c in f6[:1]:
             panels = _optimum_panels(c, scene, fig)
+            if not panels:  # no rollout reached the goal: nothing to draw
+                continue
             figures.append(
                 fig.save(
                     fig.path_figure(
@@ -262,8 +265,18 @@ def run_study(
                 )
             )
         f7 = [c for c in cases if "figure_7" in c.case.figures]
+        panels = []
         if f7:
-            panels = [_optimum_panels(c, scene, fig)[-1] for c in f7]
+            panels = [
+                dataclasses.replace(
+                    p,
+                    title=f"{c.case.robot_diameter:g} m robot, step {c.case.step_size:g} m, "
+                    f"margin {c.case.safety_margin:g} m: " + p.title.split(": ", 1)[1],
+                )
+                for c in f7
+                for p in _optimum_panels(c, scene, fig)[-1:]
+            ]
+        if panels:
             figures.append(
                 fig.save(
                     fig.path_figure(panels, "Figure 7: other robots (lambda x eta optimum)"),
@@ -327,8 +340,7 @@ def _optimum_panels(cr: Any, scene: Any, fig: Any) -> list[Any]:
         lam, eta = float(cr.lambda_eta.lam[b]), float(cr.lambda_eta.eta[b])
         panels.append(
             fig.PathPanel(
-                f"(b) lambda and eta: lambda* = {lam:.2f}, eta* = {eta:.2f}; "
-                f"robot {c.robot_diameter:g} m, step {c.step_size:g} m",
+                f"(b) lambda x eta: lambda* = {lam:.2f}, eta* = {eta:.2f}",
                 scene,
                 lam,
                 eta,
