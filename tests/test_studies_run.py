@@ -106,7 +106,12 @@ def test_existing_directory_is_refused_without_force(tmp_path: Path, capsys) -> 
     (other / "precious.txt").write_text("keep")
     rc = main(["run", str(tmp_path / "again.toml"), "--out", str(other), "--force"])
     assert rc == 2 and (other / "precious.txt").read_text() == "keep"
-    assert "not a vopf run directory" in capsys.readouterr().err
+    assert "not a vopf output directory" in capsys.readouterr().err
+    # an interrupted run (no run.json, no complete) may be replaced with --force
+    (d / "run.json").unlink()
+    (d / "complete").unlink()
+    rc, _ = _run(tmp_path, SWEEP, "again", "--force")
+    assert rc == 0 and (d / "complete").is_file()
 
 
 def test_bad_study_file_is_one_line_exit_2(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]

@@ -43,7 +43,7 @@ def reproduce_command(args: argparse.Namespace) -> int:
     if missing:
         raise RunDirError(f"{missing[0]}: study file not found (use --studies DIR)")
     studies = [load_study(f) for f in files]  # every file checked before any work
-    out = prepare_dir(args.out, force=args.force, marker="reproduction.json")
+    out = prepare_dir(args.out, force=args.force, kind="reproduction")
     progress = Progress()
     infos = []
     for f, study in zip(files, studies, strict=True):

@@ -10,10 +10,11 @@ Layout of a run directory (docs/studies.md)::
     csv/            sweeps and Pareto sets as CSV
     figures/        PNG figures
     complete        written last: the run finished and every file above is whole
+    .vopf-output    written first: vopf made this folder (``--force`` may clear it)
 
 Every file is written atomically. An existing directory is refused unless
-``force``; even then only an empty directory or an earlier run directory (one
-holding ``run.json``) is cleared, never another folder.
+``force``; even then only an empty directory or one that vopf made (holding
+``.vopf-output``, finished or not) is cleared, never another folder.
 """
 
 from __future__ import annotations
@@ -52,8 +53,15 @@ def write_json(path: Path, data: Any) -> Path:
     return atomic_write_text(path, json.dumps(data, indent=1, allow_nan=False) + "\n")
 
 
-def prepare_dir(path: str | os.PathLike[str], *, force: bool, marker: str = "run.json") -> Path:
-    """Create ``path``; refuse an existing one unless ``force`` (then clear an earlier run)."""
+MARKER = ".vopf-output"  # written first: a folder vopf made, which --force may clear
+
+
+def prepare_dir(path: str | os.PathLike[str], *, force: bool, kind: str = "run") -> Path:
+    """Create ``path`` with its :data:`MARKER`; refuse an existing one unless ``force``.
+
+    With ``force``, an existing directory is cleared only if it is empty or holds
+    the marker (a vopf output, finished or not); any other folder is refused.
+    """
     p = Path(path)
     if p.exists() or p.is_symlink():
         if not p.is_dir():
@@ -61,10 +69,10 @@ def prepare_dir(path: str | os.PathLike[str], *, force: bool, marker: str = "run
         entries = list(p.iterdir())
         if not force:
             raise RunDirError(f"{p}: directory exists; use --force to replace it")
-        if entries and not (p / marker).exists():
+        if entries and not (p / MARKER).exists():
             raise RunDirError(
-                f"{p}: not a vopf run directory (no {marker}); refusing to clear it even with "
-                "--force"
+                f"{p}: not a vopf output directory (no {MARKER}); refusing to clear it even "
+                "with --force"
             )
         for e in entries:
             if e.is_dir() and not e.is_symlink():
@@ -72,6 +80,7 @@ def prepare_dir(path: str | os.PathLike[str], *, force: bool, marker: str = "run
             else:
                 e.unlink()
     p.mkdir(parents=True, exist_ok=True)
+    write_json(p / MARKER, {"kind": kind, "created": _now(), "package_version": __version__})
     return p
 
 
@@ -312,7 +321,9 @@ def run_study(
         "timings": {k: round(v, 4) for k, v in timings.items()},
     }
     write_json(path / "run.json", run)
-    files = sorted(str(p.relative_to(path)) for p in path.rglob("*") if p.is_file())
+    files = sorted(
+        str(p.relative_to(path)) for p in path.rglob("*") if p.is_file() and p.name != MARKER
+    )
     write_json(path / COMPLETE, {"finished": run["finished"], "files": files})
     return RunInfo(path, study, seed, results, tuple(figures), timings)
 
