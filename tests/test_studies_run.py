@@ -153,7 +153,7 @@ def test_reproduce_small(tmp_path: Path) -> None:
         "paper_3_2.toml": [],  # already a second: keep the paper's 0.01 grid of lambda
         "paper_3_3.toml": [("lambda_count = 99", "lambda_count = 19"),
                            ("eta_count = 101", "eta_count = 11")],
-        "paper_3_4.toml": [("pop_size = 400", "pop_size = 20"), ("n_gen = 150", "n_gen = 5"),
+        "paper_3_4.toml": [("pop_size = 800", "pop_size = 20"), ("n_gen = 145", "n_gen = 5"),
                            ("step_levels = 10", "step_levels = 2"),
                            ("lambda_count = 197", "lambda_count = 11"),
                            ("eta_count = 241", "eta_count = 11")],
