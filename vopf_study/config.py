@@ -35,7 +35,7 @@ BUILTIN_SCENES = ("paper-figure-1", "paper-figure-2")
 PRESETS = ("sec_3_2", "sec_3_4")
 WINDOWS = ("influence", "a-to-b", "path")
 CROWDINGS = ("objectives+eta", "objectives")
-CHOICES = ("baseline", "geometry", "window", "eta", "goal", "margin")
+CHOICES = ("baseline", "geometry", "window", "eta", "goal", "margin", "combined")
 FIGURES = ("figure_3", "figure_5", "figure_6", "figure_7")
 _LABEL = re.compile(r"[A-Za-z0-9_.-]+")
 

@@ -296,7 +296,7 @@ def report_markdown(rep: dict[str, Any], *, geometry: dict[str, float]) -> str:
             "Each row changes one choice for the 0.7 m robot (step 0.35 m) and re-runs both "
             "searches. `geometry`: the obstacle's offset from the start-goal line; `window`: "
             "the positions d sums over; `eta`: eta of the lambda-alone search; `goal` and "
-            "`margin`: put the goal outside the safety margin.",
+            "`margin`: put the goal outside the safety margin; `combined`: two choices at once.",
             "",
         ]
         rows = []
@@ -388,28 +388,64 @@ def report_markdown(rep: dict[str, Any], *, geometry: dict[str, float]) -> str:
 
 
 def _sensitivity_findings(rep: dict[str, Any]) -> list[str]:
+    variants = rep["sec_3_3_sensitivity"]
+    base = next((v for v in variants if v["choice"] == "baseline"), None)
+    paper = next(
+        (c["paper"] for c in rep["sec_3_3"] if c["label"] == (base or {}).get("case")), None
+    )
     out = []
-    base = next((v for v in rep["sec_3_3_sensitivity"] if v["choice"] == "baseline"), None)
-    for v in rep["sec_3_3_sensitivity"]:
+    for v in variants:
         a = v["lambda_only"]["lambda_opt"]
-        if a is not None and abs(a - 0.8) <= LAMBDA_TOL:
-            out.append(
-                f"- `{v['label']}` gives the paper's lambda = 0.8 for lambda alone (ours {a:.2f})."
-            )
-        b = v["lambda_eta"]
-        if b.get("lambda_opt") is not None and abs(b["lambda_opt"] - 0.6) <= LAMBDA_TOL:
-            out.append(
-                f"- `{v['label']}` gives the paper's lambda = 0.6 on the lambda x eta "
-                f"grid (ours {b['lambda_opt']:.2f}, eta {b['eta_opt']:.2f})."
-            )
+        if paper and paper["lambda_opt"] is not None and a is not None:
+            if abs(a - paper["lambda_opt"]) <= LAMBDA_TOL:
+                out.append(
+                    f"- `{v['label']}` gives the paper's lambda = {paper['lambda_opt']:g} "
+                    f"for lambda alone (ours {a:.2f})."
+                )
+        if base is not None and v is not base and _same(v, base):
+            out.append(f"- `{v['label']}` changes neither optimum here.")
+    if paper and paper["lambda_eta"]:
+        pl, pe = paper["lambda_eta"]
+
+        def dist(v: dict[str, Any]) -> float:
+            b = v["lambda_eta"]
+            if b.get("lambda_opt") is None:
+                return math.inf
+            return abs(b["lambda_opt"] - pl) + abs(b["eta_opt"] - pe) / 5.0
+
+        near = min(variants, key=dist) if variants else None
+        if near is not None and math.isfinite(dist(near)):
+            b = near["lambda_eta"]
+            hit = abs(b["lambda_opt"] - pl) <= LAMBDA_TOL and abs(b["eta_opt"] - pe) <= ETA_TOL
+            got = f"({b['lambda_opt']:.2f}, {b['eta_opt']:.2f})"
+            if hit:
+                out.append(
+                    f"- `{near['label']}` reproduces the paper's lambda x eta optimum "
+                    f"({pl:g}, {pe:g}) with {got}."
+                )
+            else:
+                out.append(
+                    f"- The lambda x eta optimum is **not** reproduced by any variant; the "
+                    f"nearest to the paper's ({pl:g}, {pe:g}) is `{near['label']}` with {got}. "
+                    "It moves by tenths of lambda and whole units of eta with the geometry "
+                    "and the window (table above)."
+                )
     if base is not None:
         ms = base["lambda_only"]["min_safe"]
-        out.append(
-            f"- At the baseline the smallest `safe` is {_n(ms, '.3f')} m for every "
-            "optimum: it is set by the goal, which lies inside the safety margin, so no "
-            "choice of lambda or eta can keep the 0.7 m robot outside its margin there."
-        )
+        case = next((c for c in rep["sec_3_3"] if c["label"] == base["case"]), None)
+        if case is not None and ms is not None:
+            out.append(
+                f"- At the baseline the smallest `safe` is {ms:.3f} m for both optima. For the "
+                f"{case['robot_diameter']:g} m robot the goal lies inside radius + margin, so the "
+                "last positions are inside the margin whatever lambda and eta: d (w = 20) is "
+                "dominated by the approach to the goal, not by the pass by the obstacle."
+            )
     return [*out, ""] if out else []
+
+
+def _same(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    keys = ("lambda_opt", "eta_opt", "F_opt")
+    return all(a[s].get(k) == b[s].get(k) for s in ("lambda_only", "lambda_eta") for k in keys)
 
 
 def _not_reproduced(rep: dict[str, Any]) -> list[str]:
