@@ -144,3 +144,30 @@ def test_survival_fills_a_level_with_its_least_infeasible() -> None:
 def test_non_dominated_drops_duplicates_and_dominated() -> None:
     F = np.array([[1.0, 3.0], [2.0, 2.0], [1.0, 3.0], [3.0, 3.0], [3.0, 1.0]])
     assert non_dominated(F).tolist() == [0, 1, 4]
+
+
+def test_crowding_distance_is_pymoos() -> None:
+    from pymoo.operators.survival.rank_and_crowding.metrics import calc_crowding_distance
+
+    from vopf_study.algorithms import crowding_distance
+
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        n, m = int(rng.integers(1, 30)), int(rng.integers(1, 4))
+        F = np.round(rng.random((n, m)) * rng.integers(1, 6), 1)  # ties and equal columns
+        np.testing.assert_allclose(crowding_distance(F), calc_crowding_distance(F), rtol=1e-12)
+
+
+def test_niche_tournament_rules() -> None:
+    from vopf_study.algorithms import niche_tournament
+
+    n = 6
+    X = np.zeros((n, 3))
+    G = np.array([[0.0], [0.0], [0.0], [0.5], [0.2], [0.0]])
+    pop = Population.new("X", X, "F", np.zeros((n, 2)), "G", G, "CV", G.copy())
+    for i, (rank, crowd) in enumerate([(0, 1.0), (1, 9.0), (0, 2.0), (0, 9.0), (0, 9.0), (0, 2.0)]):
+        pop[i].data["rank"], pop[i].data["crowding"] = rank, crowd
+    P = np.array([[0, 1], [1, 0], [0, 2], [3, 4], [4, 0], [2, 5], [2, 5]])
+    w = niche_tournament(pop, P, random_state=np.random.default_rng(3))[:, 0]
+    assert w[:6].tolist() == [0, 0, 2, 4, 0, w[5]]  # rank, rank, crowding, CV, feasible first
+    assert w[5] in (2, 5)  # a full tie: a coin toss

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
+from numba import njit
 from pymoo.algorithms.moo.nsga2 import NSGA2, binary_tournament
 from pymoo.core.algorithm import Algorithm
 from pymoo.core.duplicate import DefaultDuplicateElimination
@@ -41,7 +42,6 @@ from pymoo.core.survival import Survival
 from pymoo.operators.crossover.sbx import SBX
 from pymoo.operators.mutation.pm import PM
 from pymoo.operators.selection.tournament import TournamentSelection
-from pymoo.operators.survival.rank_and_crowding.metrics import calc_crowding_distance
 from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 from pymoo.util.randomized_argsort import randomized_argsort
 
@@ -51,6 +51,32 @@ Crowding = Literal["objectives+eta", "objectives"]
 Progress = Callable[[Algorithm], None]
 
 _NDS = NonDominatedSorting()
+
+
+@njit(cache=True)
+def crowding_distance(F: np.ndarray) -> np.ndarray:
+    """NSGA-II crowding distance of the rows of ``F``, as pymoo's ``calc_crowding_distance``.
+
+    Per column: sort (stable), the gap between each point's neighbours over the
+    column's range (a column of equal values adds nothing), boundary points
+    infinite; the sum over columns divided by their number. Compiled: pymoo's
+    numpy version costs ~80 microseconds a call, which adds up to a millisecond
+    per generation over the step levels' fronts.
+    """
+    n, m = F.shape
+    cd = np.zeros(n)
+    for j in range(m):
+        order = np.argsort(F[:, j], kind="mergesort")
+        lo = F[order[0], j]
+        hi = F[order[n - 1], j]
+        span = hi - lo
+        for r in range(n):
+            i = order[r]
+            if span > 0.0:
+                prev = F[order[r - 1], j] if r > 0 else -np.inf
+                nxt = F[order[r + 1], j] if r < n - 1 else np.inf
+                cd[i] += (F[i, j] - prev) / span + (nxt - F[i, j]) / span
+    return cd / m
 
 
 def shares(n_survive: int, counts: Sequence[int]) -> np.ndarray:
@@ -161,7 +187,7 @@ class StepNichedSurvival(Survival):
             space = np.column_stack([F[members], X[members, 1]])
         else:
             space = F[members]
-        return calc_crowding_distance(space)
+        return crowding_distance(np.ascontiguousarray(space, dtype=np.float64))
 
 
 @dataclass(frozen=True)
@@ -195,9 +221,40 @@ class OversamplingMating(Mating):
         return super()._do(problem, pop, math.ceil(n_offsprings * self.factor) + 1, **kwargs)
 
 
-def _mating(settings: NSGASettings, repair: Any) -> Mating:
+def niche_tournament(
+    pop: Population, P: np.ndarray, *args: Any, random_state: Any = None, **kwargs: Any
+) -> np.ndarray:
+    """Binary tournament of step 5, vectorised: pymoo's NSGA-II rules, in one pass.
+
+    For each pair: if either is infeasible, the smaller constraint violation
+    wins; else the smaller rank (within its step level, from
+    :class:`StepNichedSurvival`), then the larger crowding distance; a tie is a
+    coin toss from the algorithm's random state. pymoo's ``binary_tournament``
+    does the same in a Python loop whose rank comparison builds a fresh,
+    unused random generator per pair -- most of a generation's overhead here.
+    """
+    if P.shape[1] != 2:
+        raise ValueError(f"niche_tournament: needs pairs; got {P.shape[1]} per tournament")
+    rng = random_state if random_state is not None else np.random.default_rng()
+    cv = np.maximum(np.array([ind.G for ind in pop], dtype=np.float64), 0.0).sum(axis=1)
+    big = np.iinfo(np.int64).max // 2
+    rank = np.array([ind.data.get("rank", big) for ind in pop], dtype=np.int64)
+    crowd = np.array([ind.data.get("crowding", 0.0) for ind in pop], dtype=np.float64)
+    a, b = P[:, 0], P[:, 1]
+    winner = np.where(rng.random(len(a)) < 0.5, a, b)
+    feasible = (cv[a] <= 0.0) & (cv[b] <= 0.0)
+    by = feasible & (crowd[a] != crowd[b])
+    winner = np.where(by, np.where(crowd[a] > crowd[b], a, b), winner)
+    by = feasible & (rank[a] != rank[b])
+    winner = np.where(by, np.where(rank[a] < rank[b], a, b), winner)
+    by = ~feasible & (cv[a] != cv[b])
+    winner = np.where(by, np.where(cv[a] < cv[b], a, b), winner)
+    return winner[:, None].astype(int, copy=False)
+
+
+def _mating(settings: NSGASettings, repair: Any, *, niche: bool) -> Mating:
     return OversamplingMating(
-        TournamentSelection(func_comp=binary_tournament),
+        TournamentSelection(func_comp=niche_tournament if niche else binary_tournament),
         SBX(prob=settings.crossover_prob, eta=settings.crossover_eta),
         PM(prob_var=settings.mutation_prob, eta=settings.mutation_eta),
         repair=repair,
@@ -212,12 +269,12 @@ def algorithm1(settings: NSGASettings) -> NSGA2:
     algo = NSGA2(
         pop_size=settings.pop_size,
         sampling=StratifiedSampling(),
-        mating=_mating(settings, repair),
+        mating=_mating(settings, repair, niche=True),
         survival=StepNichedSurvival(crowding=settings.crowding),
         repair=repair,
         eliminate_duplicates=True,
     )
-    algo.tournament_type = "comp_by_rank_and_crowding"  # the within-level rank of step 5
+    algo.tournament_type = "comp_by_rank_and_crowding"  # what niche_tournament does
     return algo
 
 
@@ -226,7 +283,7 @@ def plain_nsga2(settings: NSGASettings, pop_size: int) -> NSGA2:
     return NSGA2(
         pop_size=pop_size,
         sampling=StratifiedSampling(),
-        mating=_mating(settings, None),
+        mating=_mating(settings, None, niche=False),
         eliminate_duplicates=True,
     )
 
