@@ -124,6 +124,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .validate_cli import register as register_validate  # light; numpy loads on use
 
     register_validate(sub)
+    from .export_cli import register as register_export  # light; numpy loads on use
+
+    register_export(sub)
     return parser
 
 

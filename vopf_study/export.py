@@ -204,7 +204,8 @@ def export_table(
 
     ``pareto_sets``: one mapping per robot, ``{"robot_diameter": D, "safety_margin": M,
     "steps": [{"step_size": S, "pareto": [{"lambda", "eta", "d", "alphapath"}, ...]},
-    ...]}`` [m]; robots and step levels in any order (they are sorted). Only the
+    ...], "escape"?: {...}}`` [m]; robots and step levels in any order (they are
+    sorted); an ``escape`` object is carried into the robot's entry as it is. Only the
     non-dominated points of each set are kept (:func:`non_dominated`); ``policy``
     (:data:`POLICIES`) picks the chosen one. ``generator_info``: ``config_sha256``
     (required), ``seed``, ``description``, ``package``, ``version`` (default: this
@@ -253,13 +254,14 @@ def export_table(
                 }
             )
         steps.sort(key=lambda s: s["step_size"])
-        robots.append(
-            {
-                "robot_diameter": _number(f"{where}.robot_diameter", robot["robot_diameter"]),
-                "safety_margin": _number(f"{where}.safety_margin", robot["safety_margin"]),
-                "steps": steps,
-            }
-        )
+        entry: dict[str, Any] = {
+            "robot_diameter": _number(f"{where}.robot_diameter", robot["robot_diameter"]),
+            "safety_margin": _number(f"{where}.safety_margin", robot["safety_margin"]),
+            "steps": steps,
+        }
+        if robot.get("escape") is not None:
+            entry["escape"] = dict(robot["escape"])  # validated by seal_table
+        robots.append(entry)
     robots.sort(key=lambda r: r["robot_diameter"])
     if created is None:
         created = datetime.now(UTC).replace(microsecond=0).isoformat().replace("+00:00", "Z")
