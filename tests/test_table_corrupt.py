@@ -1,6 +1,6 @@
 """Thousands of corrupted variants of a real table: each raises TableError and nothing else.
 
-The real table is the shipped default (made by studies/make_provisional_table.py),
+The real table is the shipped paper-case table (made by studies/paper_table.toml),
 whole for a few hundred variants and trimmed (two robots, short Pareto sets) for
 the bulk, to keep the run short. Kinds of damage: deleted keys, NaN and
 infinities (as numbers and as JSON literals), swapped types, out-of-range

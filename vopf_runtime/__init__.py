@@ -22,8 +22,10 @@ from .table import (
     default_table,
     dump_table,
     load_table,
+    paper_table,
     parse_table,
     seal_table,
+    shipped_table,
     table_schema,
 )
 
@@ -43,8 +45,10 @@ __all__ = [
     "default_table",
     "dump_table",
     "load_table",
+    "paper_table",
     "parse_table",
     "seal_table",
+    "shipped_table",
     "table_schema",
     "total_force",
 ]

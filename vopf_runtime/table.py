@@ -880,20 +880,51 @@ def table_schema() -> dict[str, Any]:
     return schema
 
 
-@lru_cache(maxsize=1)
-def default_table() -> ParameterTable:
-    """The table shipped in the package (``vopf_runtime/data/default-table.json``).
+SHIPPED_TABLES = {
+    "default": "default-table.json",
+    "default-lidar": "default-lidar-table.json",
+    "paper": "paper-table.json",
+}
 
-    Its ``generator.description`` says how it was made. Raises
-    :class:`TableError` if the package data is missing or damaged.
+
+@lru_cache(maxsize=4)
+def shipped_table(name: str) -> ParameterTable:
+    """A table shipped in the package by name: ``"default"``, ``"default-lidar"`` or ``"paper"``.
+
+    ``default`` is trained on BARN with disc sensing, ``default-lidar`` the same
+    with lidar sensing (a lidar's many hits each repel as a point obstacle, so
+    it wants a far smaller eta), ``paper`` on the paper's test case.
+
+    Raises :class:`TableError` for another name, or if the package data is
+    missing or damaged.
     """
-    ref = resources.files("vopf_runtime").joinpath("data/default-table.json")
+    if name not in SHIPPED_TABLES:
+        raise TableError(
+            f"shipped table: expected one of {sorted(SHIPPED_TABLES)}; found {name!r}",
+            source="shipped",
+        )
+    file = SHIPPED_TABLES[name]
+    ref = resources.files("vopf_runtime").joinpath(f"data/{file}")
     try:
         data = ref.read_bytes()
     except OSError as exc:
         raise TableError(
-            f"vopf_runtime/data/default-table.json: expected the shipped default table; "
+            f"vopf_runtime/data/{file}: expected the shipped {name} table; "
             f"found it unreadable: {exc.strerror or exc}",
-            source="default-table.json",
+            source=file,
         ) from None
     return load_table(data)
+
+
+def default_table() -> ParameterTable:
+    """The default table shipped in the package (``vopf_runtime/data/default-table.json``).
+
+    Trained on BARN worlds with the local-minimum escape on (``studies/barn_train.toml``);
+    its ``generator.description`` says how it was made.
+    """
+    return shipped_table("default")
+
+
+def paper_table() -> ParameterTable:
+    """The paper-case table: ``data/paper-table.json``, made by ``studies/paper_table.toml``."""
+    return shipped_table("paper")

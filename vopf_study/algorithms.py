@@ -45,7 +45,7 @@ from pymoo.operators.selection.tournament import TournamentSelection
 from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 from pymoo.util.randomized_argsort import randomized_argsort
 
-from .problem import Setting, StepIndexRepair, StratifiedSampling, VOPFProblem, score
+from .problem import Setting, StepIndexRepair, StratifiedSampling, VOPFProblem
 
 Crowding = Literal["objectives+eta", "objectives"]
 Progress = Callable[[Algorithm], None]
@@ -352,8 +352,11 @@ def front_of(setting: Setting, step: float, lam: np.ndarray, eta: np.ndarray) ->
     if lam.size == 0:
         e = np.zeros(0)
         return LevelFront(float(step), e, e, e, e, e)
-    s = score(setting.evaluate(np.column_stack([lam, eta, np.full(lam.size, step)])))
+    s = setting.score(setting.evaluate(np.column_stack([lam, eta, np.full(lam.size, step)])))
     ok = np.flatnonzero(s.feasible)
+    if ok.size == 0 and setting.failure_tolerance > 0.0:
+        # many scenes and none feasible at this level: keep the least-violating candidate
+        ok = np.flatnonzero(s.violation == s.violation.min())
     F = np.column_stack([s.d[ok], s.alphapath[ok]])
     keep = ok[non_dominated(F)]
     keep = keep[np.lexsort((s.alphapath[keep], s.d[keep]))]

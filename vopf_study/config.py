@@ -66,6 +66,8 @@ class SceneConfig:
     names: tuple[str, ...] = ()  # scenes of ``file`` to use; all when empty
     start: tuple[float, float] | None = None  # [m] overrides
     goal: tuple[float, float] | None = None
+    every: int = 1  # train split: of each `every` consecutive scenes, the first `keep` ...
+    keep: int = 1  # ... are used; the others are held out for validation
 
 
 @dataclass(frozen=True)
@@ -130,6 +132,28 @@ class ParetoConfig:
 
 
 @dataclass(frozen=True)
+class RolloutConfig:
+    """How the rollouts of a Pareto study sense and move (defaults: the paper's setting)."""
+
+    sensor: str = "full"  # full | disc | lidar
+    sensing_range: float | None = None  # [m]: disc 2, lidar 12 when not given
+    lidar_beams: int = 360
+    lidar_resolution_deg: float = 1.0
+    escape: bool = False  # the local-minimum escape (vopf_runtime.escape)
+    index: bool = False  # spatial index: the same results, faster on large scenes
+    failure_tolerance: float = 0.0  # share of scenes a feasible candidate may fail on
+    max_steps: int = 2000
+    max_travel: float | None = None  # [m] travel budget: at most max_travel / step moves
+
+
+@dataclass(frozen=True)
+class TableConfig:
+    """A table study writes ``table.json`` into its run directory, chosen by ``policy``."""
+
+    policy: str | None = None  # min-F | knee | safest; None: no table
+
+
+@dataclass(frozen=True)
 class NSGAConfig:
     pop_size: int = 400
     n_gen: int = 150
@@ -187,6 +211,8 @@ class Study:
     robots: tuple[Robot, ...] = ()
     figure_8: Figure8Config | None = None
     figure_9: Figure9Config | None = None
+    rollout: RolloutConfig = RolloutConfig()
+    table: TableConfig = TableConfig()
     source: str = field(default="", compare=False)  # the file it came from
     base_dir: str = field(default=".", compare=False)
 
@@ -204,7 +230,16 @@ class Study:
         data.pop("source")
         data.pop("base_dir")
         if self.kind == "sweep":
-            for key in ("pareto", "nsga", "grid", "robots", "figure_8", "figure_9"):
+            for key in (
+                "pareto",
+                "nsga",
+                "grid",
+                "robots",
+                "figure_8",
+                "figure_9",
+                "rollout",
+                "table",
+            ):
                 data.pop(key)
         else:
             for key in ("sweep", "cases", "sensitivity"):
@@ -426,7 +461,11 @@ def parse_study(data: Mapping[str, Any], *, where: str = "study", base_dir: str 
         names=r.strings("names", ()),
         start=r.numbers("start", None, length=2),
         goal=r.numbers("goal", None, length=2),
+        every=r.integer("every", 1),
+        keep=r.integer("keep", 1),
     )
+    if scene.keep > scene.every:
+        raise r.fail("keep", f"an integer from 1 to `scene.every` ({scene.every})", scene.keep)
     if scene.builtin is not None and scene.file is not None:
         raise StudyError(f"{where}: `scene.builtin` and `scene.file` exclude each other; give one")
     if scene.builtin is None and scene.file is None:
@@ -580,6 +619,22 @@ def _parse_pareto(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str
         if figure_9.robot not in labels:
             raise r.fail("robot", f"the label of a [[robot]] ({sorted(labels)})", figure_9.robot)
         r.done()
+    r = _Reader(where, "rollout", top.raw("rollout", {}))
+    rollout = RolloutConfig(
+        sensor=r.string("sensor", "full", choices=("full", "disc", "lidar")),
+        sensing_range=r.number("sensing_range", low=0.0),
+        lidar_beams=r.integer("lidar_beams", 360),
+        lidar_resolution_deg=r.number("lidar_resolution_deg", 1.0, low=0.0, high=360.0),
+        escape=r.boolean("escape", False),
+        index=r.boolean("index", False),
+        failure_tolerance=r.number("failure_tolerance", 0.0, low=0.0, strict=False, high=1.0),
+        max_steps=r.integer("max_steps", 2000),
+        max_travel=r.number("max_travel", low=0.0),
+    )
+    r.done()
+    r = _Reader(where, "table", top.raw("table", {}))
+    table = TableConfig(policy=r.string("policy", None, choices=("min-F", "knee", "safest")))
+    r.done()
     return {
         "pareto": pareto,
         "nsga": nsga,
@@ -587,6 +642,8 @@ def _parse_pareto(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str
         "robots": tuple(robots),
         "figure_8": figure_8,
         "figure_9": figure_9,
+        "rollout": rollout,
+        "table": table,
     }
 
 

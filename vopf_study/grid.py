@@ -19,7 +19,7 @@ import numpy as np
 from pymoo.indicators.hv import HV
 
 from .algorithms import LevelFront, ParetoRun, non_dominated
-from .problem import Setting, score
+from .problem import Setting
 
 REFERENCE_OFFSET = 0.1  # r = nadir + 0.1 (nadir - ideal)
 
@@ -43,7 +43,7 @@ def grid_fronts(
     params = np.column_stack(
         [np.tile(lam_, steps.size), np.tile(eta_, steps.size), np.repeat(steps, m)]
     )
-    s = score(setting.evaluate(params))
+    s = setting.score(setting.evaluate(params))
     fronts = []
     for k, step in enumerate(steps):
         sl = slice(k * m, (k + 1) * m)

@@ -362,7 +362,8 @@ def objectives(
 @njit(cache=True, parallel=True)
 def evaluate_batch(
     params, obstacles, offsets, starts, goals, robot_radius, margin, zeta, rho0, virtual,
-    max_steps, penalty, scale, window, turn, sharp_factor, inside_tolerance, inside_gain,
+    max_steps, max_travel,
+    penalty, scale, window, turn, sharp_factor, inside_tolerance, inside_gain,
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
     use_index, grid_meta, nb_start, start_offsets, nb_items, nb_offsets, near_start,
     near_items, near_offsets,
@@ -370,6 +371,8 @@ def evaluate_batch(
 ):  # fmt: skip
     """Roll out every (candidate, scene) pair in parallel; fill the ``out_*`` arrays.
 
+    A candidate's rollouts stop after ``max_steps`` moves or, when ``max_travel``
+    [m] > 0, after ``ceil(max_travel / step)`` moves if fewer (a travel budget).
     ``params`` is (m, 3): lam, eta, step; ``levels`` (m, L, 3) candidate i's table,
     used where ``n_levels`` > 0 (see :func:`rollout`). Scene j's obstacles are
     ``obstacles[offsets[j]:offsets[j + 1]]``; its index (:mod:`vopf_study.index`) is
@@ -381,12 +384,17 @@ def evaluate_batch(
     for t in prange(m * k):
         i = t // k
         j = t % k
-        path = np.empty((max_steps + 1, 2))
-        clearance = np.empty(max_steps + 1)
+        limit = max_steps
+        if max_travel > 0.0:
+            budget = math.ceil(max_travel / params[i, 2])
+            if budget < limit:
+                limit = int(budget)
+        path = np.empty((limit + 1, 2))
+        clearance = np.empty(limit + 1)
         n, status, escapes = rollout(
             starts[j, 0], starts[j, 1], goals[j, 0], goals[j, 1],
             obstacles[offsets[j]:offsets[j + 1]], params[i, 0], params[i, 1], params[i, 2],
-            robot_radius, zeta, rho0, virtual, max_steps,
+            robot_radius, zeta, rho0, virtual, limit,
             sensor, sensor_range, beams, resolution, escape, escape_params, levels[i], n_levels,
             policy, use_index, grid_meta[j], nb_start[start_offsets[j]:start_offsets[j + 1]],
             nb_items[nb_offsets[j]:nb_offsets[j + 1]],

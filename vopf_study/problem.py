@@ -37,6 +37,8 @@ from pymoo.core.repair import Repair
 from pymoo.core.sampling import Sampling
 
 from vopf_runtime import _checks
+from vopf_runtime.escape import Escape
+from vopf_runtime.sensing import Sensor
 
 from .objectives import SEC_3_4, ObjectiveSpec
 from .rollout import MAX_STEPS_DEFAULT, BatchResult, PackedScenes, evaluate_batch
@@ -65,6 +67,11 @@ class Setting:
     virtual: bool = True
     rho0: float = 2.0  # [m]
     max_steps: int = MAX_STEPS_DEFAULT
+    sensor: Sensor | None = None  # None: every obstacle known (the paper)
+    escape: Escape | None = None  # the local-minimum escape, off by default
+    index: bool = False  # visit nearby obstacles only (same results, faster on big scenes)
+    failure_tolerance: float = 0.0  # share of scenes a feasible candidate may fail on
+    max_travel: float | None = None  # [m] travel budget per rollout (moves <= max_travel / step)
     packed: PackedScenes = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -99,7 +106,14 @@ class Setting:
             virtual=self.virtual,
             rho0=self.rho0,
             max_steps=self.max_steps,
+            sensor=self.sensor,
+            escape=self.escape,
+            index=self.index,
+            max_travel=self.max_travel,
         )
+
+    def score(self, result: BatchResult) -> Scored:
+        return score(result, failure_tolerance=self.failure_tolerance)
 
 
 @dataclass(frozen=True)
@@ -110,23 +124,48 @@ class Scored:
     alphapath: np.ndarray
     min_safe: np.ndarray  # smallest eq. 5 value over scenes [m]
     failed: np.ndarray  # fraction of scenes not reached, in [0, 1]
+    violation: np.ndarray  # pymoo's G: <= 0 is feasible
 
     @property
     def feasible(self) -> np.ndarray:
-        return self.failed == 0.0
+        return self.violation <= 0.0
 
 
-def score(result: BatchResult) -> Scored:
-    """Aggregate a :class:`BatchResult` over its scenes: mean d and alphapath, worst min_safe."""
+def score(result: BatchResult, *, failure_tolerance: float = 0.0) -> Scored:
+    """Aggregate a :class:`BatchResult` over its scenes: mean d and alphapath, worst min_safe.
+
+    With ``failure_tolerance`` 0 (the paper's single test case) a candidate is
+    feasible only if it reaches the goal on every scene, and d and alphapath
+    are means over all scenes. With a tolerance t > 0 (many scenes, where no
+    candidate solves them all) a candidate is feasible if it fails on at most a
+    share t of the scenes and collides on none: G = max(failed - t, collided);
+    d and alphapath are then means over the scenes it reached.
+    """
 
     def finite(a: np.ndarray) -> np.ndarray:
         return np.nan_to_num(a, nan=BIG, posinf=BIG, neginf=-BIG)
 
+    reached = result.reached
+    failed = 1.0 - reached.mean(axis=1)
+    if failure_tolerance <= 0.0:
+        d = result.d.mean(axis=1)
+        alpha = result.alphapath.mean(axis=1)
+        violation = failed
+    else:
+        n_ok = reached.sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            d = np.where(n_ok > 0, np.where(reached, result.d, 0.0).sum(axis=1) / n_ok, BIG)
+            alpha = np.where(
+                n_ok > 0, np.where(reached, result.alphapath, 0.0).sum(axis=1) / n_ok, BIG
+            )
+        collided = (result.status == 1).mean(axis=1)
+        violation = np.maximum(failed - failure_tolerance, collided)
     return Scored(
-        d=finite(result.d.mean(axis=1)),
-        alphapath=finite(result.alphapath.mean(axis=1)),
+        d=finite(d),
+        alphapath=finite(alpha),
         min_safe=finite(result.min_safe.min(axis=1)),
-        failed=1.0 - result.reached.mean(axis=1),
+        failed=failed,
+        violation=violation,
     )
 
 
@@ -185,9 +224,9 @@ class VOPFProblem(Problem):
         return self.step_sizes[self.levels_of(X)]
 
     def _evaluate(self, X: np.ndarray, out: dict[str, Any], *args: Any, **kwargs: Any) -> None:
-        s = score(self.setting.evaluate(self.params(X)))
+        s = self.setting.score(self.setting.evaluate(self.params(X)))
         out["F"] = np.column_stack([s.d, s.alphapath])
-        out["G"] = s.failed[:, None]
+        out["G"] = s.violation[:, None]
 
 
 class StepIndexRepair(Repair):

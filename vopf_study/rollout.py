@@ -379,6 +379,7 @@ def evaluate_batch(
     index: bool = False,
     levels: Any = None,
     policy: StepPolicy | None = None,
+    max_travel: float | None = None,
 ) -> BatchResult:
     """Roll out every row (lam, eta, step) of ``params`` on every scene, in parallel.
 
@@ -386,7 +387,8 @@ def evaluate_batch(
     candidate with lam <= 0, eta < 0 or step <= 0 raises ``ValueError``.
     ``sensor``, ``escape``, ``index`` and ``policy`` are as in :func:`simulate`
     (a policy's steps replace the ``step`` column); ``levels`` is one table
-    (L, 3) for every candidate, or one per candidate (m, L, 3).
+    (L, 3) for every candidate, or one per candidate (m, L, 3). ``max_travel``
+    [m] caps each candidate's moves at ``ceil(max_travel / step)`` as well.
     """
     where = "evaluate_batch()"
     p = np.ascontiguousarray(params, dtype=np.float64)
@@ -425,13 +427,14 @@ def evaluate_batch(
     options = _options(where, sensor, escape, robot_radius)
     tables = _batch_levels(where, levels, p.shape[0])
     pol = policy_array(where, policy, 0.0)
+    travel = 0.0 if max_travel is None else _checks.positive(where, "max_travel", max_travel)
     if index:
         grids = packed.indexes(max(rho0, robot_radius))
     else:
         grids = _flatten([_PLAIN] * packed.n_scenes)
     kernel.evaluate_batch(
         p, packed.obstacles, packed.offsets, packed.starts, packed.goals, robot_radius, margin,
-        zeta, rho0, bool(virtual), max_steps, *spec.kernel_args(), *options, tables,
+        zeta, rho0, bool(virtual), max_steps, travel, *spec.kernel_args(), *options, tables,
         tables.shape[1], pol, bool(index), *grids,
         out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
         out_turn,

@@ -180,6 +180,28 @@ class RunInfo:
     timings: dict[str, float]
 
 
+def write_table_of(path: Path, study: Study, seed: int, pareto_doc: dict[str, Any]) -> Path:
+    """``table.json`` of a table study: its Pareto sets, chosen by ``[table] policy``."""
+    from vopf_runtime.escape import Escape
+
+    from .export import export_table, write_table
+    from .export_cli import pareto_sets_of
+    from .validate import escape_to_json
+
+    sets = pareto_sets_of(pareto_doc)
+    if study.rollout.escape:
+        for entry in sets:
+            entry["escape"] = escape_to_json(Escape())
+    policy = str(study.table.policy)
+    info = {
+        "config_sha256": study.sha256(),
+        "seed": seed,
+        "description": f"table study {study.name!r} ({study.study.title or study.kind}), "
+        f"policy {policy}: `vopf run` of its study file",
+    }
+    return write_table(path / "table.json", export_table(sets, policy, info))
+
+
 def run_study(
     study: Study,
     out: str | os.PathLike[str],
@@ -235,7 +257,10 @@ def run_study(
                     res_.sweep_csv(cr, which="lambda_eta"),
                 )
     else:
-        write_json(path / "pareto.json", res_.pareto_sets_json(pres))
+        pareto_doc = res_.pareto_sets_json(pres)
+        write_json(path / "pareto.json", pareto_doc)
+        if study.table.policy is not None:
+            write_table_of(path, study, seed, pareto_doc)
         for rr in pres.robots:
             for run in (rr.algorithm1, rr.per_level, rr.grid):
                 if run is not None:

@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -16,11 +17,14 @@ from typing import Any
 
 import numpy as np
 
+from vopf_runtime.escape import Escape
+from vopf_runtime.sensing import Sensor
+
 from .algorithms import NSGASettings, ParetoRun, run_algorithm1, run_per_level, sub_seed
 from .config import Case, Robot, Study, StudyError, Variant
 from .grid import LevelScore, axis, compare_to_grid, grid_fronts
 from .objectives import SEC_3_2, SEC_3_4, ObjectiveSpec
-from .problem import Setting, score, step_levels
+from .problem import Setting, step_levels
 from .scenes import Scene, load_scenes, paper_figure1, paper_figure2
 from .sweeps import lambda_grid
 
@@ -54,6 +58,8 @@ def scenes_of(
         scenes = [paper_figure1()]
     else:
         scenes = [paper_figure2(cfg.offset if offset is None else offset)]
+    if cfg.every > 1:
+        scenes = [s for i, s in enumerate(scenes) if i % cfg.every < cfg.keep]
     start = cfg.start
     goal = cfg.goal if goal is None else goal
     if start is not None or goal is not None:
@@ -130,7 +136,7 @@ def sweep(setting: Setting, lam: np.ndarray, eta: np.ndarray, step: float) -> Sw
     """Candidates ``(lam[i], eta[i])`` at one step size, in one batch call."""
     lam = np.asarray(lam, dtype=np.float64).ravel()
     eta = np.asarray(eta, dtype=np.float64).ravel()
-    s = score(setting.evaluate(np.column_stack([lam, eta, np.full(lam.size, step)])))
+    s = setting.score(setting.evaluate(np.column_stack([lam, eta, np.full(lam.size, step)])))
     spec = setting.spec
     F = np.where(s.feasible, spec.w1 * s.alphapath + spec.w2 * s.d, np.inf)
     return Sweep(lam, eta, float(step), s.d, s.alphapath, F, s.min_safe, s.feasible)
@@ -235,6 +241,42 @@ class ParetoStudyResult:
     timings: dict[str, float] = field(default_factory=dict)
 
 
+def held_out(study: Study) -> list[Scene]:
+    """The scenes a train split leaves out (``scene.every`` > ``scene.keep``), for validation."""
+    cfg = study.scene
+    if cfg.file is None or cfg.every == 1:
+        return []
+    path = Path(cfg.file)
+    if not path.is_absolute():
+        path = Path(study.base_dir) / path
+    return [s for i, s in enumerate(load_scenes(path)) if i % cfg.every >= cfg.keep]
+
+
+def sensor_of(study: Study) -> Sensor | None:
+    r = study.rollout
+    if r.sensor == "full":
+        return None
+    if r.sensor == "disc":
+        return Sensor.disc(r.sensing_range or 2.0)
+    return Sensor.lidar(
+        beams=r.lidar_beams,
+        resolution=math.radians(r.lidar_resolution_deg),
+        range=r.sensing_range or 12.0,
+    )
+
+
+def setting_of(
+    study: Study, scenes: list[Scene], radius: float, margin: float, spec: ObjectiveSpec
+) -> Setting:
+    """The rollout setting of one robot of a Pareto study (its `[rollout]` options)."""
+    r = study.rollout
+    return Setting(
+        scenes, radius, margin, spec, max_steps=r.max_steps, sensor=sensor_of(study),
+        escape=Escape() if r.escape else None, index=r.index,
+        failure_tolerance=r.failure_tolerance, max_travel=r.max_travel,
+    )  # fmt: skip
+
+
 def nsga_settings(study: Study) -> NSGASettings:
     n = study.nsga
     return NSGASettings(
@@ -262,7 +304,7 @@ def run_pareto_study(
     timings: dict[str, float] = {}
     robots = []
     for i, robot in enumerate(study.robots):
-        setting = Setting(scenes, robot.robot_radius, robot.safety_margin, spec)
+        setting = setting_of(study, scenes, robot.robot_radius, robot.safety_margin, spec)
         steps = step_levels(robot.robot_radius, study.pareto.step_levels)
         rseed = sub_seed(seed, i)
 
@@ -296,7 +338,7 @@ def run_pareto_study(
     if study.figure_8 is not None:
         f8 = study.figure_8
         robot = next(r for r in study.robots if r.label == f8.robot)
-        setting = Setting(scenes, robot.robot_radius, robot.safety_margin, spec)
+        setting = setting_of(study, scenes, robot.robot_radius, robot.safety_margin, spec)
         L, E = np.meshgrid(np.array(f8.lambda_values), np.array(f8.eta_values), indexing="ij")
         step = round(f8.step_factor * robot.robot_radius, 12)
         fig8 = Figure8Data(robot, step, sweep(setting, L.ravel(), E.ravel(), step), f8.eta_values)

@@ -87,8 +87,9 @@ def register(sub: Any) -> None:
     p.add_argument("--scenes", required=True, type=Path, help="a vopf-scenes/1 file")
     which = p.add_mutually_exclusive_group()
     which.add_argument("--table", default="default",
-                       help="a table file, or 'default' (shipped, BARN-trained) or 'paper' "
-                            "(shipped, the paper's test case) (default: default)")  # fmt: skip
+                       help="a table file, or 'default' (shipped, BARN-trained; with "
+                            "--sensor lidar its lidar twin) or 'paper' (shipped, the paper's "
+                            "test case) (default: default)")  # fmt: skip
     which.add_argument("--params", type=_params, metavar="LAM,ETA",
                        help="fixed lam and eta instead of a table")  # fmt: skip
     p.add_argument("--robot-diameter", required=True, type=_positive, metavar="D",
@@ -131,7 +132,7 @@ def _primary(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
         planner = Planner("primary", fixed_levels(lam, eta), escape=escape,
                           description=f"fixed lam = {lam}, eta = {eta}")  # fmt: skip
         return planner, {"params": [lam, eta]}
-    table, label = load_named_table(args.table)
+    table, label = load_named_table(args.table, sensor=args.sensor)
     entry = table.robot(args.robot_diameter)
     levels = np.array([[s.step_size, s.lam, s.eta] for s in entry.steps])
     escape = None
@@ -147,14 +148,19 @@ def _primary(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
                      "table_entry_diameter": entry.robot_diameter}  # fmt: skip
 
 
-def load_named_table(name: str) -> tuple[Any, str]:
-    """A table by name (``default``, ``paper``) or path; returns (table, label)."""
+def load_named_table(name: str, *, sensor: str = "disc") -> tuple[Any, str]:
+    """A table by name (``default``, ``paper``) or path; returns (table, label).
+
+    ``default`` with lidar sensing is the shipped ``default-lidar`` table, trained
+    the same way with the lidar in the loop.
+    """
     import vopf_runtime
 
     if name == "default":
-        return vopf_runtime.default_table(), "default"
-    if name == "paper":
-        return vopf_runtime.paper_table(), "paper"
+        shipped = "default-lidar" if sensor == "lidar" else "default"
+        return vopf_runtime.shipped_table(shipped), shipped
+    if name in ("paper", "default-lidar"):
+        return vopf_runtime.shipped_table(name), name
     return vopf_runtime.load_table(Path(name)), str(name)
 
 
