@@ -2,10 +2,11 @@
 
 Each :meth:`Controller.step` looks up ``(lambda, eta)`` for the current step
 size, sums the force law of :mod:`vopf_runtime.law` over the obstacles sensed
-now and applies the step rule :func:`vopf_runtime.law.advance`: the very
+now, lets the local-minimum escape of :mod:`vopf_runtime.escape` steer (when it
+is on) and applies the step rule :func:`vopf_runtime.law.advance`: the very
 functions :func:`vopf_study.simulate` compiles, so a robot driven by the
-controller with a fixed step follows the path ``simulate`` predicts, number for
-number.
+controller with the same sensing follows the path ``simulate`` predicts,
+number for number, escape included.
 
 Standard library only.
 """
@@ -17,14 +18,16 @@ from collections.abc import Iterable, Sequence
 from typing import Literal, NamedTuple
 
 from . import _checks
-from .law import ARRIVED, MOVED, RHO0_DEFAULT, STALLED, ZETA_DEFAULT, advance, net_force
+from .escape import ESCAPE_KIND, EVENTS, FOLLOWING, MODE, STATE_SIZE, Escape, reset, steer
+from .law import ARRIVED, MOVED, RHO0_DEFAULT, STALLED, ZETA_DEFAULT, advance, field
 from .policy import StepPolicy
 from .sensing import SENSING_RANGE_DEFAULT, surface_distance
-from .table import ParameterTable, Params, RobotEntry, _interpolate
+from .table import ParameterTable, Params, RobotEntry, TableError, _interpolate
 
-__all__ = ["SENSING_RANGE_DEFAULT", "Controller", "Status", "StepResult"]
+__all__ = ["SENSING_RANGE_DEFAULT", "Controller", "Mode", "Status", "StepResult"]
 
 Status = Literal["moving", "reached", "stalled"]
+Mode = Literal["normal", "following"]
 _INF = math.inf
 
 
@@ -36,12 +39,16 @@ class StepResult(NamedTuple):
 
     ``position``: the next position [m] (the goal when ``"reached"``, the
     current position when ``"stalled"``); ``lam``, ``eta``: the parameters
-    used; ``force``: the total force at the current position; ``status``:
-    ``"moving"``, ``"reached"`` (within one step of the goal: the move lands on
-    it) or ``"stalled"`` (|F| is 0 or not finite: no move); ``clearance``: the
-    smallest surface distance to a sensed obstacle from the current position
-    [m] (``inf`` when none is sensed); ``extrapolated``: the step size lay
-    outside the table's step levels; ``step_size``: the step size used [m].
+    used; ``force``: the total force of eqs. 1-4 at the current position;
+    ``status``: ``"moving"``, ``"reached"`` (within one step of the goal: the
+    move lands on it) or ``"stalled"`` (|F| is 0 or not finite: no move);
+    ``clearance``: the smallest surface distance to a sensed obstacle from the
+    current position [m] (``inf`` when none is sensed); ``extrapolated``: the
+    step size lay outside the table's step levels; ``step_size``: the step size
+    used [m]; ``mode``: how this move was made, ``"normal"`` (along F/|F|) or
+    ``"following"`` (along the obstacles' boundary: the escape from a local
+    minimum); ``escapes``: the escape's stuck events since the controller's
+    state was last reset (0 with the escape off).
     """
 
     position: tuple[float, float]
@@ -52,6 +59,8 @@ class StepResult(NamedTuple):
     clearance: float
     extrapolated: bool
     step_size: float
+    mode: Mode = "normal"
+    escapes: int = 0
 
 
 _new_result = tuple.__new__
@@ -75,15 +84,39 @@ class Controller:
     :meth:`ParameterTable.robot_index`). ``sensing_range`` [m]: obstacles whose
     surface is farther than this from the robot's centre are ignored (``inf``
     senses all). ``zeta``, ``rho0``: the attraction gain of eq. 1 and the
-    distance of influence [m], as in :func:`vopf_study.simulate`. Everything is
-    validated here, once; a bad argument raises ``ValueError`` naming it, a
-    table without a large enough entry :class:`~vopf_runtime.TableError`.
+    distance of influence [m], as in :func:`vopf_study.simulate`.
 
-    The controller keeps no state between steps yet; issue 5's escape from
-    local minima will keep its progress monitor here.
+    ``escape``: the local-minimum escape (:mod:`vopf_runtime.escape`). ``None``
+    (the default) does what the table's entry says: its ``escape`` object, of
+    kind ``"boundary-following"``, switches it on with the options given, and
+    an entry without one leaves it off. ``False`` forces it off and ``True`` on
+    (with the entry's options if it has an escape object, else the defaults);
+    an :class:`~vopf_runtime.escape.Escape` overrides the entry. Only with
+    ``None`` or ``True`` is the entry's object read; an escape kind this runtime
+    does not implement then raises :class:`~vopf_runtime.TableError` naming it.
+
+    With the escape on the controller is stateful: its progress monitor and
+    boundary-following mode carry over from one :meth:`step` to the next. The
+    state starts afresh (as the study's rollouts start it) on the first step,
+    on the first step after a ``"reached"`` one, whenever the goal changes, and
+    on :meth:`reset`. Everything is validated here, once; a bad argument raises
+    ``ValueError`` naming it, a table without a large enough entry
+    :class:`~vopf_runtime.TableError`.
     """
 
-    __slots__ = ("_entry", "_levels", "_radius", "_range", "_rho0", "_table", "_zeta")
+    __slots__ = (
+        "_entry",
+        "_escape",
+        "_goal",
+        "_levels",
+        "_params",
+        "_radius",
+        "_range",
+        "_rho0",
+        "_state",
+        "_table",
+        "_zeta",
+    )
 
     def __init__(
         self,
@@ -93,6 +126,7 @@ class Controller:
         sensing_range: float = SENSING_RANGE_DEFAULT,
         zeta: float = ZETA_DEFAULT,
         rho0: float = RHO0_DEFAULT,
+        escape: Escape | bool | None = None,
     ) -> None:
         where = "Controller()"
         if not isinstance(table, ParameterTable):
@@ -107,16 +141,35 @@ class Controller:
         self._range = sensing
         self._zeta = _checks.non_negative(where, "zeta", zeta)
         self._rho0 = _checks.positive(where, "rho0", rho0)
+        if not (escape is None or isinstance(escape, (bool, Escape))):
+            raise ValueError(
+                f"{where}: `escape` must be a vopf_runtime.escape.Escape, True, False or None "
+                f"(as the table says); got {escape!r:.80}"
+            )
         index = table.robot_index(2.0 * self._radius)
         entry = table.robots[index]
-        if entry.escape is not None:
-            raise ValueError(
-                f"{where}: the table's entry for diameter {entry.robot_diameter!r} m asks "
-                f"for the escape {entry.escape.kind!r}, which this runtime does not implement"
-            )
         self._entry = entry
         self._table = table
         self._levels = table._levels[index]
+        chosen: Escape | None = None
+        if isinstance(escape, Escape):
+            chosen = escape
+        elif escape is not False and entry.escape is not None:
+            if entry.escape.kind != ESCAPE_KIND:
+                raise TableError(
+                    f"{where}: the table's entry for diameter {entry.robot_diameter!r} m "
+                    f"(robots[{index}]) asks for the escape {entry.escape.kind!r}, which this "
+                    f"runtime does not implement: it knows only {ESCAPE_KIND!r} (pass "
+                    f"escape=False to drive without an escape)",
+                    field=f"robots[{index}].escape.kind",
+                )
+            chosen = Escape.from_spec(entry.escape, field=f"robots[{index}].escape")
+        elif escape is True:
+            chosen = Escape()
+        self._escape = chosen
+        self._params = chosen.params(self._radius) if chosen is not None else ()
+        self._state = [0.0] * STATE_SIZE
+        self._goal: tuple[float, float] | None = None  # None: start afresh at the next step
 
     # Read-only: validated once, here.
     @property
@@ -144,11 +197,34 @@ class Controller:
     def rho0(self) -> float:
         return self._rho0
 
+    @property
+    def escape(self) -> Escape | None:
+        """The escape's parameters, or ``None`` when it is off."""
+        return self._escape
+
+    @property
+    def mode(self) -> Mode:
+        """The escape's mode after the last step: ``"normal"`` or ``"following"``."""
+        if self._escape is not None and self._state[MODE] == FOLLOWING:
+            return "following"
+        return "normal"
+
+    @property
+    def escapes(self) -> int:
+        """The escape's stuck events since its state was last reset."""
+        return int(self._state[EVENTS]) if self._escape is not None else 0
+
+    def reset(self) -> None:
+        """Forget the escape's state: the next :meth:`step` starts afresh, as a new rollout."""
+        self._goal = None
+        self._state = [0.0] * STATE_SIZE
+
     def __repr__(self) -> str:
         return (
             f"Controller(robot_radius={self._radius!r}, entry diameter "
             f"{self._entry.robot_diameter!r} m, sensing_range={self._range!r}, "
-            f"zeta={self._zeta!r}, rho0={self._rho0!r}, table {self._table.content_sha256[:12]})"
+            f"zeta={self._zeta!r}, rho0={self._rho0!r}, escape={self._escape!r}, "
+            f"table {self._table.content_sha256[:12]})"
         )
 
     def params(self, step_size: float) -> Params:
@@ -272,8 +348,14 @@ class Controller:
         y, radius)`` discs [m]; those beyond ``sensing_range`` are ignored.
         ``step_size`` is a number [m], or a :class:`vopf_runtime.policy.StepPolicy`
         that picks it from the clearance sensed now, exactly as the study's
-        rollouts do (``simulate(..., policy=...)``). Raises ``ValueError`` naming
-        a bad argument (NaN, wrong shapes, a negative radius, a step size <= 0).
+        rollouts do (``simulate(..., policy=...)``). With the escape on, the
+        move may follow the obstacles' boundary instead of F/|F|
+        (``StepResult.mode``), and the escape's state advances by this move.
+        Raises ``ValueError`` naming a bad argument (NaN, wrong shapes, a
+        negative radius, a step size <= 0); a step that raises changes no state.
+
+        A lidar's returns are points: :func:`vopf_runtime.sensing.scan_to_points`
+        turns a scan into them, in beam order.
         """
         where = "Controller.step()"
         try:
@@ -310,8 +392,24 @@ class Controller:
         lam = p[0]
         eta = p[1]
         step = p[2]
-        fx, fy, rho_min = net_force(qx, qy, gx, gy, sensed, lam, eta, self._zeta, self._rho0, True)
-        x, y, outcome = advance(qx, qy, gx, gy, fx, fy, step)
-        return _new_result(
-            StepResult, ((x, y), lam, eta, (fx, fy), _STATUS[outcome], rho_min, p[4], step)
+        fx, fy, rx, ry, rho_min = field(
+            qx, qy, gx, gy, sensed, lam, eta, self._zeta, self._rho0, True
         )
+        if self._escape is None:
+            x, y, outcome = advance(qx, qy, gx, gy, fx, fy, step)
+            return _new_result(
+                StepResult,
+                ((x, y), lam, eta, (fx, fy), _STATUS[outcome], rho_min, p[4], step, "normal", 0),
+            )
+        state = self._state
+        last = self._goal
+        if last is None or last[0] != gx or last[1] != gy:
+            reset(state, math.hypot(gx - qx, gy - qy))  # as a rollout starts
+            self._goal = (gx, gy)
+        dx, dy = steer(state, self._params, qx, qy, gx, gy, fx, fy, rx, ry, rho_min, step)
+        x, y, outcome = advance(qx, qy, gx, gy, dx, dy, step)
+        if outcome == ARRIVED:
+            self._goal = None  # the next step starts afresh, as a new rollout
+        mode: Mode = "following" if state[MODE] == FOLLOWING else "normal"
+        out = ((x, y), lam, eta, (fx, fy), _STATUS[outcome], rho_min, p[4], step, mode)
+        return _new_result(StepResult, (*out, int(state[EVENTS])))

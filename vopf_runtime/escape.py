@@ -27,8 +27,12 @@ from __future__ import annotations
 import math
 from collections.abc import MutableSequence, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from . import _checks
+
+if TYPE_CHECKING:
+    from .table import EscapeSpec
 
 # Indices into the state.
 MODE, SIDE, BEST, SINCE, STUCK_DIST, FOLLOWED, TARGET, EVENTS = range(8)
@@ -45,6 +49,11 @@ PROGRESS_DEFAULT = 0.1  # [m] improvement of the best goal distance that counts 
 LEAVE_DEFAULT = 0.1  # [m] how much closer than the stuck point before leaving the boundary
 GIVE_UP_DEFAULT = 30.0  # [m] boundary travel before turning round
 GAP_DEFAULT = 0.1  # [m] least surface gap the boundary-following holds beyond the robot radius
+
+ESCAPE_KIND = "boundary-following"
+"""The ``kind`` of this escape in a parameter table's ``robots[i].escape`` object."""
+ESCAPE_OPTIONS = ("window", "progress", "leave", "give_up", "gap")
+"""The options of :data:`ESCAPE_KIND` in a table, each a length of travel > 0 [m]."""
 
 
 def reset(state: MutableSequence[float], goal_distance: float) -> None:
@@ -160,9 +169,74 @@ class Escape:
     gap: float = GAP_DEFAULT
 
     def __post_init__(self) -> None:
-        for name in ("window", "progress", "leave", "give_up", "gap"):
+        for name in ESCAPE_OPTIONS:
             object.__setattr__(self, name, _checks.positive("Escape", name, getattr(self, name)))
 
     def params(self, robot_radius: float) -> tuple[float, float, float, float, float, float]:
         """The parameter vector :func:`steer` reads, for a robot of ``robot_radius`` [m]."""
         return (self.window, self.progress, self.leave, self.give_up, robot_radius, self.gap)
+
+    def to_spec(self) -> EscapeSpec:
+        """This escape as a table's ``escape`` object: :data:`ESCAPE_KIND`, every option."""
+        from .table import EscapeSpec
+
+        return EscapeSpec(ESCAPE_KIND, tuple(sorted((k, getattr(self, k)) for k in ESCAPE_OPTIONS)))
+
+    @classmethod
+    def from_spec(cls, spec: EscapeSpec, *, field: str = "escape", source: str = "") -> Escape:
+        """The escape a table's ``escape`` object describes.
+
+        ``spec.kind`` must be :data:`ESCAPE_KIND`; its options are any of
+        :data:`ESCAPE_OPTIONS`, each a finite number > 0 [m]; an option left out
+        takes its default. Anything else raises :class:`~vopf_runtime.TableError`
+        naming ``field`` (the spec's path in its table, e.g.
+        ``robots[2].escape``), what was expected and what was found.
+        """
+        from .table import EscapeSpec, TableError
+
+        where = f"{source}: " if source else ""
+        if not isinstance(spec, EscapeSpec):
+            raise TableError(
+                f"{where}{field}: expected an EscapeSpec; found {type(spec).__name__}",
+                field=field,
+                source=source,
+            )
+        if spec.kind != ESCAPE_KIND:
+            raise TableError(
+                f"{where}{field}.kind: expected the escape kind {ESCAPE_KIND!r}, the one this "
+                f"runtime implements; found {spec.kind!r}",
+                field=f"{field}.kind",
+                source=source,
+            )
+        values: dict[str, float] = {}
+        for name, value in spec.options:
+            problem = option_problem(name, value)
+            if problem is not None:
+                expected, found = problem
+                raise TableError(
+                    f"{where}{field}.{name}: expected {expected}; found {found}",
+                    field=f"{field}.{name}",
+                    source=source,
+                )
+            if isinstance(value, (int, float)):  # always, once the option_problem is None
+                values[name] = float(value)
+        return cls(**values)
+
+
+def option_problem(name: str, value: object) -> tuple[str, str] | None:
+    """What is wrong with option ``name`` = ``value`` of :data:`ESCAPE_KIND`, or ``None``.
+
+    Returns ``(expected, found)`` in the words of a :class:`~vopf_runtime.TableError`.
+    """
+    from .table import _describe
+
+    if name not in ESCAPE_OPTIONS:
+        return (
+            f"only the options {', '.join(ESCAPE_OPTIONS)} of the escape {ESCAPE_KIND!r}",
+            "an unknown option",
+        )
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return "a number > 0 [m]", _describe(value)
+    if not (value > 0.0 and math.isfinite(value)):
+        return "a finite number > 0 [m]", _describe(value)
+    return None

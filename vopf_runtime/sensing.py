@@ -10,13 +10,14 @@ An unknown environment means the robot knows only what it senses at each step.
 
 The scan here is scalar Python over ``math``; :mod:`vopf_study` compiles the
 same functions with numba to simulate the sensor in its rollouts. A robot's
-real lidar replaces :func:`lidar_ranges` in a controller.
+real lidar replaces :func:`lidar_ranges` in a controller: :func:`scan_to_points`
+turns its scan into the world-frame points the controller takes.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import MutableSequence, Sequence
+from collections.abc import Iterable, MutableSequence, Sequence
 from dataclasses import dataclass
 
 from . import _checks
@@ -210,3 +211,78 @@ def _cast(
     t = ray_disc(qx, qy, ux[b], uy[b], ox, oy, r)
     if t < ranges[b] and t <= max_range:
         ranges[b] = t
+
+
+def scan_to_points(
+    x: float,
+    y: float,
+    heading: float,
+    angle_min: float,
+    angle_increment: float,
+    ranges: Iterable[float],
+    range_max: float,
+    *,
+    range_min: float = 0.0,
+) -> list[tuple[float, float]]:
+    """A planar scan's returns as world-frame points ``(x, y)`` [m], in beam order.
+
+    The scan is taken from ``(x, y)`` [m] with the sensor pointing at ``heading``
+    [rad] (world frame, counter-clockwise from +x); beam ``i`` points at
+    ``heading + angle_min + i * angle_increment`` [rad] and returned
+    ``ranges[i]`` [m], as in a ROS ``sensor_msgs/LaserScan`` (whose
+    ``angle_min``, ``angle_increment``, ``ranges``, ``range_min`` and
+    ``range_max`` these are). Feed the points to
+    :meth:`vopf_runtime.Controller.step` as obstacles: each is a point obstacle
+    (radius 0), as the study's lidar sensor makes them.
+
+    A range is a return iff ``range_min <= range <= range_max``; NaN and
+    infinities (REP 117: an erroneous reading, nothing within range, or a
+    target too close to measure) are no return and skipped, as is a finite
+    range outside ``[range_min, range_max]``. A negative finite range, a
+    non-number, or a bad pose or scan description raises ``ValueError``
+    naming it (``ranges[i]``). A sensor mounted off the robot's centre gives
+    ``(x, y)`` and ``heading`` of the sensor, not of the robot.
+
+    The arithmetic is the study's: the point of beam ``i`` is ``x + r *
+    cos(a)``, ``y + r * sin(a)`` with ``a = (heading + angle_min) + i *
+    angle_increment``, so a scan laid out as :func:`scan_start` and
+    :func:`beam_directions` lay out the kernel's gives its hits bit for bit.
+    """
+    where = "scan_to_points()"
+    qx = _checks.finite(where, "x", x)
+    qy = _checks.finite(where, "y", y)
+    start = _checks.finite(where, "heading", heading) + _checks.finite(
+        where, "angle_min", angle_min
+    )
+    increment = _checks.finite(where, "angle_increment", angle_increment)
+    top = _checks.positive(where, "range_max", range_max)
+    bottom = _checks.non_negative(where, "range_min", range_min)
+    if bottom > top:
+        raise ValueError(
+            f"{where}: `range_min` must be <= `range_max`; got range_min {bottom!r} > "
+            f"range_max {top!r}"
+        )
+    if isinstance(ranges, (str, bytes)):
+        raise ValueError(f"{where}: `ranges` must be a sequence of numbers [m]; got {ranges!r:.80}")
+    try:
+        values = list(ranges)
+    except Exception:
+        raise ValueError(
+            f"{where}: `ranges` must be a sequence of numbers [m]; got {ranges!r:.80}"
+        ) from None
+    points: list[tuple[float, float]] = []
+    cos = math.cos
+    sin = math.sin
+    for i, value in enumerate(values):
+        if type(value) is not float:
+            value = _checks._real(where, f"ranges[{i}]", value)
+        if not (bottom <= value <= top):
+            if value < 0.0 and value > -math.inf:
+                raise ValueError(
+                    f"{where}: `ranges[{i}]` must be >= 0 [m] (NaN or inf for no return); "
+                    f"got {value!r}"
+                )
+            continue  # NaN, +-inf, or outside [range_min, range_max]: no return
+        angle = start + i * increment
+        points.append((qx + value * cos(angle), qy + value * sin(angle)))
+    return points

@@ -31,6 +31,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, NamedTuple, NoReturn
 
+from .escape import ESCAPE_KIND, option_problem
+
 __all__ = [
     "DIAMETER_RTOL",
     "POLICIES",
@@ -52,11 +54,15 @@ __all__ = [
     "table_schema",
 ]
 
-SCHEMA_VERSION = "1.0.0"
-"""The format version this module writes; it reads every ``1.x.y``."""
+SCHEMA_VERSION = "1.1.0"
+"""The format version this module writes; it reads every ``1.x.y``.
+
+1.1 gave ``robots[i].escape`` of kind ``"boundary-following"`` its options
+(:mod:`vopf_runtime.escape`); 1.0 had reserved the object.
+"""
 
 SCHEMA_MAJOR = 1
-SCHEMA_MINOR = 0
+SCHEMA_MINOR = 1
 
 POLICIES = ("min-F", "knee", "safest", "manual")
 """How the chosen point of each step level was picked from its Pareto set."""
@@ -134,12 +140,17 @@ JSONScalar = str | float | bool | None
 
 @dataclass(frozen=True)
 class EscapeSpec:
-    """Reserved for the local-minimum escape of issue 5 (``robots[i].escape``).
+    """The local-minimum escape a robot entry asks for (``robots[i].escape``).
 
-    Schema 1.0 fixes only ``kind`` (a non-empty string); the other members are
-    JSON scalars kept as sorted ``(name, value)`` pairs in ``options``. This
-    runtime implements no escape kind yet, and :class:`~vopf_runtime.Controller`
-    refuses a robot entry that asks for one rather than silently ignoring it.
+    ``kind`` is a non-empty string; the other members are JSON scalars kept as
+    sorted ``(name, value)`` pairs in ``options``. Schema 1.1 defines the kind
+    ``"boundary-following"`` (:data:`vopf_runtime.escape.ESCAPE_KIND`): its
+    options are lengths > 0 [m] among ``window``, ``progress``, ``leave``,
+    ``give_up`` and ``gap`` (checked by :func:`load_table`), and
+    :meth:`vopf_runtime.escape.Escape.from_spec` turns it into the
+    :class:`~vopf_runtime.escape.Escape` a :class:`~vopf_runtime.Controller`
+    runs. Other kinds load (a later minor may define them) but a ``Controller``
+    refuses them with a :class:`TableError` rather than silently ignoring them.
     """
 
     kind: str
@@ -660,6 +671,10 @@ def _escape(ck: _Checker, path: str, value: Any) -> EscapeSpec:
             options.append((key, ck.number(sub, v)))
         else:
             ck.fail(sub, "a string, number, boolean or null", _describe(v))
+        if kind == ESCAPE_KIND:
+            problem = option_problem(key, v)
+            if problem is not None:
+                ck.fail(sub, *problem)
     return EscapeSpec(kind, tuple(sorted(options)))
 
 

@@ -17,15 +17,16 @@ from typing import Any
 
 import numpy as np
 
+from vopf_runtime.escape import ESCAPE_KIND as ESCAPE_KIND  # re-exported: the runtime's name
 from vopf_runtime.escape import Escape
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
+from vopf_runtime.table import EscapeSpec
 
 from .rollout import STATUS_NAMES, BatchResult, PackedScenes, evaluate_batch, simulate
 from .scenes import Scene
 
 PAPER_FIXED = (0.6, 5.15)  # section 3.3's optimum for the 0.7 m robot
-ESCAPE_KIND = "boundary-following"
 
 
 @dataclass(frozen=True)
@@ -48,25 +49,17 @@ class Planner:
 
 
 def escape_to_json(escape: Escape) -> dict[str, Any]:
-    return {
-        "kind": ESCAPE_KIND,
-        "window": escape.window,
-        "progress": escape.progress,
-        "leave": escape.leave,
-        "give_up": escape.give_up,
-        "gap": escape.gap,
-    }
+    """The table's ``escape`` object of ``escape`` (:meth:`Escape.to_spec`)."""
+    return escape.to_spec().to_json()
 
 
 def escape_from_options(kind: str, options: Mapping[str, Any]) -> Escape:
-    """The :class:`Escape` a table's ``escape`` object describes; ValueError if unknown."""
-    if kind != ESCAPE_KIND:
-        raise ValueError(f"escape kind must be {ESCAPE_KIND!r}; got {kind!r}")
-    known = {"window", "progress", "leave", "give_up", "gap"}
-    unknown = sorted(set(options) - known)
-    if unknown:
-        raise ValueError(f"escape: unknown option {unknown[0]!r}; expected {sorted(known)}")
-    return Escape(**{k: float(v) for k, v in options.items()})  # type: ignore[arg-type]
+    """The :class:`Escape` a table's ``escape`` object describes (:meth:`Escape.from_spec`).
+
+    Raises :class:`vopf_runtime.TableError` (a ``ValueError``) for another kind
+    or a bad option.
+    """
+    return Escape.from_spec(EscapeSpec(kind, tuple(sorted(options.items()))))
 
 
 def fixed_levels(lam: float, eta: float) -> np.ndarray:
