@@ -309,17 +309,17 @@ def test_robot_larger_than_every_entry_is_a_table_error() -> None:
     assert c.entry.robot_diameter == 0.4
 
 
-def test_an_entry_asking_for_an_escape_is_refused() -> None:
+def test_an_entry_asking_for_an_unknown_escape_is_refused() -> None:
     doc = TABLE.to_json()
     doc["robots"][0]["escape"] = {"kind": "virtual-wall", "window": 20}
     table = load_table(seal_table(doc))
     assert table.robots[0].escape is not None and table.robots[0].escape.kind == "virtual-wall"
     with pytest.raises(
-        ValueError,
+        TableError,
         match="asks for the escape 'virtual-wall', which this runtime does not implement",
     ):
         Controller(table, 0.15)
-    Controller(table, 0.2)  # other entries are fine
+    Controller(table, 0.2)  # other entries are fine (tests/test_controller_escape.py: more)
 
 
 finite_coords = st.floats(-1e6, 1e6, allow_nan=False)

@@ -198,6 +198,17 @@ class Controller:
         return self._rho0
 
     @property
+    def reach(self) -> float:
+        """``max(rho0, robot_radius)`` [m]: nothing farther acts on the robot or touches it.
+
+        The study's lidar casts its rays no farther than ``min(lidar range,
+        reach)``; pass that as ``range_max`` to
+        :func:`vopf_runtime.sensing.scan_to_points` to feed the controller the
+        hits the study's rollouts use.
+        """
+        return self._rho0 if self._rho0 > self._radius else self._radius
+
+    @property
     def escape(self) -> Escape | None:
         """The escape's parameters, or ``None`` when it is off."""
         return self._escape
