@@ -8,7 +8,10 @@ Run from the repository root::
 Issue 4's budgets: ``lookup`` at most 1 microsecond median; ``Controller.step``
 with 20 sensed obstacles at most 2.5x a bare pure-Python loop of the force law
 (:func:`vopf_runtime.law.net_force`) over the same obstacles, both measured
-here in the same run. Each figure is the median over ``--repeat`` rounds of the
+here in the same run. Issue 5 adds ``Controller.step`` with the local-minimum
+escape on (:mod:`vopf_runtime.escape`), in normal mode and while following a
+boundary, against the same bare loop, and :func:`vopf_runtime.sensing.scan_to_points`
+on a 360-beam scan. Each figure is the median over ``--repeat`` rounds of the
 mean time per call in a round of about ``--number`` calls; the rounds of the
 things compared are interleaved, so that bursts of other work on a shared
 machine hit them alike.
@@ -29,7 +32,9 @@ from collections.abc import Callable
 from typing import Any
 
 from vopf_runtime import Controller, default_table, load_table, seal_table
+from vopf_runtime.escape import FOLLOWING, MODE, Escape
 from vopf_runtime.law import advance, net_force
+from vopf_runtime.sensing import scan_to_points
 
 
 def median_ns(fn: Callable[[], Any], number: int, repeat: int) -> float:
@@ -114,6 +119,33 @@ def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
     def controller_step_points() -> None:
         controller.step(q, goal, points, step)
 
+    # The escape: a monitor that never sees progress (window 1e9 m: it stays in
+    # normal mode), and one held in boundary-following mode (window 1e-9 m: stuck at
+    # once; leave and give_up 1e9 m: it never leaves nor turns). The state would
+    # change between calls, so each call starts from a copy of the state.
+    normal = Controller(table, diameter / 2, escape=Escape(window=1e9))
+    following = Controller(table, diameter / 2, escape=Escape(window=1e-9, leave=1e9, give_up=1e9))
+    assert normal.step(q, goal, obstacles, step).mode == "normal"
+    assert following.step(q, goal, obstacles, step).mode == "following"
+    following_state = list(following._state)
+    assert following_state[MODE] == FOLLOWING
+
+    def controller_step_escape() -> None:
+        normal.step(q, goal, obstacles, step)
+
+    def controller_step_following() -> None:
+        following._state[:] = following_state
+        following.step(q, goal, obstacles, step)
+
+    ranges = [1.0 + 0.5 * math.sin(0.1 * b) for b in range(360)]
+    ranges[::7] = [math.inf] * len(ranges[::7])  # some beams return nothing
+    increment = math.radians(1.0)
+
+    def scan() -> None:
+        scan_to_points(qx, qy, 0.3, 0.0, increment, ranges, 2.0)
+
+    out["scan_returns"] = len(scan_to_points(qx, qy, 0.3, 0.0, increment, ranges, 2.0))
+
     assert len(controller.sense(q, obstacles)) == n_obstacles  # all of them are sensed
     assert len(controller.sense(q, points)) == n_obstacles
     k = max(number // 10, 100)
@@ -123,6 +155,9 @@ def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
         "controller_step_ns": controller_step,
         "law_points_ns": bare_law_points,
         "controller_step_points_ns": controller_step_points,
+        "controller_step_escape_ns": controller_step_escape,
+        "controller_step_following_ns": controller_step_following,
+        "scan_to_points_360_ns": scan,
     }
     samples: dict[str, list[float]] = {key: [] for key in runs}
     for _ in range(repeat):  # interleaved, as above
@@ -134,6 +169,8 @@ def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
     out["ratio_step_to_law"] = out["controller_step_ns"] / out["law_ns"]
     out["ratio_step_to_law_and_move"] = out["controller_step_ns"] / out["law_and_move_ns"]
     out["ratio_points"] = out["controller_step_points_ns"] / out["law_points_ns"]
+    out["ratio_escape"] = out["controller_step_escape_ns"] / out["law_ns"]
+    out["ratio_following"] = out["controller_step_following_ns"] / out["law_ns"]
     return out
 
 
@@ -173,6 +210,16 @@ def main(argv: list[str] | None = None) -> int:
         f"  Controller.step, {n} points (x, y)           {res['controller_step_points_ns']:8.0f} ns"
     )
     print(f"  ratio for points (lidar hits)               {res['ratio_points']:8.2f}x")
+    print(
+        f"  Controller.step, escape on, normal mode     {res['controller_step_escape_ns']:8.0f} ns"
+        f"  ({res['ratio_escape']:.2f}x the bare law)"
+    )
+    print(
+        f"  Controller.step, escape on, following       "
+        f"{res['controller_step_following_ns']:8.0f} ns  ({res['ratio_following']:.2f}x)"
+    )
+    returns = f"360 beams ({res['scan_returns']} returns)"
+    print(f"  scan_to_points, {returns:27} {res['scan_to_points_360_ns']:8.0f} ns")
     return 0
 
 
