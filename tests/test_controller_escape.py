@@ -670,3 +670,35 @@ def test_steer_is_the_kernel_state_machine() -> None:
     esc.reset(state, math.hypot(GOAL[0] - START[0], GOAL[1] - START[1]))
     esc.steer(state, Escape().params(0.2), *START, *GOAL, 3.0, 0.0, 0.0, 0.0, math.inf, 0.1)
     assert c._state == state
+
+
+# --- BARN: the deployment setting ------------------------------------------------------------
+
+
+@pytest.mark.parametrize("sensing", ["disc", "lidar"])
+def test_escape_controller_equals_simulate_on_barn_scenes(barn_path: Any, sensing: str) -> None:
+    """The default table at 0.4 m, the clearance step policy, the escape on: as ``validate``."""
+    from vopf_study.scenes import load_scenes
+
+    scenes = load_scenes(barn_path)[:: 200 // 4][:4]
+    radius = 0.2
+    policy = StepPolicy.by_clearance(0.1 * radius, radius, slow_within=1.0)
+    outcomes = []
+    for scene in scenes:
+        if sensing == "disc":
+            sensor = Sensor.disc(2.0)
+            controller = Controller(TABLE, radius, sensing_range=2.0, escape=True)
+            sense = discs(scene.obstacles)
+        else:
+            sensor = Sensor.lidar()
+            controller = Controller(TABLE, radius, sensing_range=sensor.range, escape=True)
+            sense = kernel_lidar(scene.obstacles, sensor, controller.reach, via_scan=True)
+        sim = simulate(
+            scene.start, scene.goal, scene.obstacle_array(), 0.5, 1.0, radius,
+            robot_radius=radius, max_steps=1500, sensor=sensor, escape=True,
+            levels=TABLE.levels(2 * radius), policy=policy, index=True,
+        )  # fmt: skip
+        path, results = drive(controller, scene.start, scene.goal, sense, policy, moves_of(sim))
+        assert_same_rollout(sim, path, results)
+        outcomes.append((sim.status, sim.escapes))
+    assert any(escapes for _, escapes in outcomes), outcomes  # the escape was exercised
