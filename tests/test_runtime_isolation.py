@@ -46,6 +46,25 @@ SCRIPT = textwrap.dedent(
         if r.status == "reached":
             break
     assert r.status == "reached", r
+    # the escape and a lidar scan, as a robot runs them
+    c = Controller(table, 0.2, escape=vopf_runtime.Escape(window=0.5))
+    q = (0.0, 0.0)
+    wall = [(1.0, 0.1 * k, 0.1) for k in range(-10, 11)]
+    for _ in range(400):
+        rays = [0.0] * 360
+        ux = [0.0] * 360
+        uy = [0.0] * 360
+        from vopf_runtime import sensing
+        sensing.beam_directions(0.0, sensing.LIDAR_RESOLUTION_DEFAULT, ux, uy)
+        sensing.lidar_ranges(q[0], q[1], wall, len(wall), 0.0, sensing.LIDAR_RESOLUTION_DEFAULT,
+                             c.reach, ux, uy, rays)
+        points = vopf_runtime.scan_to_points(q[0], q[1], 0.0, 0.0,
+                                             sensing.LIDAR_RESOLUTION_DEFAULT, rays, c.reach)
+        r = c.step(q, (3.0, 0.0), points, 0.05)
+        q = r.position
+        if r.status == "reached":
+            break
+    assert r.status == "reached" and r.escapes >= 1, r
     third = sorted(
         m for m in set(sys.modules) - before
         if m.partition(".")[0] not in sys.stdlib_module_names and not m.startswith("vopf_runtime")

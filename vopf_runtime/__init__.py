@@ -4,7 +4,10 @@ Standard library only. The force law (Shehata & Schlattmann, eqs. 1-4) lives in
 :mod:`vopf_runtime.law`; :func:`total_force` is its validating front door. The
 study's answer arrives as a parameter table (:mod:`vopf_runtime.table`:
 :func:`load_table`, :func:`default_table`), which a :class:`Controller`
-(:mod:`vopf_runtime.controller`) consults at every step. See docs/runtime.md.
+(:mod:`vopf_runtime.controller`) consults at every step, with the local-minimum
+escape of :mod:`vopf_runtime.escape` (:class:`Escape`) when the table or the
+caller switches it on; :func:`scan_to_points` turns a lidar scan into the points
+it takes. See docs/runtime.md.
 """
 
 from __future__ import annotations
@@ -13,7 +16,9 @@ from collections.abc import Sequence
 
 from . import _checks
 from .controller import Controller, StepResult
+from .escape import Escape
 from .law import RHO0_DEFAULT, RHO_FLOOR, ZETA_DEFAULT, net_force
+from .sensing import scan_to_points
 from .table import (
     SCHEMA_VERSION,
     ParameterTable,
@@ -35,6 +40,7 @@ __all__ = [
     "SCHEMA_VERSION",
     "ZETA_DEFAULT",
     "Controller",
+    "Escape",
     "ParameterTable",
     "Params",
     "StepResult",
@@ -44,6 +50,7 @@ __all__ = [
     "dump_table",
     "load_table",
     "parse_table",
+    "scan_to_points",
     "seal_table",
     "table_schema",
     "total_force",
