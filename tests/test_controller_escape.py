@@ -650,7 +650,7 @@ def test_step_result_keeps_its_fields_and_adds_mode_and_escapes() -> None:
     )  # fmt: skip
     assert res.mode == "normal" and res.escapes == 0
     on = Controller(TABLE, 0.2, escape=True).step(START, GOAL, [(1.0, 0.2, 0.1)], 0.1)
-    assert on == res  # in normal mode the escape changes nothing
+    assert on == res  # in normal mode, away from contact, the escape changes nothing
 
 
 def test_a_bad_escape_argument_raises_value_error() -> None:

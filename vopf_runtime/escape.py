@@ -179,7 +179,8 @@ class Escape:
     progress: improvement of the best goal distance that counts as progress.
     leave: how much closer to the goal than the stuck point before leaving the boundary.
     give_up: boundary travel before following it the other way round.
-    gap: least surface gap held beyond the robot's radius while following.
+    gap: least surface gap held beyond the robot's radius while following; in normal
+        mode, the band beyond the radius in which the guard drops the inward field.
     """
 
     window: float = WINDOW_DEFAULT
