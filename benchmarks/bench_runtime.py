@@ -171,6 +171,8 @@ def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
     out["ratio_points"] = out["controller_step_points_ns"] / out["law_points_ns"]
     out["ratio_escape"] = out["controller_step_escape_ns"] / out["law_ns"]
     out["ratio_following"] = out["controller_step_following_ns"] / out["law_ns"]
+    out["ratio_escape_to_step"] = out["controller_step_escape_ns"] / out["controller_step_ns"]
+    out["ratio_following_to_step"] = out["controller_step_following_ns"] / out["controller_step_ns"]
     return out
 
 
@@ -212,11 +214,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  ratio for points (lidar hits)               {res['ratio_points']:8.2f}x")
     print(
         f"  Controller.step, escape on, normal mode     {res['controller_step_escape_ns']:8.0f} ns"
-        f"  ({res['ratio_escape']:.2f}x the bare law)"
+        f"  ({res['ratio_escape']:.2f}x the bare law, "
+        f"{res['ratio_escape_to_step']:.2f}x the step without escape)"
     )
     print(
         f"  Controller.step, escape on, following       "
-        f"{res['controller_step_following_ns']:8.0f} ns  ({res['ratio_following']:.2f}x)"
+        f"{res['controller_step_following_ns']:8.0f} ns  ({res['ratio_following']:.2f}x, "
+        f"{res['ratio_following_to_step']:.2f}x)"
     )
     returns = f"360 beams ({res['scan_returns']} returns)"
     print(f"  scan_to_points, {returns:27} {res['scan_to_points_360_ns']:8.0f} ns")
