@@ -1,0 +1,34 @@
+# corridor: written by studies/irsim/make_worlds.py; its twin in walls-scenes.json
+world:
+  width: 10
+  height: 10
+  step_time: 0.1
+  collision_mode: stop
+
+robot:
+  - shape: {name: circle, radius: 0.2}
+    kinematics: {name: omni}
+    vel_max: [0.5, 0.5]
+    state: [0.8, 1.5, 0.84593]
+    goal: [7.0, 8.5, 0]
+    behavior: {name: vopf}
+    sensors:
+      - name: lidar2d
+        range_min: 0
+        range_max: 2.05
+        angle_range: 6.265732
+        number: 360
+        alpha: 0.1
+    plot: {show_trajectory: true}
+
+obstacle:
+  - shape: {name: rectangle, length: 7.7, width: 0.1}
+    state: [3.8, 0.9, 0.0]
+  - shape: {name: rectangle, length: 8.7, width: 0.1}
+    state: [7.6, 5.2, 1.570796]
+  - shape: {name: rectangle, length: 6.5, width: 0.1}
+    state: [3.2, 2.1, 0.0]
+  - shape: {name: rectangle, length: 7.5, width: 0.1}
+    state: [6.4, 5.8, 1.570796]
+  - shape: {name: rectangle, length: 1.3, width: 0.1}
+    state: [0.0, 1.5, 1.570796]
