@@ -127,6 +127,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .export_cli import register as register_export  # light; numpy loads on use
 
     register_export(sub)
+    from .irsim_cli import register as register_irsim  # light; ir-sim loads on use
+
+    register_irsim(sub)
     return parser
 
 

@@ -50,6 +50,7 @@ import math
 import os
 import shutil
 import tempfile
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -478,7 +479,7 @@ def run_world(
         finally:
             with contextlib.suppress(Exception):
                 if gif is None:
-                    env.end(ending_time=0.0)
+                    env.end(ending_time=0.1)
     finally:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
@@ -513,10 +514,12 @@ def _drive(
             return math.inf
         return float(np.min(shapely.distance(robot.geometry, shapes)))
 
+    draw = tmp is not None or not env.headless
     if tmp is not None:
         pm = env._path_manager
         pm.ani_buffer_path = os.path.join(tmp, "buffer")
         pm.ani_path = os.path.join(tmp, "animation")
+    if draw:
         env.render()
     least = clearance()
     length = 0.0
@@ -526,7 +529,7 @@ def _drive(
     while steps < max_steps:
         env.step()
         steps += 1
-        if tmp is not None:
+        if draw:
             env.render()
         now = np.asarray(robot.state, dtype=float).ravel()[:2]
         length += float(np.hypot(*(now - last)))
@@ -539,7 +542,9 @@ def _drive(
             outcome = "reached"
             break
     if tmp is not None and gif is not None:
-        env.end(ending_time=0.0, ani_name="run")
+        with warnings.catch_warnings():  # ir-sim's own use of imageio's deprecated imread
+            warnings.simplefilter("ignore", DeprecationWarning)
+            env.end(ending_time=0.1, ani_name="run")
         made = os.path.join(tmp, "animation", "run.gif")
         if not os.path.isfile(made):
             raise ValueError(f"{gif}: ir-sim saved no animation (looked for {made})")
