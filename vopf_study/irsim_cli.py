@@ -39,10 +39,11 @@ def register(sub: Any) -> None:
                             "(shipped, the paper's test case) or a table file (default: the "
                             "world file's, else default)")  # fmt: skip
     which.add_argument("--params", type=_params, metavar="LAM,ETA",
-                       help="fixed lam and eta instead of a table (the paper's: 0.6,5.15)")  # fmt: skip
+                       help="fixed lam and eta, not a table (the paper's: 0.6,5.15)")  # fmt: skip
     esc = p.add_mutually_exclusive_group()
     esc.add_argument("--escape", dest="escape", action="store_true", default=None,
-                     help="switch the local-minimum escape on (default: as the table says)")  # fmt: skip
+                     help="switch the local-minimum escape on "
+                          "(default: as the table says)")  # fmt: skip
     esc.add_argument("--no-escape", dest="escape", action="store_false",
                      help="switch the escape off")  # fmt: skip
     p.add_argument("--speed", type=_positive, default=None,
@@ -52,7 +53,8 @@ def register(sub: Any) -> None:
                    help="simulator steps before a timeout (4000)")  # fmt: skip
     p.add_argument("--headless", action="store_true", help="draw nothing (no window)")
     p.add_argument("--gif", type=Path, metavar="OUT.gif", default=None,
-                   help="save an animation through ir-sim's rendering (implies no window)")  # fmt: skip
+                   help="save an animation through ir-sim's rendering "
+                        "(implies no window)")  # fmt: skip
     p.add_argument("--seed", type=_seed, default=0,
                    help="seed of ir-sim's random obstacles (0)")  # fmt: skip
     p.set_defaults(func=run)
@@ -63,8 +65,7 @@ def run(args: argparse.Namespace) -> int:
         from vopf_runtime.integrations import irsim
     except ImportError as exc:
         raise ValueError(
-            f"vopf irsim: expected ir-sim to be installed (pip install 'vopf[irsim]'); "
-            f"found: {exc}"
+            f"vopf irsim: expected ir-sim to be installed (pip install 'vopf[irsim]'); found: {exc}"
         ) from None
     if args.gif is not None and args.gif.suffix.lower() != ".gif":
         raise ValueError(f"--gif {args.gif}: expected a file name ending in .gif")

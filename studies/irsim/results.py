@@ -88,7 +88,9 @@ def main() -> int:
     worlds += sorted((HERE / "barn").glob("*.yaml"))
     twins = {s.name: s for s in load_scenes(HERE / "walls-scenes.json")}
     barn = {s.name: s for s in load_scenes(BARN)}
-    scenes = [twins.get(w.stem) or barn[w.stem] for w in worlds if w.stem in twins or w.stem in barn]
+    scenes = [
+        twins.get(w.stem) or barn[w.stem] for w in worlds if w.stem in twins or w.stem in barn
+    ]
     ref = kernel(scenes, args.max_steps)
     rows = []
     for w in worlds:
