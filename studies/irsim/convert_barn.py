@@ -62,6 +62,7 @@ def world_yaml(
         f"  height: {height}",
         f"  offset: [{x0}, {y0}]",
         f"  step_time: {step_time}",
+        f"  sample_time: {5 * step_time}  # rendering (--gif) only: one frame every 5 steps",
         "  collision_mode: stop",
         "  control_mode: auto",
         "",
@@ -79,7 +80,7 @@ def world_yaml(
         f"        angle_range: {_fmt(angle_range)}",
         f"        number: {beams}",
         "        alpha: 0.1",
-        "    plot: {show_trajectory: true}",
+        "    plot: {show_trajectory: true, traj_width: 0.06, show_goal: true}",
     ]
     groups: dict[float, list[tuple[float, float]]] = defaultdict(list)
     for x, y, r in scene.obstacles:

@@ -70,13 +70,14 @@ def world_yaml(name: str, kinematics: str) -> str:
         f"  width: {w}",
         f"  height: {h}",
         "  step_time: 0.1",
+        "  sample_time: 0.5  # rendering (--gif) only: one frame every 5 steps",
         "  collision_mode: stop",
         "",
         "robot:",
         f"  - shape: {{name: circle, radius: 0.2}}\n{ROBOT[kinematics]}"
         f"    state: [{start[0]}, {start[1]}, {_r(heading)}]\n"
         f"    goal: [{goal[0]}, {goal[1]}, 0]\n"
-        "    behavior: {name: vopf}\n" + LIDAR + "    plot: {show_trajectory: true}",
+        "    behavior: {name: vopf}\n" + LIDAR + "    plot: {show_trajectory: true, traj_width: 0.06, show_goal: true}",
         "",
         "obstacle:",
     ]

@@ -3,6 +3,7 @@ world:
   width: 10
   height: 10
   step_time: 0.1
+  sample_time: 0.5  # rendering (--gif) only: one frame every 5 steps
   collision_mode: stop
 
 robot:
@@ -19,7 +20,7 @@ robot:
         angle_range: 6.265732
         number: 360
         alpha: 0.1
-    plot: {show_trajectory: true}
+    plot: {show_trajectory: true, traj_width: 0.06, show_goal: true}
 
 obstacle:
   - shape: {name: rectangle, length: 2.1, width: 0.1}

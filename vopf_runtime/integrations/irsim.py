@@ -542,6 +542,9 @@ def _drive(
             outcome = "reached"
             break
     if tmp is not None and gif is not None:
+        if hasattr(env, "_world"):  # draw the last step too, whatever ir-sim's sample_time
+            env._world.sampling = True
+        env.render()
         with warnings.catch_warnings():  # ir-sim's own use of imageio's deprecated imread
             warnings.simplefilter("ignore", DeprecationWarning)
             env.end(ending_time=0.1, ani_name="run")

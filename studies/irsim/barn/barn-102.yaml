@@ -4,6 +4,7 @@ world:
   height: 15
   offset: [-6, -1]
   step_time: 0.1
+  sample_time: 0.5  # rendering (--gif) only: one frame every 5 steps
   collision_mode: stop
   control_mode: auto
 
@@ -21,7 +22,7 @@ robot:
         angle_range: 6.265732
         number: 360
         alpha: 0.1
-    plot: {show_trajectory: true}
+    plot: {show_trajectory: true, traj_width: 0.06, show_goal: true}
 
 obstacle:
   - number: 246
