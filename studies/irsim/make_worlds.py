@@ -77,7 +77,9 @@ def world_yaml(name: str, kinematics: str) -> str:
         f"  - shape: {{name: circle, radius: 0.2}}\n{ROBOT[kinematics]}"
         f"    state: [{start[0]}, {start[1]}, {_r(heading)}]\n"
         f"    goal: [{goal[0]}, {goal[1]}, 0]\n"
-        "    behavior: {name: vopf}\n" + LIDAR + "    plot: {show_trajectory: true, traj_width: 0.06, show_goal: true}",
+        "    behavior: {name: vopf}\n"
+        + LIDAR
+        + "    plot: {show_trajectory: true, traj_width: 0.06, show_goal: true}",
         "",
         "obstacle:",
     ]
