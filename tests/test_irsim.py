@@ -232,6 +232,7 @@ def _bad_scan(**changes: Any) -> Any:
         ({"valid": lambda v: v[:10]}, ["expected 360 `valid` flags", "found 10"]),
         ({"ranges": lambda r: np.where(np.arange(r.size) == 7, -1.0, r),
           "valid": lambda v: np.ones_like(v)}, ["ranges[7]", ">= 0"]),
+        ({"ranges": lambda r: np.where(np.arange(r.size) == 9, -0.5, r)}, ["ranges[9]", ">= 0"]),
         ({"ranges": ["far"] * 360}, ["`ranges` must be numbers"]),
         ({"angle_increment": math.nan}, ["angle_increment", "finite"]),
     ],

@@ -157,7 +157,8 @@ def _number(where: str, key: str, value: Any, *, positive: bool = True) -> float
         raise ValueError(f"{where}: `{key}` must be a number; got {value!r}")
     x = float(value)
     if not math.isfinite(x) or (positive and not x > 0.0) or x < 0.0:
-        raise ValueError(f"{where}: `{key}` must be a finite number > 0; got {value!r}")
+        bound = "> 0" if positive else ">= 0"
+        raise ValueError(f"{where}: `{key}` must be a finite number {bound}; got {value!r}")
     return x
 
 
@@ -198,6 +199,13 @@ def scan_points(ego: Any, range_cap: float = math.inf) -> list[tuple[float, floa
         raise ScanError(
             f"{name}: lidar scan: expected {int(expected)} ranges (the sensor's `number`); "
             f"found {ranges.size}"
+        )
+    negative = np.flatnonzero(ranges < 0.0)
+    if negative.size:
+        i = int(negative[0])
+        raise ScanError(
+            f"{name}: malformed lidar scan: `ranges[{i}]` must be >= 0 [m] (NaN or inf for no "
+            f"return); got {float(ranges[i])!r} ({negative.size} negative ranges)"
         )
     valid = scan.get("valid")
     if valid is not None:
