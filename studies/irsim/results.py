@@ -82,10 +82,21 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--max-steps", type=int, default=1200)
     p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--only", nargs="+", metavar="WORLD", help="these worlds only (file stems)")
+    p.add_argument("--merge", nargs="+", type=Path, metavar="JSON",
+                   help="tabulate these results.json files, run nothing")  # fmt: skip
     args = p.parse_args()
+    if args.merge:
+        rows = [r for f in args.merge for r in json.loads(f.read_text())]
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "results.json").write_text(json.dumps(rows, indent=1) + "\n")
+        (args.out / "results.md").write_text(markdown(rows))
+        return 0
     args.out.mkdir(parents=True, exist_ok=True)
     worlds = [HERE / f"{n}.yaml" for n in ("u_trap", "u_trap_diff", "corridor", "random")]
     worlds += sorted((HERE / "barn").glob("*.yaml"))
+    if args.only:
+        worlds = [w for w in worlds if w.stem in args.only]
     twins = {s.name: s for s in load_scenes(HERE / "walls-scenes.json")}
     barn = {s.name: s for s in load_scenes(BARN)}
     scenes = [
