@@ -96,9 +96,9 @@ def test_ten_barn_scenes_agree_with_the_kernel(barn_path: Path, tmp_path: Path) 
     assert expected.count("reached") >= 9  # ... wherever the kernel reaches it
 
 
-def test_committed_barn_worlds_are_the_converters() -> None:
+def test_committed_barn_worlds_are_the_converters(barn_path: Path) -> None:
     convert = _convert_barn()
-    scenes = {s.name: s for s in load_scenes(REPO.parent / "shared/data/barn/barn-200.json")}
+    scenes = {s.name: s for s in load_scenes(barn_path)}
     files = sorted((WORLDS / "barn").glob("*.yaml"))
     assert len(files) >= 10
     for f in files:
