@@ -74,7 +74,8 @@ def main() -> None:
             vopf("validate", "--scenes", str(BARN), "--table", "default", "--sensor", sensor,
                  escape, "--robot-diameter", str(args.diameter), "--out", str(d),
                  "--force")  # fmt: skip
-            runs.append((f"BARN 200, {sensor}, escape {'on' if escape == '--escape' else 'off'}", d))
+            state = 'on' if escape == '--escape' else 'off'
+            runs.append((f"BARN 200, {sensor}, escape {state}", d))
     held = out / "scenes" / "barn-held-out.json"
     held.parent.mkdir(parents=True, exist_ok=True)
     write_held_out(held)
