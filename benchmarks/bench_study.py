@@ -3,7 +3,7 @@
     PYTHONPATH=. python benchmarks/bench_study.py            # all three parts
     PYTHONPATH=. python benchmarks/bench_study.py --part generation
     PYTHONPATH=. python benchmarks/bench_study.py --part reproduce --repeat 3
-    PYTHONPATH=. python benchmarks/bench_study.py --part seeds --seeds 1 2 3 4 5
+    PYTHONPATH=. python benchmarks/bench_study.py --part seeds --seeds 1 2 3 4 5 [--study F]
 
 (a) ``reproduce``: wall time of ``vopf reproduce`` in a fresh process, with numba's
     cache warm (one untimed run first).
@@ -108,7 +108,7 @@ def bench_generation(n_gen: int, repeat: int) -> None:
               f"   ratio to pymoo {m / base:5.2f}")  # fmt: skip
 
 
-def bench_seeds(seeds: list[int]) -> None:
+def bench_seeds(seeds: list[int], study_file: str | None) -> None:
     from vopf_study.algorithms import run_algorithm1, run_per_level, sub_seed
     from vopf_study.commands import default_studies_dir
     from vopf_study.config import load_study
@@ -116,7 +116,7 @@ def bench_seeds(seeds: list[int]) -> None:
     from vopf_study.problem import Setting, step_levels
     from vopf_study.studies import nsga_settings, scenes_of, spec_of
 
-    study = load_study(default_studies_dir() / "paper_3_4.toml")
+    study = load_study(study_file or default_studies_dir() / "paper_3_4.toml")
     settings = nsga_settings(study)
     bounds = {"lambda_bounds": study.pareto.lambda_bounds, "eta_bounds": study.pareto.eta_bounds}
     for i, robot in enumerate(study.robots):
@@ -150,13 +150,14 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--n-gen", type=int, default=100)
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
+    ap.add_argument("--study", help="pareto study file for --part seeds (paper_3_4.toml)")
     args = ap.parse_args()
     if args.part in ("generation", "all"):
         bench_generation(args.n_gen, args.repeat)
     if args.part in ("reproduce", "all"):
         bench_reproduce(args.repeat)
     if args.part in ("seeds", "all"):
-        bench_seeds(args.seeds)
+        bench_seeds(args.seeds, args.study)
 
 
 if __name__ == "__main__":
