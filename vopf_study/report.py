@@ -116,6 +116,25 @@ def reproduction(infos: Sequence[RunInfo], *, seconds: float) -> dict[str, Any]:
         }
         for r in (r34.results["robots"] if r34 else [])
     ]
+    f8 = r34.results.get("figure_8") if r34 else None
+    if f8:
+        pts = [p for p in f8["points"] if p["reached"]]
+        front = []
+        if pts:
+            import numpy as np
+
+            from .algorithms import non_dominated
+
+            F = np.array([[p["d"], p["alphapath"]] for p in pts])
+            front = [pts[i] for i in non_dominated(F)]
+            front.sort(key=lambda p: p["alphapath"])
+        out["sec_3_4_figure_8"] = {
+            "robot": f8["robot"],
+            "step_size": f8["step_size"],
+            "candidates": len(f8["points"]),
+            "reached": len(pts),
+            "front": [_pick(p, ("lambda", "eta", "d", "alphapath")) for p in front],
+        }
     env = environment()
     out["meta"] = {
         "package_version": __version__,
@@ -147,6 +166,13 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
     return [*lines, ""]
+
+
+def _span(points: Sequence[dict[str, Any]], key: str, fmt: str = ".3g") -> str:
+    vals = [p[key] for p in points if p.get(key) is not None]
+    if not vals:
+        return "-"
+    return f"{format(min(vals), fmt)} - {format(max(vals), fmt)}"
 
 
 def _verdict(ours: float | None, paper: float | None, tol: float) -> str:
@@ -357,12 +383,27 @@ def report_markdown(rep: dict[str, Any], *, geometry: dict[str, float]) -> str:
                     _n(f["step_size"], ".4g"),
                     _n(f["hypervolume_ratio_to_grid"], ".3f"),
                     len(f["points"]),
+                    _span(f["points"], "d"),
+                    _span(f["points"], "alphapath"),
+                    _span(f["points"], "lambda", ".2f"),
+                    _span(f["points"], "eta", ".2f"),
                     _n(p.get("hypervolume_ratio_to_grid"), ".3f"),
                     p.get("n_points", "-"),
                 ]
             )
         L += _table(
-            ["step [m]", "Algorithm 1 HV / grid", "points", "per-level HV / grid", "points"], rows
+            [
+                "step [m]",
+                "Algorithm 1 HV / grid",
+                "points",
+                "d",
+                "alphapath",
+                "lambda",
+                "eta",
+                "per-level HV / grid",
+                "points",
+            ],
+            rows,
         )
         ratios = [f["hypervolume_ratio_to_grid"] for f in r["fronts"]]
         if grid_n and all(x is not None for x in ratios):
@@ -382,6 +423,23 @@ def report_markdown(rep: dict[str, Any], *, geometry: dict[str, float]) -> str:
                     "",
                 ]
 
+    f8 = rep.get("sec_3_4_figure_8")
+    if f8:
+        pts = ", ".join(
+            f"(lambda {p['lambda']:g}, eta {p['eta']:g}: d {p['d']:.3f}, alphapath "
+            f"{p['alphapath']:.3f})"
+            for p in f8["front"]
+        )
+        L += [
+            "### Figure 8",
+            "",
+            f"On the paper's coarse grid (eta in {{1, 3, 5, 7, 9}}, lambda = 0.1 ... 0.9, step "
+            f"{f8['step_size']:g} m, robot `{f8['robot']}`), {f8['reached']} of "
+            f"{f8['candidates']} candidates reach the goal; their Pareto front: "
+            f"{pts or 'empty'}. The paper shows the same kind of plot and its front without "
+            "numbers.",
+            "",
+        ]
     L += ["## What did not reproduce", ""]
     L += _not_reproduced(rep)
     return "\n".join(L).rstrip() + "\n"
