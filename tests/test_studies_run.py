@@ -194,6 +194,8 @@ def test_reproduce_small(tmp_path: Path) -> None:
             assert {"step_size", "hypervolume_ratio_to_grid", "points"} <= set(f)
             for p in f["points"]:
                 assert {"lambda", "eta", "d", "alphapath"} <= set(p)
+    f8 = rep["sec_3_4_figure_8"]
+    assert f8["candidates"] == 9 * 5 and 0 < f8["reached"] <= 45 and f8["step_size"] == 0.245
     md = (out / "REPORT.md").read_text()
     assert "| 3.2 | 0.4 m robot" in md and "0.64" in md
     assert "## Sensitivity of the 3.3 optimum" in md and "## What did not reproduce" in md
