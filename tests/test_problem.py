@@ -171,3 +171,23 @@ def test_niche_tournament_rules() -> None:
     w = niche_tournament(pop, P, random_state=np.random.default_rng(3))[:, 0]
     assert w[:6].tolist() == [0, 0, 2, 4, 0, w[5]]  # rank, rank, crowding, CV, feasible first
     assert w[5] in (2, 5)  # a full tie: a coin toss
+
+
+def test_results_do_not_depend_on_numba_threads(setting: Setting) -> None:
+    import numba
+
+    from vopf_study.problem import SERIAL_BELOW
+
+    rng = np.random.default_rng(4)
+    for m in (50, SERIAL_BELOW + 10):  # one thread below the threshold, the pool above
+        P = np.column_stack([0.01 + 0.98 * rng.random(m), 6 * rng.random(m), np.full(m, 0.245)])
+        before = numba.get_num_threads()
+        a = setting.evaluate(P)
+        assert numba.get_num_threads() == before  # restored
+        numba.set_num_threads(1)
+        try:
+            b = setting.evaluate(P)
+        finally:
+            numba.set_num_threads(before)
+        for name in ("d", "alphapath", "min_safe", "status", "moves"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
