@@ -34,7 +34,7 @@ def run_command(args: argparse.Namespace) -> int:
 
 
 def reproduce_command(args: argparse.Namespace) -> int:
-    from .report import write_report
+    from .report import summary, write_report
 
     t0 = time.perf_counter()
     folder = Path(args.studies) if args.studies else default_studies_dir()
@@ -63,5 +63,7 @@ def reproduce_command(args: argparse.Namespace) -> int:
         for fig in info.figures:
             atomic_write_bytes(out / "figures" / fig.name, fig.read_bytes())
     paths = write_report(out, infos, seconds=time.perf_counter() - t0)
+    for line in summary(out):
+        print(line)
     print(f"reproduction: {', '.join(str(p) for p in paths)} ({time.perf_counter() - t0:.1f} s)")
     return 0

@@ -52,6 +52,7 @@ def reproduction(infos: Sequence[RunInfo], *, seconds: float) -> dict[str, Any]:
             "d": c["d"],
             "alphapath": c["alphapath"],
             "paper_lambda_opt": c["paper"]["lambda_opt"],
+            "at_edge": c.get("at_edge", []),
         }
         for c in (r32.results["cases"] if r32 else [])
     ]
@@ -61,9 +62,9 @@ def reproduction(infos: Sequence[RunInfo], *, seconds: float) -> dict[str, Any]:
             **_pick(c, ("robot_diameter", "step_size", "safety_margin")),
             "label": c["label"],
             "eta": c["eta"],
-            "lambda_only": _pick(c["lambda_only"], ("lambda_opt", "F_opt", "min_safe")),
+            "lambda_only": _pick(c["lambda_only"], ("lambda_opt", "F_opt", "min_safe", "at_edge")),
             "lambda_eta": _pick(
-                c.get("lambda_eta") or {}, ("lambda_opt", "eta_opt", "F_opt", "min_safe")
+                c.get("lambda_eta") or {}, ("lambda_opt", "eta_opt", "F_opt", "min_safe", "at_edge")
             ),
             "paper": c["paper"],
         }
@@ -77,9 +78,9 @@ def reproduction(infos: Sequence[RunInfo], *, seconds: float) -> dict[str, Any]:
             "changes": v["changes"],
             "safety_margin": v["safety_margin"],
             "eta": v["eta"],
-            "lambda_only": _pick(v["lambda_only"], ("lambda_opt", "F_opt", "min_safe")),
+            "lambda_only": _pick(v["lambda_only"], ("lambda_opt", "F_opt", "min_safe", "at_edge")),
             "lambda_eta": _pick(
-                v.get("lambda_eta") or {}, ("lambda_opt", "eta_opt", "F_opt", "min_safe")
+                v.get("lambda_eta") or {}, ("lambda_opt", "eta_opt", "F_opt", "min_safe", "at_edge")
             ),
         }
         for v in (r33.results["sensitivity"] if r33 else [])
@@ -183,15 +184,22 @@ def _verdict(ours: float | None, paper: float | None, tol: float) -> str:
     return "reproduced" if abs(ours - paper) <= tol + 1e-12 else "**not reproduced**"
 
 
-def _goal_note(case: dict[str, Any], geometry: dict[str, float]) -> str:
+def _goal_note(
+    case: dict[str, Any], geometry: dict[str, float], optimum: dict[str, Any] | None = None
+) -> str:
     need = case["robot_diameter"] / 2 + case["safety_margin"]
     gap = geometry["goal_to_obstacle"]
     if gap < need:
-        return (
+        note = (
             f"goal {gap:.2f} m from the obstacle, inside radius + margin = {need:.2f} m: "
             f"min_safe = {gap - need:.3f} m at the goal whatever lambda and eta"
         )
-    return f"goal outside the margin ({gap:.2f} m >= {need:.2f} m)"
+    else:
+        note = f"goal outside the margin ({gap:.2f} m >= {need:.2f} m)"
+    edge = (optimum or case).get("at_edge") or []
+    if edge:
+        note += f"; **{' and '.join(edge)} at the edge of the searched range**"
+    return note
 
 
 def report_markdown(rep: dict[str, Any], *, geometry: dict[str, float]) -> str:
@@ -309,7 +317,7 @@ def report_markdown(rep: dict[str, Any], *, geometry: dict[str, float]) -> str:
                     _n(o.get("eta_opt", c["eta"]), ".2f"),
                     _n(o.get("F_opt"), ".4f"),
                     _n(o.get("min_safe"), ".4f"),
-                    _goal_note(c, geometry),
+                    _goal_note(c, geometry, o),
                 ]
             )
     L += _table(
@@ -566,6 +574,46 @@ def write_report(out: Path, infos: Sequence[RunInfo], *, seconds: float) -> list
     md = report_markdown(rep, geometry={"goal_to_obstacle": gap})
     md_path = atomic_write_text(out / "REPORT.md", md)
     return [json_path, md_path]
+
+
+def summary(out: Path) -> list[str]:
+    """:func:`summary_lines` of ``out/reproduction.json``."""
+    return summary_lines(load_reproduction(out / "reproduction.json"))
+
+
+def summary_lines(rep: dict[str, Any]) -> list[str]:
+    """A few lines for the terminal: the paper's numbers beside ours."""
+    out = []
+    for c in rep["sec_3_2"]:
+        paper = c["paper_lambda_opt"]
+        out.append(
+            f"3.2  {c['robot_diameter']:g} m robot: lambda* {_n(c['lambda_opt'], '.2f')}"
+            + (f" (paper {paper:g})" if paper is not None else "")
+        )
+    for c in rep["sec_3_3"]:
+        p = c["paper"]
+        a, b = c["lambda_only"], c["lambda_eta"]
+        line = (
+            f"3.3  {c['robot_diameter']:g} m robot: lambda* {_n(a['lambda_opt'], '.2f')}"
+            + (f" (paper {p['lambda_opt']:g})" if p["lambda_opt"] is not None else "")
+            + f"; lambda x eta ({_n(b.get('lambda_opt'), '.2f')}, "
+            f"{_n(b.get('eta_opt'), '.2f')})"
+        )
+        if p["lambda_eta"]:
+            line += f" (paper ({p['lambda_eta'][0]:g}, {p['lambda_eta'][1]:g}))"
+        out.append(line)
+    for r in rep["sec_3_4"]:
+        ratios = [
+            f["hypervolume_ratio_to_grid"]
+            for f in r["fronts"]
+            if f["hypervolume_ratio_to_grid"] is not None
+        ]
+        least = f"least hypervolume / grid {min(ratios):.3f} over {len(r['fronts'])} step levels"
+        out.append(
+            f"3.4  radius {r['robot_radius']:g} m: {r['evaluations']} evaluations, "
+            + (least if ratios else "no grid")
+        )
+    return out
 
 
 def load_reproduction(path: str | Path) -> dict[str, Any]:

@@ -49,9 +49,12 @@ def _case_json(cr: CaseResult | VariantResult, case: Any) -> dict[str, Any]:
         "min_safe": alone["min_safe"],
         "d": alone["d"],
         "alphapath": alone["alphapath"],
+        "at_edge": alone["at_edge"],
         "reached": int(cr.lambda_only.reached.sum()),
         "candidates": int(cr.lambda_only.lam.size),
-        "lambda_only": {k: alone[k] for k in ("lambda_opt", "F_opt", "min_safe", "d", "alphapath")},
+        "lambda_only": {
+            k: alone[k] for k in ("lambda_opt", "F_opt", "min_safe", "d", "alphapath", "at_edge")
+        },
     }
     if cr.lambda_eta is not None:
         out["lambda_eta"] = cr.lambda_eta.optimum(with_eta=True)

@@ -108,7 +108,11 @@ class Sweep:
         return int(np.argmin(self.F)) if self.reached.any() else None
 
     def optimum(self, *, with_eta: bool) -> dict[str, Any]:
-        """The optimum as JSON data: lambda_opt[, eta_opt], F_opt, min_safe, d, alphapath."""
+        """The optimum as JSON data: lambda_opt[, eta_opt], F_opt, min_safe, d, alphapath, at_edge.
+
+        ``at_edge`` names the searched variables whose optimum lies on the
+        boundary of the searched range (the true optimum may lie beyond it).
+        """
         b = self.best
         keys = [
             "lambda_opt",
@@ -119,8 +123,8 @@ class Sweep:
             "alphapath",
         ]
         if b is None:
-            return dict.fromkeys(keys)
-        out = {"lambda_opt": round(float(self.lam[b]), 10)}
+            return {**dict.fromkeys(keys), "at_edge": []}
+        out: dict[str, Any] = {"lambda_opt": round(float(self.lam[b]), 10)}
         if with_eta:
             out["eta_opt"] = round(float(self.eta[b]), 10)
         out.update(
@@ -129,6 +133,12 @@ class Sweep:
             d=float(self.d[b]),
             alphapath=float(self.alphapath[b]),
         )
+        # the variables whose optimum sits on the boundary of the searched range
+        out["at_edge"] = [
+            name
+            for name, arr in (("lambda", self.lam), ("eta", self.eta))
+            if arr.min() < arr.max() and arr[b] in (arr.min(), arr.max())
+        ]
         return out
 
 
