@@ -324,7 +324,15 @@ def hypervolume_figure(rr: RobotResult) -> Figure:
     ax.set_xticks(x, [f"{s:.3g}" for s in rr.step_sizes])
     ax.set_xlabel("step size [m]")
     ax.set_ylabel("hypervolume / grid hypervolume")
-    ax.set_ylim(0, max(1.15, ax.get_ylim()[1]))
+    ratios = [
+        s.ratio
+        for sc in (rr.algorithm1_scores, rr.per_level_scores)
+        if sc
+        for s in sc
+        if s.ratio is not None
+    ]
+    low = min([0.9, *(r - 0.05 for r in ratios)])
+    ax.set_ylim(max(0.0, low), max(1.15, *(r + 0.03 for r in ratios)))
     grid_n = rr.grid.evaluations if rr.grid is not None else 0
     ax.set_title(f"robot {rr.robot.label}: against a grid of {grid_n} evaluations", fontsize=9)
     ax.legend(fontsize=7, loc="lower right")
