@@ -16,7 +16,8 @@ mutation act on (lam, eta, level) with the level rounded back to an integer,
 so children may move to a neighbouring level and levels share what they learn.
 
 **Per level** is the plain alternative: one two-variable NSGA-II per step
-level, with population N / L and the same number of generations, so both use
+level (pymoo's rank-and-crowding survival; the other operators are Algorithm
+1's), with population N / L and the same number of generations, so both use
 the same number of evaluations.
 
 Both loops step the algorithm one generation at a time (``setup``/``next``),
@@ -33,7 +34,7 @@ from typing import Any, Literal
 
 import numpy as np
 from numba import njit
-from pymoo.algorithms.moo.nsga2 import NSGA2, binary_tournament
+from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.core.algorithm import Algorithm
 from pymoo.core.duplicate import DefaultDuplicateElimination
 from pymoo.core.mating import Mating
@@ -252,9 +253,9 @@ def niche_tournament(
     return winner[:, None].astype(int, copy=False)
 
 
-def _mating(settings: NSGASettings, repair: Any, *, niche: bool) -> Mating:
+def _mating(settings: NSGASettings, repair: Any) -> Mating:
     return OversamplingMating(
-        TournamentSelection(func_comp=niche_tournament if niche else binary_tournament),
+        TournamentSelection(func_comp=niche_tournament),
         SBX(prob=settings.crossover_prob, eta=settings.crossover_eta),
         PM(prob_var=settings.mutation_prob, eta=settings.mutation_eta),
         repair=repair,
@@ -269,7 +270,7 @@ def algorithm1(settings: NSGASettings) -> NSGA2:
     algo = NSGA2(
         pop_size=settings.pop_size,
         sampling=StratifiedSampling(),
-        mating=_mating(settings, repair, niche=True),
+        mating=_mating(settings, repair),
         survival=StepNichedSurvival(crowding=settings.crowding),
         repair=repair,
         eliminate_duplicates=True,
@@ -279,13 +280,20 @@ def algorithm1(settings: NSGASettings) -> NSGA2:
 
 
 def plain_nsga2(settings: NSGASettings, pop_size: int) -> NSGA2:
-    """pymoo's stock NSGA-II (two variables, objective-space crowding), the same operators."""
-    return NSGA2(
+    """Plain NSGA-II over (lam, eta): pymoo's rank-and-crowding survival.
+
+    The sampling, tournament (Deb's crowded comparison: rank, then crowding),
+    SBX, mutation and mating are Algorithm 1's, so that the comparison between
+    the two is about the survival and the shared population alone.
+    """
+    algo = NSGA2(
         pop_size=pop_size,
         sampling=StratifiedSampling(),
-        mating=_mating(settings, None, niche=False),
+        mating=_mating(settings, None),
         eliminate_duplicates=True,
     )
+    algo.tournament_type = "comp_by_rank_and_crowding"
+    return algo
 
 
 def drive(
