@@ -103,6 +103,8 @@ def reproduction(infos: Sequence[RunInfo], *, seconds: float) -> dict[str, Any]:
                 }
                 for f in r["fronts"]
             ],
+            "lambda_bounds": r34.results.get("lambda_bounds"),
+            "eta_bounds": r34.results.get("eta_bounds"),
             "per_level": (
                 {
                     "evaluations": r["per_level"]["evaluations"],
@@ -167,6 +169,28 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
     return [*lines, ""]
+
+
+def _bound_notes(r: dict[str, Any]) -> list[str]:
+    """Step levels whose front touches a bound of the search box (the front may go on)."""
+    out = []
+    for key, name in (("lambda_bounds", "lambda"), ("eta_bounds", "eta")):
+        bounds = r.get(key)
+        if not bounds:
+            continue
+        for side, b in (("lower", bounds[0]), ("upper", bounds[1])):
+            steps = [
+                f["step_size"]
+                for f in r["fronts"]
+                if any(abs(p[name] - b) <= 1e-9 for p in f["points"])
+            ]
+            if steps:
+                out.append(
+                    f"The front reaches the {side} bound {name} = {b:g} at step "
+                    + ", ".join(f"{x:.4g}" for x in steps)
+                    + " m: there the trade-off may continue outside the searched box."
+                )
+    return [*out, ""] if out else []
 
 
 def _span(points: Sequence[dict[str, Any]], key: str, fmt: str = ".3g") -> str:
@@ -421,6 +445,7 @@ def report_markdown(rep: dict[str, Any], *, geometry: dict[str, float]) -> str:
                 f"with {r['evaluations'] / grid_n:.1%} of the grid's evaluations.",
                 "",
             ]
+        L += _bound_notes(r)
         if pl:
             pr = [f["hypervolume_ratio_to_grid"] for f in pl["fronts"]]
             if all(x is not None for x in pr):

@@ -196,6 +196,8 @@ def pareto_json(res: ParetoStudyResult) -> dict[str, Any]:
             "section": res.study.study.section,
             "kind": "pareto",
             "robots": [robot_json(rr) for rr in res.robots],
+            "lambda_bounds": list(res.study.pareto.lambda_bounds),
+            "eta_bounds": list(res.study.pareto.eta_bounds),
             "figure_8": f8,
         }
     )
