@@ -52,6 +52,7 @@ def reproduction(infos: Sequence[RunInfo], *, seconds: float) -> dict[str, Any]:
             "d": c["d"],
             "alphapath": c["alphapath"],
             "paper_lambda_opt": c["paper"]["lambda_opt"],
+            "at_edge": c.get("at_edge", []),
         }
         for c in (r32.results["cases"] if r32 else [])
     ]
@@ -61,9 +62,9 @@ def reproduction(infos: Sequence[RunInfo], *, seconds: float) -> dict[str, Any]:
             **_pick(c, ("robot_diameter", "step_size", "safety_margin")),
             "label": c["label"],
             "eta": c["eta"],
-            "lambda_only": _pick(c["lambda_only"], ("lambda_opt", "F_opt", "min_safe")),
+            "lambda_only": _pick(c["lambda_only"], ("lambda_opt", "F_opt", "min_safe", "at_edge")),
             "lambda_eta": _pick(
-                c.get("lambda_eta") or {}, ("lambda_opt", "eta_opt", "F_opt", "min_safe")
+                c.get("lambda_eta") or {}, ("lambda_opt", "eta_opt", "F_opt", "min_safe", "at_edge")
             ),
             "paper": c["paper"],
         }
@@ -77,9 +78,9 @@ def reproduction(infos: Sequence[RunInfo], *, seconds: float) -> dict[str, Any]:
             "changes": v["changes"],
             "safety_margin": v["safety_margin"],
             "eta": v["eta"],
-            "lambda_only": _pick(v["lambda_only"], ("lambda_opt", "F_opt", "min_safe")),
+            "lambda_only": _pick(v["lambda_only"], ("lambda_opt", "F_opt", "min_safe", "at_edge")),
             "lambda_eta": _pick(
-                v.get("lambda_eta") or {}, ("lambda_opt", "eta_opt", "F_opt", "min_safe")
+                v.get("lambda_eta") or {}, ("lambda_opt", "eta_opt", "F_opt", "min_safe", "at_edge")
             ),
         }
         for v in (r33.results["sensitivity"] if r33 else [])
@@ -102,6 +103,8 @@ def reproduction(infos: Sequence[RunInfo], *, seconds: float) -> dict[str, Any]:
                 }
                 for f in r["fronts"]
             ],
+            "lambda_bounds": r34.results.get("lambda_bounds"),
+            "eta_bounds": r34.results.get("eta_bounds"),
             "per_level": (
                 {
                     "evaluations": r["per_level"]["evaluations"],
@@ -116,6 +119,25 @@ def reproduction(infos: Sequence[RunInfo], *, seconds: float) -> dict[str, Any]:
         }
         for r in (r34.results["robots"] if r34 else [])
     ]
+    f8 = r34.results.get("figure_8") if r34 else None
+    if f8:
+        pts = [p for p in f8["points"] if p["reached"]]
+        front = []
+        if pts:
+            import numpy as np
+
+            from .algorithms import non_dominated
+
+            F = np.array([[p["d"], p["alphapath"]] for p in pts])
+            front = [pts[i] for i in non_dominated(F)]
+            front.sort(key=lambda p: p["alphapath"])
+        out["sec_3_4_figure_8"] = {
+            "robot": f8["robot"],
+            "step_size": f8["step_size"],
+            "candidates": len(f8["points"]),
+            "reached": len(pts),
+            "front": [_pick(p, ("lambda", "eta", "d", "alphapath")) for p in front],
+        }
     env = environment()
     out["meta"] = {
         "package_version": __version__,
@@ -149,6 +171,35 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
     return [*lines, ""]
 
 
+def _bound_notes(r: dict[str, Any]) -> list[str]:
+    """Step levels whose front touches a bound of the search box (the front may go on)."""
+    out = []
+    for key, name in (("lambda_bounds", "lambda"), ("eta_bounds", "eta")):
+        bounds = r.get(key)
+        if not bounds:
+            continue
+        for side, b in (("lower", bounds[0]), ("upper", bounds[1])):
+            steps = [
+                f["step_size"]
+                for f in r["fronts"]
+                if any(abs(p[name] - b) <= 1e-9 for p in f["points"])
+            ]
+            if steps:
+                out.append(
+                    f"The front reaches the {side} bound {name} = {b:g} at step "
+                    + ", ".join(f"{x:.4g}" for x in steps)
+                    + " m: there the trade-off may continue outside the searched box."
+                )
+    return [*out, ""] if out else []
+
+
+def _span(points: Sequence[dict[str, Any]], key: str, fmt: str = ".3g") -> str:
+    vals = [p[key] for p in points if p.get(key) is not None]
+    if not vals:
+        return "-"
+    return f"{format(min(vals), fmt)} - {format(max(vals), fmt)}"
+
+
 def _verdict(ours: float | None, paper: float | None, tol: float) -> str:
     if paper is None:
         return "(no number in the paper)"
@@ -157,15 +208,22 @@ def _verdict(ours: float | None, paper: float | None, tol: float) -> str:
     return "reproduced" if abs(ours - paper) <= tol + 1e-12 else "**not reproduced**"
 
 
-def _goal_note(case: dict[str, Any], geometry: dict[str, float]) -> str:
+def _goal_note(
+    case: dict[str, Any], geometry: dict[str, float], optimum: dict[str, Any] | None = None
+) -> str:
     need = case["robot_diameter"] / 2 + case["safety_margin"]
     gap = geometry["goal_to_obstacle"]
     if gap < need:
-        return (
+        note = (
             f"goal {gap:.2f} m from the obstacle, inside radius + margin = {need:.2f} m: "
             f"min_safe = {gap - need:.3f} m at the goal whatever lambda and eta"
         )
-    return f"goal outside the margin ({gap:.2f} m >= {need:.2f} m)"
+    else:
+        note = f"goal outside the margin ({gap:.2f} m >= {need:.2f} m)"
+    edge = (optimum or case).get("at_edge") or []
+    if edge:
+        note += f"; **{' and '.join(edge)} at the edge of the searched range**"
+    return note
 
 
 def report_markdown(rep: dict[str, Any], *, geometry: dict[str, float]) -> str:
@@ -283,7 +341,7 @@ def report_markdown(rep: dict[str, Any], *, geometry: dict[str, float]) -> str:
                     _n(o.get("eta_opt", c["eta"]), ".2f"),
                     _n(o.get("F_opt"), ".4f"),
                     _n(o.get("min_safe"), ".4f"),
-                    _goal_note(c, geometry),
+                    _goal_note(c, geometry, o),
                 ]
             )
     L += _table(
@@ -357,12 +415,27 @@ def report_markdown(rep: dict[str, Any], *, geometry: dict[str, float]) -> str:
                     _n(f["step_size"], ".4g"),
                     _n(f["hypervolume_ratio_to_grid"], ".3f"),
                     len(f["points"]),
+                    _span(f["points"], "d"),
+                    _span(f["points"], "alphapath"),
+                    _span(f["points"], "lambda", ".2f"),
+                    _span(f["points"], "eta", ".2f"),
                     _n(p.get("hypervolume_ratio_to_grid"), ".3f"),
                     p.get("n_points", "-"),
                 ]
             )
         L += _table(
-            ["step [m]", "Algorithm 1 HV / grid", "points", "per-level HV / grid", "points"], rows
+            [
+                "step [m]",
+                "Algorithm 1 HV / grid",
+                "points",
+                "d",
+                "alphapath",
+                "lambda",
+                "eta",
+                "per-level HV / grid",
+                "points",
+            ],
+            rows,
         )
         ratios = [f["hypervolume_ratio_to_grid"] for f in r["fronts"]]
         if grid_n and all(x is not None for x in ratios):
@@ -372,6 +445,7 @@ def report_markdown(rep: dict[str, Any], *, geometry: dict[str, float]) -> str:
                 f"with {r['evaluations'] / grid_n:.1%} of the grid's evaluations.",
                 "",
             ]
+        L += _bound_notes(r)
         if pl:
             pr = [f["hypervolume_ratio_to_grid"] for f in pl["fronts"]]
             if all(x is not None for x in pr):
@@ -382,6 +456,23 @@ def report_markdown(rep: dict[str, Any], *, geometry: dict[str, float]) -> str:
                     "",
                 ]
 
+    f8 = rep.get("sec_3_4_figure_8")
+    if f8:
+        pts = ", ".join(
+            f"(lambda {p['lambda']:g}, eta {p['eta']:g}: d {p['d']:.3f}, alphapath "
+            f"{p['alphapath']:.3f})"
+            for p in f8["front"]
+        )
+        L += [
+            "### Figure 8",
+            "",
+            f"On the paper's coarse grid (eta in {{1, 3, 5, 7, 9}}, lambda = 0.1 ... 0.9, step "
+            f"{f8['step_size']:g} m, robot `{f8['robot']}`), {f8['reached']} of "
+            f"{f8['candidates']} candidates reach the goal; their Pareto front: "
+            f"{pts or 'empty'}. The paper shows the same kind of plot and its front without "
+            "numbers.",
+            "",
+        ]
     L += ["## What did not reproduce", ""]
     L += _not_reproduced(rep)
     return "\n".join(L).rstrip() + "\n"
@@ -508,6 +599,46 @@ def write_report(out: Path, infos: Sequence[RunInfo], *, seconds: float) -> list
     md = report_markdown(rep, geometry={"goal_to_obstacle": gap})
     md_path = atomic_write_text(out / "REPORT.md", md)
     return [json_path, md_path]
+
+
+def summary(out: Path) -> list[str]:
+    """:func:`summary_lines` of ``out/reproduction.json``."""
+    return summary_lines(load_reproduction(out / "reproduction.json"))
+
+
+def summary_lines(rep: dict[str, Any]) -> list[str]:
+    """A few lines for the terminal: the paper's numbers beside ours."""
+    out = []
+    for c in rep["sec_3_2"]:
+        paper = c["paper_lambda_opt"]
+        out.append(
+            f"3.2  {c['robot_diameter']:g} m robot: lambda* {_n(c['lambda_opt'], '.2f')}"
+            + (f" (paper {paper:g})" if paper is not None else "")
+        )
+    for c in rep["sec_3_3"]:
+        p = c["paper"]
+        a, b = c["lambda_only"], c["lambda_eta"]
+        line = (
+            f"3.3  {c['robot_diameter']:g} m robot: lambda* {_n(a['lambda_opt'], '.2f')}"
+            + (f" (paper {p['lambda_opt']:g})" if p["lambda_opt"] is not None else "")
+            + f"; lambda x eta ({_n(b.get('lambda_opt'), '.2f')}, "
+            f"{_n(b.get('eta_opt'), '.2f')})"
+        )
+        if p["lambda_eta"]:
+            line += f" (paper ({p['lambda_eta'][0]:g}, {p['lambda_eta'][1]:g}))"
+        out.append(line)
+    for r in rep["sec_3_4"]:
+        ratios = [
+            f["hypervolume_ratio_to_grid"]
+            for f in r["fronts"]
+            if f["hypervolume_ratio_to_grid"] is not None
+        ]
+        least = f"least hypervolume / grid {min(ratios):.3f} over {len(r['fronts'])} step levels"
+        out.append(
+            f"3.4  radius {r['robot_radius']:g} m: {r['evaluations']} evaluations, "
+            + (least if ratios else "no grid")
+        )
+    return out
 
 
 def load_reproduction(path: str | Path) -> dict[str, Any]:
