@@ -11,13 +11,13 @@ from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 from strategies import scenes
 
-from vopf_runtime import Controller, TableError, default_table, load_table, seal_table
+from vopf_runtime import Controller, TableError, load_table, paper_table, seal_table
 from vopf_runtime.law import net_force
 from vopf_runtime.policy import StepPolicy, interpolate
 from vopf_runtime.sensing import Sensor
 from vopf_study import simulate
 
-TABLE = default_table()
+TABLE = paper_table()  # no escape: the paths are the plain law's
 
 
 def drive(

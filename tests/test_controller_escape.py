@@ -21,7 +21,14 @@ from hypothesis import strategies as st
 from strategies import scenes
 from test_escape import u_trap
 
-from vopf_runtime import Controller, TableError, default_table, load_table, seal_table
+from vopf_runtime import (
+    Controller,
+    TableError,
+    load_table,
+    paper_table,
+    seal_table,
+    shipped_table,
+)
 from vopf_runtime import escape as esc
 from vopf_runtime.escape import ESCAPE_KIND, ESCAPE_OPTIONS, Escape
 from vopf_runtime.policy import StepPolicy
@@ -36,7 +43,7 @@ from vopf_runtime.table import SCHEMA_VERSION, EscapeSpec, table_schema
 from vopf_study import simulate
 from vopf_study.validate import escape_from_options, escape_to_json
 
-TABLE = default_table()
+TABLE = paper_table()  # the paper-case table: its entries carry no escape
 START, GOAL = (0.0, 0.0), (3.0, 0.0)
 Sense = Callable[[tuple[float, float], tuple[float, float]], list[Any]]
 
@@ -139,7 +146,7 @@ def test_escape_controller_equals_simulate_on_the_u_trap(sensing: float, eta: fl
 
 def test_the_plain_controller_is_held_by_the_u_trap_like_simulate() -> None:
     obs = u_trap()
-    controller = Controller(TABLE, 0.2, sensing_range=math.inf)  # the default table: no escape
+    controller = Controller(TABLE, 0.2, sensing_range=math.inf)  # the paper-case table: no escape
     assert controller.escape is None
     p = controller.params(0.05)
     sim = simulate(START, GOAL, obs, p.lam, p.eta, 0.05, robot_radius=0.2, max_steps=1500)
@@ -358,7 +365,8 @@ def test_lidar_controller_equals_simulate_with_a_lidar(
 def test_lidar_controller_with_the_escape_leaves_the_u_trap_like_simulate(which: int) -> None:
     obs = u_trap()
     sensor = LIDARS[which]
-    controller = Controller(TABLE, 0.2, sensing_range=sensor.range, escape=True)
+    lidar_table = shipped_table("default-lidar")  # trained with the lidar: a lidar's eta
+    controller = Controller(lidar_table, 0.2, sensing_range=sensor.range, escape=True)
     p = controller.params(0.05)
     sim = simulate(
         START, GOAL, obs, p.lam, p.eta, 0.05, robot_radius=0.2, max_steps=3000, sensor=sensor,

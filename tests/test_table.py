@@ -28,7 +28,9 @@ from vopf_runtime import (
 from vopf_runtime.table import DIAMETER_RTOL, content_sha256
 from vopf_study.export import write_table
 
-DEFAULT = Path(__file__).resolve().parents[1] / "vopf_runtime" / "data" / "default-table.json"
+DEFAULT = (
+    Path(__file__).resolve().parents[1] / "vopf_runtime" / "data" / "paper-table.json"
+)  # a real table
 
 
 def small_doc(**robot_overrides: Any) -> dict[str, Any]:

@@ -27,7 +27,9 @@ from hypothesis import strategies as st
 from vopf_runtime import TableError, dump_table, load_table, seal_table
 from vopf_runtime.table import content_sha256
 
-DEFAULT = Path(__file__).resolve().parents[1] / "vopf_runtime" / "data" / "default-table.json"
+DEFAULT = (
+    Path(__file__).resolve().parents[1] / "vopf_runtime" / "data" / "paper-table.json"
+)  # a real table
 FULL_TEXT = DEFAULT.read_bytes()
 FULL_DOC: dict[str, Any] = json.loads(FULL_TEXT)
 

@@ -74,7 +74,7 @@ def main() -> None:
             vopf("validate", "--scenes", str(BARN), "--table", "default", "--sensor", sensor,
                  escape, "--robot-diameter", str(args.diameter), "--out", str(d),
                  "--force")  # fmt: skip
-            state = 'on' if escape == '--escape' else 'off'
+            state = "on" if escape == "--escape" else "off"
             runs.append((f"BARN 200, {sensor}, escape {state}", d))
     held = out / "scenes" / "barn-held-out.json"
     held.parent.mkdir(parents=True, exist_ok=True)
