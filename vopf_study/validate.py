@@ -151,7 +151,9 @@ def planner_metrics(v: Validation, run: PlannerRun) -> dict[str, float | None]:
         "collision_rate": rate(1),
         "max_steps_rate": rate(3),
         "stalled_rate": rate(2),
-        "min_clearance": float(np.min(clearance)) if n else None,
+        "min_clearance": (
+            float(np.min(clearance)) if n and np.isfinite(np.min(clearance)) else None
+        ),  # None: no obstacle in any scene
         "mean_path_ratio": float(np.mean(length[has_ref] / refs[has_ref]))
         if has_ref.any()
         else None,
@@ -209,12 +211,16 @@ def per_scene_rows(v: Validation) -> list[dict[str, Any]]:
                     "moves": int(r.moves[0, j]),
                     "path_length_m": length,
                     "path_ratio": length / ref if ref else "",
-                    "min_clearance_m": float(r.min_safe[0, j] + radius),
+                    "min_clearance_m": _finite_or_blank(float(r.min_safe[0, j] + radius)),
                     "turn_per_metre": float(r.turn[0, j] / length) if length > 0 else "",
                     "escapes": int(r.escapes[0, j]),
                 }
             )
     return rows
+
+
+def _finite_or_blank(x: float) -> float | str:
+    return x if math.isfinite(x) else ""
 
 
 def paths_for(v: Validation, run: PlannerRun, indices: Sequence[int]) -> list[Any]:

@@ -75,6 +75,10 @@ def _step_policy(text: str) -> tuple[str, tuple[float, ...]]:
     return kind, values
 
 
+def _metres(x: float | None) -> str:
+    return "-" if x is None else f"{x:.3f} m"
+
+
 def register(sub: Any) -> None:
     """Add ``validate`` to the subparsers ``sub`` of ``vopf``."""
     p = sub.add_parser(
@@ -218,7 +222,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{name:12s} success {m['success_rate']:6.1%}  "
               f"collisions {m['collision_rate']:6.1%}  stalled {m['stalled_rate']:6.1%}  "
               f"max_steps {m['max_steps_rate']:6.1%}  "
-              f"min clearance {m['min_clearance']:.3f} m")  # fmt: skip
+              f"min clearance {_metres(m['min_clearance'])}")  # fmt: skip
     print(
         f"{len(scenes)} scenes in {elapsed:.1f} s; wrote {args.out}/metrics.json", file=sys.stderr
     )

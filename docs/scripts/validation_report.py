@@ -39,9 +39,10 @@ def table(rows: list[tuple[str, str, dict]]) -> str:
 
         ratio = "-" if m["mean_path_ratio"] is None else f"{m['mean_path_ratio']:.3f}"
         turn = "-" if m["mean_turn_per_metre"] is None else f"{m['mean_turn_per_metre']:.2f}"
+        clear = "-" if m["min_clearance"] is None else f"{m['min_clearance']:.3f}"
         lines.append(
             f"| {label} | {name} | {pct('success_rate')} | {pct('collision_rate')} | "
-            f"{pct('stalled_rate')} | {pct('max_steps_rate')} | {m['min_clearance']:.3f} | "
+            f"{pct('stalled_rate')} | {pct('max_steps_rate')} | {clear} | "
             f"{ratio} | {turn} |"
         )
     return "\n".join(lines)
