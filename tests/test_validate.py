@@ -37,7 +37,7 @@ def test_a_wall_across_the_corridor_is_not_reached_and_not_hit():
     wall = tuple((x, 3.0, 0.1) for x in np.arange(-6.0, 6.01, 0.15))
     sides = tuple((s, y, 0.1) for s in (-6.0, 6.0) for y in np.arange(-1.0, 3.0, 0.15))
     scene = Scene("wall", (0.0, 0.0), (0.0, 5.0), wall + sides, reference_path_length=5.0)
-    v, m = _run([scene], Planner("primary", fixed_levels(0.6, 1.0), escape=None))
+    _, m = _run([scene], Planner("primary", fixed_levels(0.6, 1.0), escape=None))
     for name in ("primary", "classical", "paper-fixed"):
         p = m["planners"][name]
         assert p["success_rate"] == 0.0 and p["collision_rate"] == 0.0
