@@ -96,8 +96,14 @@ def obstacle_array(where: str, obstacles: Any) -> np.ndarray:
             raise ValueError(
                 f"{where}: `obstacles[{neg[0]}]` radius must be >= 0; got {float(arr[neg[0], 2])!r}"
             )
-        return np.ascontiguousarray(arr)
+        return _writeable(arr)
     return np.array(_checks.discs(where, "obstacles", obstacles), dtype=np.float64).reshape(-1, 3)
+
+
+def _writeable(arr: np.ndarray) -> np.ndarray:
+    """C-contiguous and writeable: numba types a read-only array apart (a second compile)."""
+    arr = np.ascontiguousarray(arr)
+    return arr if arr.flags.writeable else arr.copy()
 
 
 def _common(
@@ -355,12 +361,12 @@ def _batch_levels(where: str, levels: Any, m: int) -> np.ndarray:
         return np.zeros((m, 0, 3))
     arr = np.asarray(levels, dtype=np.float64)
     if arr.ndim == 2:
-        return np.ascontiguousarray(np.broadcast_to(check_levels(where, arr), (m, *arr.shape)))
+        return np.repeat(check_levels(where, arr)[None], m, axis=0)  # writeable: one signature
     if arr.ndim != 3 or arr.shape[0] != m:
         raise ValueError(f"{where}: `levels` must be (L, 3) or ({m}, L, 3); got shape {arr.shape}")
     for i in range(m):
         check_levels(f"{where}: candidate {i}", arr[i])
-    return np.ascontiguousarray(arr)
+    return np.array(arr, dtype=np.float64, order="C")  # a writeable copy: one signature
 
 
 def evaluate_batch(
@@ -391,7 +397,7 @@ def evaluate_batch(
     [m] caps each candidate's moves at ``ceil(max_travel / step)`` as well.
     """
     where = "evaluate_batch()"
-    p = np.ascontiguousarray(params, dtype=np.float64)
+    p = _writeable(np.asarray(params, dtype=np.float64))
     if p.ndim == 1 and p.shape == (3,):
         p = p.reshape(1, 3)
     if p.ndim != 2 or p.shape[1] != 3:
