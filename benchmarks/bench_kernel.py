@@ -20,6 +20,7 @@ import numpy as np
 
 from vopf_runtime import law
 from vopf_study import Scene, evaluate_batch, kernel
+from vopf_study.index import plain as plain_index
 
 STEPS = 2000  # moves per rollout: the goal is far, so every rollout runs all of them
 STEP = 0.1  # [m]
@@ -37,8 +38,39 @@ def scene_with(n: int, seed: int = 0) -> tuple[np.ndarray, tuple[float, float]]:
 def time_numba(obs: np.ndarray, goal: tuple[float, float], repeat: int) -> tuple[float, int]:
     path = np.empty((STEPS + 1, 2))
     clearance = np.empty(STEPS + 1)
-    args = (0.0, 0.0, *goal, obs, 0.6, 1.0, STEP, 0.0, 1.0, 2.0, True, STEPS, path, clearance)
-    n, _ = kernel.rollout(*args)  # compile / warm
+    g = plain_index()
+    args = (
+        0.0,
+        0.0,
+        *goal,
+        obs,
+        0.6,
+        1.0,
+        STEP,
+        0.0,
+        1.0,
+        2.0,
+        True,
+        STEPS,
+        0,
+        2.0,
+        1,
+        0.1,
+        False,
+        np.zeros(6),
+        np.zeros((0, 3)),
+        0,
+        np.array([0.0, STEP, STEP, 1.0]),
+        False,
+        g.meta,
+        g.start,
+        g.items,
+        g.near_start,
+        g.near_items,
+        path,
+        clearance,
+    )  # fmt: skip: the kernel's arguments, plain loop, paper's law
+    n, _, _ = kernel.rollout(*args)  # compile / warm
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
