@@ -78,3 +78,13 @@ def test_guard_drops_the_inward_part_of_the_field_near_contact():
     # outside the guard band, or pointing away already: unchanged
     assert esc._guard(-1.0, 1.0, 2.0, 0.0, 2.0, 0.35, 0.3) == (-1.0, 1.0)
     assert esc._guard(1.0, 1.0, 2.0, 0.0, 2.0, 0.25, 0.3) == (1.0, 1.0)
+
+
+def test_landing_check_shortens_or_drops_a_move_into_a_sensed_disc():
+    disc = [(1.0, 0.0, 0.3)]
+    # clear landing: the move as it is, exactly
+    assert esc.land(0.0, 0.0, 0.1, 0.0, disc, 1, 0.2) == (0.1, 0.0)
+    # landing at x = 0.6 overlaps (0.4 - 0.3 = 0.1 < 0.2): half the move, to 0.3, is clear
+    assert esc.land(0.0, 0.0, 0.6, 0.0, disc, 1, 0.2) == (0.3, 0.0)
+    # already touching: no fraction is clear, no move
+    assert esc.land(0.5, 0.0, 0.6, 0.0, disc, 1, 0.2) == (0.5, 0.0)

@@ -18,7 +18,7 @@ from collections.abc import Iterable, Sequence
 from typing import Literal, NamedTuple
 
 from . import _checks
-from .escape import ESCAPE_KIND, EVENTS, FOLLOWING, MODE, STATE_SIZE, Escape, reset, steer
+from .escape import ESCAPE_KIND, EVENTS, FOLLOWING, MODE, STATE_SIZE, Escape, land, reset, steer
 from .law import ARRIVED, MOVED, RHO0_DEFAULT, STALLED, ZETA_DEFAULT, advance, field
 from .policy import StepPolicy
 from .sensing import SENSING_RANGE_DEFAULT, surface_distance
@@ -419,6 +419,8 @@ class Controller:
             self._goal = (gx, gy)
         dx, dy = steer(state, self._params, qx, qy, gx, gy, fx, fy, rx, ry, rho_min, step)
         x, y, outcome = advance(qx, qy, gx, gy, dx, dy, step)
+        if outcome == MOVED:
+            x, y = land(qx, qy, x, y, sensed, len(sensed), self._radius)
         if outcome == ARRIVED:
             self._goal = None  # the next step starts afresh, as a new rollout
         mode: Mode = "following" if state[MODE] == FOLLOWING else "normal"

@@ -17,7 +17,8 @@ over again. A boundary followed for more than ``give_up`` [m] without leaving is
 followed the other way round from then on; every new stuck event alternates the
 side too. In normal mode, within ``gap`` [m] of contact, the part of the field
 that points at the obstacles is dropped (a guard: the robot slides, it does not
-close in).
+close in), and every move is shortened, or dropped, where it would land the
+robot's disc inside a sensed obstacle (:func:`land`).
 
 Like :mod:`vopf_runtime.law`, everything here is scalar Python over ``math``;
 :mod:`vopf_study` compiles these very functions with numba. The mutable state
@@ -127,6 +128,47 @@ def steer(
     return _along_boundary(
         state[SIDE], rx / rnorm, ry / rnorm, clearance, state[TARGET], params[RADIUS]
     )
+
+
+def land(
+    qx: float,
+    qy: float,
+    x: float,
+    y: float,
+    obstacles: Sequence[Sequence[float]],
+    n_obstacles: int,
+    radius: float,
+) -> tuple[float, float]:
+    """Where a move from ``(qx, qy)`` to ``(x, y)`` may land [m], given the sensed discs.
+
+    The move as it is if the robot's disc of ``radius`` [m] overlaps none of
+    ``obstacles[:n_obstacles]`` there; else the first of its half, quarter and
+    eighth that is clear; else no move. With the escape on, a robot does not
+    step into what it senses, whatever the step size.
+    """
+    if _clear(x, y, obstacles, n_obstacles, radius):
+        return x, y
+    fraction = 0.5
+    for _ in range(3):
+        tx = qx + fraction * (x - qx)
+        ty = qy + fraction * (y - qy)
+        if _clear(tx, ty, obstacles, n_obstacles, radius):
+            return tx, ty
+        fraction *= 0.5
+    return qx, qy
+
+
+def _clear(
+    x: float, y: float, obstacles: Sequence[Sequence[float]], n_obstacles: int, radius: float
+) -> bool:
+    """True if a disc of ``radius`` at ``(x, y)`` overlaps none of the obstacles (eq. 2's rho)."""
+    for i in range(n_obstacles):
+        row = obstacles[i]
+        dx = x - row[0]
+        dy = y - row[1]
+        if math.sqrt(dx * dx + dy * dy) - row[2] < radius:
+            return False
+    return True
 
 
 def _guard(

@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit, prange
 
 from vopf_runtime.escape import EVENTS, STATE_SIZE
-from vopf_runtime.law import ARRIVED
+from vopf_runtime.law import ARRIVED, MOVED
 from vopf_runtime.law import STALLED as STALLED_MOVE
 from vopf_runtime.policy import CLEARANCE
 from vopf_runtime.sensing import DISC, FULL, LIDAR
@@ -31,6 +31,7 @@ from .law import (
     escape_reset,
     field,
     interpolate,
+    land,
     lidar_ranges,
     scan_start,
     steer,
@@ -202,6 +203,8 @@ def rollout(
             )
             true_clear = rho_min
             sensed_clear = rho_min
+            src = obstacles
+            m = n_obs
         else:
             k, true_clear = _gather(
                 qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, near
@@ -273,6 +276,8 @@ def rollout(
         qx, qy, outcome = advance(qx, qy, gx, gy, fx, fy, step_k)
         if outcome == STALLED_MOVE:
             return n, STALLED, int(state[EVENTS])
+        if escape and outcome == MOVED:
+            qx, qy = land(px, py, qx, qy, src, m, robot_radius)
         arrived = outcome == ARRIVED
         if qx != px or qy != py:
             hx = qx - px

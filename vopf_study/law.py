@@ -27,6 +27,7 @@ __all__ = [
     "escape_reset",
     "field",
     "interpolate",
+    "land",
     "lidar_ranges",
     "net_force",
     "ray_disc",
@@ -65,6 +66,8 @@ _cast = _compile_with(_sensing._cast, ray_disc=ray_disc)
 lidar_ranges = _compile_with(_sensing.lidar_ranges, _cast=_cast)
 steer_along = njit(cache=True)(_escape._along_boundary)
 escape_guard = njit(cache=True)(_escape._guard)
+escape_clear = njit(cache=True)(_escape._clear)
+land = _compile_with(_escape.land, _clear=escape_clear)
 steer = _compile_with(_escape.steer, _along_boundary=steer_along, _guard=escape_guard)
 escape_reset = njit(cache=True)(_escape.reset)
 clearance_step = njit(cache=True)(_policy.clearance_step)
