@@ -15,6 +15,8 @@ from collections.abc import Sequence
 
 from vopf_runtime import __version__
 
+from ._argtypes import int_at_least, positive_float
+
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     """Section 3.2: sweep lam on the figure 2 test case; print lam* and F per robot."""
@@ -59,26 +61,6 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return reproduce_command(args)
 
 
-def _seed(text: str) -> int:
-    try:
-        x = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0; got {text!r}") from None
-    if x < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0; got {text!r}")
-    return x
-
-
-def _positive_float(text: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number > 0; got {text!r}") from None
-    if not (x > 0 and x < float("inf")):
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0; got {text!r}")
-    return x
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="vopf", description="Tune and deploy virtual-obstacle potential-field planners."
@@ -87,11 +69,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("sweep", help="section 3.2: the lam sweep on the figure 2 test case")
-    p.add_argument("--diameter", type=_positive_float, action="append",
+    p.add_argument("--diameter", type=positive_float, action="append",
                    help="robot diameter [m]; repeatable (default: 0.3 and 0.4)")  # fmt: skip
-    p.add_argument("--step", type=_positive_float, default=0.1, help="step size [m] (0.1)")
-    p.add_argument("--eta", type=_positive_float, default=1.0, help="repulsion gain (1)")
-    p.add_argument("--margin-factor", type=_positive_float, default=1.0,
+    p.add_argument("--step", type=positive_float, default=0.1, help="step size [m] (0.1)")
+    p.add_argument("--eta", type=positive_float, default=1.0, help="repulsion gain (1)")
+    p.add_argument("--margin-factor", type=positive_float, default=1.0,
                    help="safety margin as a multiple of the radius (1)")  # fmt: skip
     p.add_argument("--n-lambda", type=int, default=99, help="values of lam in (0, 1) (99)")
     p.add_argument("--window", choices=["influence", "a-to-b", "path"], default="influence",
@@ -101,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="run one study file into a run directory")
     p.add_argument("study", metavar="STUDY.toml", help="the study file")
     p.add_argument("--out", metavar="DIR", help="run directory (default: runs/<study name>)")
-    p.add_argument("--seed", type=_seed, help="random seed (default: the study file's)")
+    p.add_argument("--seed", type=int_at_least(0), help="random seed (default: the study file's)")
     p.add_argument("--force", action="store_true", help="replace an existing run directory")
     p.set_defaults(func=_cmd_run)
 
@@ -114,7 +96,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="folder holding paper_3_2.toml, paper_3_3.toml, paper_3_4.toml (default: studies/)",
     )
-    p.add_argument("--seed", type=_seed, help="random seed (default: each study file's)")
+    p.add_argument("--seed", type=int_at_least(0), help="random seed (default: each study file's)")
     p.add_argument("--force", action="store_true", help="replace an existing output directory")
     p.set_defaults(func=_cmd_reproduce)
 

@@ -7,10 +7,11 @@ imported when the command runs.
 from __future__ import annotations
 
 import argparse
-import math
 import re
 from pathlib import Path
 from typing import Any
+
+from ._argtypes import finite_float, int_at_least
 
 KINDS = ("disc-field", "u-trap", "narrow-gap", "gnron", "corridor")
 
@@ -27,29 +28,6 @@ KIND_OPTIONS: dict[str, tuple[tuple[str, ...], str]] = {
 }
 
 
-def _int_at_least(lo: int):  # type: ignore[no-untyped-def]
-    def parse(text: str) -> int:
-        try:
-            x = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {lo}; got {text!r}") from None
-        if x < lo:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {lo}; got {text!r}")
-        return x
-
-    return parse
-
-
-def _finite(text: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a finite number; got {text!r}") from None
-    if not math.isfinite(x):
-        raise argparse.ArgumentTypeError(f"expected a finite number; got {text!r}")
-    return x
-
-
 def register(sub: Any) -> None:
     """Add ``scenes generate`` to the subparsers ``sub`` of ``vopf``."""
     scenes = sub.add_parser("scenes", help="procedural scene files (vopf-scenes/1)")
@@ -62,18 +40,18 @@ def register(sub: Any) -> None:
         "planner finds a path for a robot of --robot-diameter in each scene.",
     )
     p.add_argument("kind", metavar="KIND", choices=KINDS, help=f"one of {', '.join(KINDS)}")
-    p.add_argument("--n", type=_int_at_least(1), required=True, help="number of scenes")
-    p.add_argument("--seed", type=_int_at_least(0), default=0, help="random seed (0)")
+    p.add_argument("--n", type=int_at_least(1), required=True, help="number of scenes")
+    p.add_argument("--seed", type=int_at_least(0), default=0, help="random seed (0)")
     p.add_argument("--out", required=True, help="the scene file to write")
     p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
-    p.add_argument("--robot-diameter", type=_finite, default=None,
+    p.add_argument("--robot-diameter", type=finite_float, default=None,
                    help="largest robot diameter a path is guaranteed for [m] (0.8)")  # fmt: skip
-    p.add_argument("--clearance", type=_finite, default=None,
+    p.add_argument("--clearance", type=finite_float, default=None,
                    help="spare distance around that robot at start and goal [m] (0.1)")  # fmt: skip
-    p.add_argument("--resolution", type=_finite, default=None,
+    p.add_argument("--resolution", type=finite_float, default=None,
                    help="planner grid cell [m] (0.05)")  # fmt: skip
     for dest, (_, text) in KIND_OPTIONS.items():
-        kind = _int_at_least(0) if dest == "turns" else _finite
+        kind = int_at_least(0) if dest == "turns" else finite_float
         p.add_argument("--" + dest.replace("_", "-"), dest=dest, type=kind, default=None, help=text)
     p.set_defaults(func=cmd_generate)
 

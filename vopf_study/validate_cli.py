@@ -17,25 +17,7 @@ from typing import Any
 
 from vopf_runtime._atomic import atomic_write_text
 
-
-def _positive(text: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number > 0; got {text!r}") from None
-    if not (x > 0 and math.isfinite(x)):
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0; got {text!r}")
-    return x
-
-
-def _int_positive(text: str) -> int:
-    try:
-        x = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1; got {text!r}") from None
-    if x < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1; got {text!r}")
-    return x
+from ._argtypes import int_at_least, positive_float
 
 
 def _params(text: str) -> tuple[float, float]:
@@ -96,19 +78,19 @@ def register(sub: Any) -> None:
                             "test case) (default: default)")  # fmt: skip
     which.add_argument("--params", type=_params, metavar="LAM,ETA",
                        help="fixed lam and eta instead of a table")  # fmt: skip
-    p.add_argument("--robot-diameter", required=True, type=_positive, metavar="D",
+    p.add_argument("--robot-diameter", required=True, type=positive_float, metavar="D",
                    help="robot diameter [m]")  # fmt: skip
     step = p.add_mutually_exclusive_group()
-    step.add_argument("--step", type=_positive, help="constant step size [m] (default 0.05)")
+    step.add_argument("--step", type=positive_float, help="constant step size [m] (default 0.05)")
     step.add_argument("--step-policy", type=_step_policy, metavar="clearance:SLOW,FAST[,WITHIN]",
                       help="step from SLOW at contact to FAST at a gap of WITHIN m "
                            "(1) or more")  # fmt: skip
     p.add_argument("--sensor", choices=["disc", "lidar"], default="disc",
                    help="what the robot senses (disc)")  # fmt: skip
-    p.add_argument("--sensing-range", type=_positive, default=None,
+    p.add_argument("--sensing-range", type=positive_float, default=None,
                    help="disc sensing range, or lidar range [m] (disc 2, lidar 12)")  # fmt: skip
-    p.add_argument("--lidar-beams", type=_int_positive, default=360, help="lidar beams (360)")
-    p.add_argument("--lidar-resolution", type=_positive, default=1.0,
+    p.add_argument("--lidar-beams", type=int_at_least(1), default=360, help="lidar beams (360)")
+    p.add_argument("--lidar-resolution", type=positive_float, default=1.0,
                    help="lidar angular resolution [deg] (1)")  # fmt: skip
     esc = p.add_mutually_exclusive_group()
     esc.add_argument("--escape", dest="escape", action="store_true", default=None,
@@ -116,7 +98,7 @@ def register(sub: Any) -> None:
                           "(default: as the table says)")  # fmt: skip
     esc.add_argument("--no-escape", dest="escape", action="store_false",
                      help="switch the escape off")  # fmt: skip
-    p.add_argument("--max-steps", type=_int_positive, default=4000, help="moves per scene (4000)")
+    p.add_argument("--max-steps", type=int_at_least(1), default=4000, help="moves per scene (4000)")
     p.add_argument("--overlays", type=int, default=6, help="scenes in the path figure (6)")
     p.add_argument("--out", required=True, type=Path, help="output directory")
     p.add_argument("--force", action="store_true", help="replace an existing output directory")
