@@ -56,10 +56,15 @@ def test_drive_barn_example_on_a_small_scene(tmp_path: Path) -> None:
     from vopf_runtime.sensing import Sensor
     from vopf_study import simulate
 
+    from vopf_runtime import Escape
+
     table = drive_barn.default_table()
+    entry = table.robot(0.6)
+    escape = Escape.from_spec(entry.escape) if entry.escape is not None else None
     sim = simulate(
         scene["start"], scene["goal"], scene["obstacles"], 0.5, 1.0, 0.3, robot_radius=0.3,
         sensor=Sensor.disc(2.0), levels=table.levels(0.6), policy=drive_barn.step_policy(0.3),
+        escape=escape,
     )  # fmt: skip
     assert sim.status == "reached"
     assert [tuple(p) for p in sim.path] == run["path"]
