@@ -53,10 +53,9 @@ def test_drive_barn_example_on_a_small_scene(tmp_path: Path) -> None:
     assert len(set(run["lam"])) > 1  # and lambda follows the step size
     assert drive_barn.main(["--scenes", str(tmp_path / "none.json")]) == 2
     # the example's path is the study kernel's, variable step and interpolated table included
+    from vopf_runtime import Escape
     from vopf_runtime.sensing import Sensor
     from vopf_study import simulate
-
-    from vopf_runtime import Escape
 
     table = drive_barn.default_table()
     entry = table.robot(0.6)
