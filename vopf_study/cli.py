@@ -85,6 +85,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="run directory (default: runs/<study name>)")
     p.add_argument("--seed", type=int_at_least(0), help="random seed (default: the study file's)")
     p.add_argument("--force", action="store_true", help="replace an existing run directory")
+    p.add_argument("--dask", metavar="ADDRESS",
+                   help="evaluate on a Dask cluster: tcp://HOST:PORT of a scheduler, or local:N "
+                        "for N worker processes here (the same results as in-process)")  # fmt: skip
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("reproduce", help="run the paper's three studies and write the report")

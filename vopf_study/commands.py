@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 from vopf_runtime._atomic import atomic_write_bytes
@@ -20,7 +22,24 @@ def default_studies_dir() -> Path:
     return Path(__file__).resolve().parent.parent / "studies"
 
 
+@contextlib.contextmanager
+def cluster(spec: str | None) -> Iterator[None]:
+    """Within the block, evaluations run on the Dask cluster ``spec`` (None: in-process)."""
+    if spec is None:
+        yield
+        return
+    from .distributed import connect, using
+
+    with connect(spec) as client, using(client):
+        yield
+
+
 def run_command(args: argparse.Namespace) -> int:
+    with cluster(getattr(args, "dask", None)):
+        return _run_command(args)
+
+
+def _run_command(args: argparse.Namespace) -> int:
     study = load_study(args.study)
     out = Path(args.out) if args.out else Path("runs") / study.name
     text = Path(args.study).read_text(encoding="utf-8")

@@ -85,6 +85,15 @@ class Setting:
         costs more than that saves (milliseconds when the cores are busy). The
         results do not depend on the number of threads.
         """
+        from .distributed import active
+
+        cluster = active()
+        if cluster is not None:  # `vopf run --dask`: the same numbers, computed on a cluster
+            return cluster.evaluate(self, params)
+        return self.evaluate_here(params)
+
+    def evaluate_here(self, params: np.ndarray) -> BatchResult:
+        """:meth:`evaluate` in this process (what a Dask worker runs on its chunk)."""
         params = np.asarray(params, dtype=np.float64)
         n = params.reshape(-1, 3).shape[0] * self.packed.n_scenes
         if n >= SERIAL_BELOW:
