@@ -11,7 +11,6 @@ Run: python benchmarks/bench_index.py [--plot docs/figures/cost-vs-obstacles.png
 from __future__ import annotations
 
 import argparse
-import io
 import statistics
 import time
 from pathlib import Path
@@ -131,12 +130,9 @@ def main() -> None:
               f"(target >= 1.8x)")  # fmt: skip
 
     if args.plot:
-        import matplotlib
+        from vopf_study.plotting import pyplot, save_png
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        from vopf_runtime._atomic import atomic_write_bytes
+        plt = pyplot()
 
         n = [r[0] for r in rows]
         fig, ax = plt.subplots(figsize=(5, 3.4))
@@ -147,9 +143,7 @@ def main() -> None:
         ax.grid(alpha=0.3, which="both")
         ax.legend()
         fig.tight_layout()
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=120)
-        atomic_write_bytes(args.plot, buf.getvalue())
+        save_png(fig, args.plot, dpi=120)
         print(f"wrote {args.plot}")
 
 

@@ -13,7 +13,6 @@ Run: python benchmarks/bench_scaling.py [--plot docs/figures/cost-scaling.png]
 from __future__ import annotations
 
 import argparse
-import io
 import statistics
 import time
 from pathlib import Path
@@ -81,12 +80,9 @@ def main() -> None:
     for g, t in by_gen:
         print(f"| {g} | {t:.3f} |")
     if args.plot:
-        import matplotlib
+        from vopf_study.plotting import pyplot, save_png
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        from vopf_runtime._atomic import atomic_write_bytes
+        plt = pyplot()
 
         fig, axes = plt.subplots(1, 3, figsize=(11, 3.2))
         for ax, data, label in (
@@ -101,9 +97,7 @@ def main() -> None:
             ax.grid(alpha=0.3)
             ax.set_ylim(bottom=0)
         fig.tight_layout()
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=110)
-        atomic_write_bytes(args.plot, buf.getvalue())
+        save_png(fig, args.plot, dpi=110)
         print(f"wrote {args.plot}")
 
 

@@ -8,7 +8,6 @@ so a figure appears whole or not at all.
 
 from __future__ import annotations
 
-import io
 import math
 import os
 from collections.abc import Sequence
@@ -19,9 +18,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from vopf_runtime._atomic import atomic_write_bytes
-
 from .algorithms import non_dominated
+from .plotting import save_png
 from .rollout import Rollout, simulate
 from .scenes import Scene
 from .studies import CaseResult, Figure8Data, RobotResult
@@ -31,9 +29,7 @@ DPI = 100
 
 def save(fig: Figure, path: str | os.PathLike[str]) -> Path:
     """Render ``fig`` as PNG and write it atomically."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
-    return atomic_write_bytes(path, buf.getvalue())
+    return save_png(fig, path, dpi=DPI, close=False)
 
 
 @dataclass(frozen=True)

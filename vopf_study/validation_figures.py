@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import io
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from vopf_runtime._atomic import atomic_write_bytes
-
+from .plotting import pyplot, save_png
 from .rollout import STATUS_NAMES
 from .validate import Validation, paths_for
 
@@ -24,19 +22,11 @@ END_MARKERS = {"collision": "X", "stalled": "s", "max_steps": "o", "reached": "*
 
 
 def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    return pyplot()
 
 
 def _save(fig, path: Path) -> Path:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    _plt().close(fig)
-    return atomic_write_bytes(path, buf.getvalue())
+    return save_png(fig, path, dpi=110)
 
 
 def success_by_planner(v: Validation, path: Path) -> Path:
