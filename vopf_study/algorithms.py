@@ -46,6 +46,7 @@ from pymoo.operators.selection.tournament import TournamentSelection
 from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 from pymoo.util.randomized_argsort import randomized_argsort
 
+from .checkpoint import Checkpoint
 from .problem import Setting, StepIndexRepair, StratifiedSampling, VOPFProblem
 
 Crowding = Literal["objectives+eta", "objectives"]
@@ -297,15 +298,22 @@ def plain_nsga2(settings: NSGASettings, pop_size: int) -> NSGA2:
 
 
 def drive(
-    algo: Algorithm, problem: VOPFProblem, n_gen: int, seed: int, progress: Progress | None = None
+    algo: Algorithm,
+    problem: VOPFProblem,
+    n_gen: int,
+    seed: int,
+    progress: Progress | None = None,
+    *,
+    checkpoint: Checkpoint | None = None,
+    key: str = "run",
 ) -> Algorithm:
-    """Run ``algo`` on ``problem`` for ``n_gen`` generations, one ``next()`` at a time."""
-    algo.setup(problem, termination=("n_gen", int(n_gen)), seed=int(seed), verbose=False)
-    while algo.has_next():
-        algo.next()
-        if progress is not None:
-            progress(algo)
-    return algo
+    """Run ``algo`` on ``problem`` for ``n_gen`` generations, one ``next()`` at a time.
+
+    With a :class:`~vopf_study.checkpoint.Checkpoint`, the state is saved after
+    every generation under ``key``, and a run saved under ``key`` carries on
+    from its last generation instead of starting again.
+    """
+    return (checkpoint or Checkpoint(None)).drive(key, algo, problem, n_gen, seed, progress)
 
 
 def sub_seed(seed: int, *key: int) -> int:
@@ -382,11 +390,21 @@ def run_algorithm1(
     lambda_bounds: tuple[float, float],
     eta_bounds: tuple[float, float],
     progress: Progress | None = None,
+    checkpoint: Checkpoint | None = None,
+    key: str = "algorithm-1",
 ) -> ParetoRun:
     """One NSGA-II over (lam, eta, level); the final population's front at every level."""
     t0 = time.perf_counter()
     problem = VOPFProblem(setting, step_sizes, lambda_bounds=lambda_bounds, eta_bounds=eta_bounds)
-    algo = drive(algorithm1(settings), problem, settings.n_gen, seed, progress)
+    algo = drive(
+        algorithm1(settings),
+        problem,
+        settings.n_gen,
+        seed,
+        progress,
+        checkpoint=checkpoint,
+        key=key,
+    )
     X = algo.pop.get("X")
     levels = problem.levels_of(X) if problem.multi_level else np.zeros(len(X), dtype=int)
     fronts = tuple(
@@ -407,19 +425,31 @@ def run_per_level(
     lambda_bounds: tuple[float, float],
     eta_bounds: tuple[float, float],
     progress: Progress | None = None,
+    checkpoint: Checkpoint | None = None,
+    key: str = "per-level",
 ) -> ParetoRun:
-    """One two-variable NSGA-II per level, population N / L, the same generations."""
+    """One two-variable NSGA-II per level, population N / L, the same generations.
+
+    With a ``checkpoint``, each level is a part ``KEY/K`` of it (kept once done).
+    """
     t0 = time.perf_counter()
+    ck = checkpoint or Checkpoint(None)
     steps = np.asarray(step_sizes, dtype=np.float64)
     pop = max(4, settings.pop_size // steps.size)
     fronts = []
     n_eval = 0
-    for k, step in enumerate(steps):
+
+    def level(k: int, step: float) -> tuple[LevelFront, int]:
         problem = VOPFProblem(setting, [step], lambda_bounds=lambda_bounds, eta_bounds=eta_bounds)
-        algo = drive(
-            plain_nsga2(settings, pop), problem, settings.n_gen, sub_seed(seed, k), progress
-        )
+        algo = ck.drive(
+            f"{key}/{k}", plain_nsga2(settings, pop), problem, settings.n_gen,
+            sub_seed(seed, k), progress,
+        )  # fmt: skip
         X = algo.pop.get("X")
-        fronts.append(front_of(setting, float(step), X[:, 0], X[:, 1]))
-        n_eval += int(algo.evaluator.n_eval)
+        return front_of(setting, float(step), X[:, 0], X[:, 1]), int(algo.evaluator.n_eval)
+
+    for k, step in enumerate(steps):
+        front, n = ck.part(f"{key}/{k}", lambda k=k, step=float(step): level(k, step))
+        fronts.append(front)
+        n_eval += n
     return ParetoRun("per-level", tuple(fronts), n_eval, settings.n_gen, time.perf_counter() - t0)

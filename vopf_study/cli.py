@@ -99,10 +99,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_sweep, diameter_default=[0.3, 0.4])
 
     p = sub.add_parser("run", help="run one study file into a run directory")
-    p.add_argument("study", metavar="STUDY.toml", help="the study file")
+    p.add_argument("study", metavar="STUDY.toml", nargs="?", help="the study file")
     p.add_argument("--out", metavar="DIR", help="run directory (default: runs/<study name>)")
     p.add_argument("--seed", type=_seed, help="random seed (default: the study file's)")
     p.add_argument("--force", action="store_true", help="replace an existing run directory")
+    p.add_argument("--resume", metavar="DIR",
+                   help="carry on the interrupted run in DIR (its study and seed)")  # fmt: skip
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("reproduce", help="run the paper's three studies and write the report")
@@ -137,8 +139,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.diameter = args.diameter_default
     try:
         return int(args.func(args))
-    except KeyboardInterrupt:
-        print("vopf: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        detail = str(exc)
+        print(f"vopf: interrupted{'; ' + detail if detail else ''}", file=sys.stderr)
         return 130
     except (ValueError, OSError) as exc:
         if os.environ.get("VOPF_TRACEBACK"):

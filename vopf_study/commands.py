@@ -10,7 +10,7 @@ from pathlib import Path
 from vopf_runtime._atomic import atomic_write_bytes
 
 from .config import load_study
-from .runs import Progress, RunDirError, prepare_dir, run_study
+from .runs import Progress, RunDirError, prepare_dir, resume_study, run_study
 
 PAPER_STUDIES = ("paper_3_2", "paper_3_3", "paper_3_4")
 
@@ -21,6 +21,21 @@ def default_studies_dir() -> Path:
 
 
 def run_command(args: argparse.Namespace) -> int:
+    resume = getattr(args, "resume", None)
+    if resume is not None:
+        if args.study is not None or args.out or args.seed is not None or args.force:
+            raise RunDirError(
+                "run: --resume DIR takes the study file, seed and output directory from DIR; "
+                "give it alone"
+            )
+        info = resume_study(resume, progress=Progress())
+        print(
+            f"{info.study.name}: run directory {info.path} resumed and complete "
+            f"({info.timings['total']:.1f} s this session, seed {info.seed})"
+        )
+        return 0
+    if args.study is None:
+        raise RunDirError("run: give a study file (vopf run STUDY.toml) or --resume DIR")
     study = load_study(args.study)
     out = Path(args.out) if args.out else Path("runs") / study.name
     text = Path(args.study).read_text(encoding="utf-8")

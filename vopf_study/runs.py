@@ -4,11 +4,14 @@ Layout of a run directory (docs/studies.md)::
 
     study.toml      the study file as given
     config.json     the resolved configuration (every default filled in) and its sha256
-    run.json        seed, package and library versions, git commit, command, times, timings
+    run.json        seed, package and library versions, git commit, command, times, timings,
+                    ``"completed": false`` until the run finished (then true)
     results.json    the results (the study's part of reproduction.json, and more)
     pareto.json     Pareto studies: Algorithm 1's Pareto set per robot and step size
     csv/            sweeps and Pareto sets as CSV
     figures/        PNG figures
+    checkpoint/     while running: state.pkl, the study's state after the last generation
+                    (``vopf run --resume DIR`` carries on from it); removed when complete
     complete        written last: the run finished and every file above is whole
     .vopf-output    written first: vopf made this folder (``--force`` may clear it)
 
@@ -180,7 +183,9 @@ class RunInfo:
     timings: dict[str, float]
 
 
-def write_table_of(path: Path, study: Study, seed: int, pareto_doc: dict[str, Any]) -> Path:
+def write_table_of(
+    path: Path, study: Study, seed: int, pareto_doc: dict[str, Any], *, created: str | None = None
+) -> Path:
     """``table.json`` of a table study: its Pareto sets, chosen by ``[table] policy``."""
     from vopf_runtime.escape import Escape
 
@@ -199,7 +204,25 @@ def write_table_of(path: Path, study: Study, seed: int, pareto_doc: dict[str, An
         "description": f"table study {study.name!r} ({study.study.title or study.kind}), "
         f"policy {policy}: `vopf run` of its study file",
     }
-    return write_table(path / "table.json", export_table(sets, policy, info))
+    return write_table(path / "table.json", export_table(sets, policy, info, created=created))
+
+
+def _created(started: str) -> str:
+    """``created`` of a table: the run's first start as ``...Z``, the same in every session.
+
+    ``SOURCE_DATE_EPOCH`` (seconds since 1970, the reproducible-builds convention)
+    overrides it, so that two separate runs write byte-identical tables.
+    """
+    epoch = os.environ.get("SOURCE_DATE_EPOCH")
+    if epoch:
+        try:
+            when = datetime.fromtimestamp(int(epoch), UTC)
+        except (ValueError, OverflowError, OSError):
+            raise ValueError(
+                f"SOURCE_DATE_EPOCH must be an integer number of seconds since 1970; got {epoch!r}"
+            ) from None
+        return when.isoformat(timespec="seconds").replace("+00:00", "Z")
+    return started.replace("+00:00", "Z")
 
 
 def run_study(
@@ -211,36 +234,152 @@ def run_study(
     study_text: str | None = None,
     progress: Progress | None = None,
     command: list[str] | None = None,
+    checkpoint: bool = True,
 ) -> RunInfo:
-    """Run ``study`` into the run directory ``out`` (see the module docstring)."""
-    from . import figures as fig
-    from . import results as res_
-    from .studies import run_pareto_study, run_sweep_study, scenes_of
+    """Run ``study`` into the run directory ``out`` (see the module docstring).
 
+    The directory is set up first (marker, study file, configuration, ``run.json``
+    with ``"completed": false``); then the study runs, saving a checkpoint after
+    every generation in ``out/checkpoint/`` unless ``checkpoint`` is False, so
+    that :func:`resume_study` can carry on after a kill or Ctrl-C.
+    """
     progress = progress or Progress()
     seed = study.study.seed if seed is None else int(seed)
     if seed < 0:
         raise ValueError(f"run: `seed` must be an integer >= 0; got {seed}")
     path = prepare_dir(out, force=force)
     started = _now()
-    t0 = time.perf_counter()
     atomic_write_text(path / "study.toml", study_text if study_text is not None else "")
     write_json(path / "config.json", {"sha256": study.sha256(), "config": study.to_json()})
     (path / "csv").mkdir()
     (path / "figures").mkdir()
+    run = {
+        "study": study.name,
+        "study_file": study.source,
+        "study_dir": str(Path(study.base_dir).resolve()),
+        "config_sha256": study.sha256(),
+        "seed": seed,
+        "completed": False,
+        "checkpointed": bool(checkpoint),
+        **environment(),
+        "command": command if command is not None else list(sys.argv),
+        "started": started,
+        "resumed": [],
+    }
+    write_json(path / "run.json", run)  # last: from here on the directory can be resumed
+    return _execute(study, path, seed, run, progress, checkpoint=checkpoint)
+
+
+def read_run(out: str | os.PathLike[str]) -> tuple[Path, dict[str, Any]]:
+    """The run directory ``out`` and its ``run.json``, if it is a run that can be resumed."""
+    p = Path(out)
+    if not p.is_dir():
+        raise RunDirError(f"{p}: no such run directory; nothing to resume")
+    if not (p / MARKER).is_file():
+        raise RunDirError(f"{p}: not a vopf run directory (no {MARKER}); refusing to resume it")
+    if not (p / "run.json").is_file():
+        raise RunDirError(
+            f"{p}: the run stopped before it was set up (no run.json); start it again with "
+            f"`vopf run STUDY.toml --out {p} --force`"
+        )
+    try:
+        run = json.loads((p / "run.json").read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise RunDirError(f"{p / 'run.json'}: unreadable ({exc})") from None
+    needed = ("study", "config_sha256", "seed", "completed", "started")
+    if not isinstance(run, dict) or any(k not in run for k in needed):
+        raise RunDirError(
+            f"{p / 'run.json'}: not the record of a `vopf run` (expected the keys "
+            f"{', '.join(needed)})"
+        )
+    if run["completed"] or (p / COMPLETE).exists():
+        raise RunDirError(
+            f"{p}: the run is complete; nothing to resume (to run it again: "
+            f"`vopf run {run.get('study_file') or 'STUDY.toml'} --out {p} --force`)"
+        )
+    return p, run
+
+
+def resume_study(
+    out: str | os.PathLike[str],
+    *,
+    progress: Progress | None = None,
+    command: list[str] | None = None,
+) -> RunInfo:
+    """Carry on the interrupted run in ``out``: its study file and seed, from its checkpoint."""
+    import tomllib
+
+    from .config import parse_study
+
+    path, run = read_run(out)
+    progress = progress or Progress()
+    where = path / "study.toml"
+    try:
+        data = tomllib.loads(where.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise RunDirError(f"{where}: unreadable study file ({exc})") from None
+    study = parse_study(data, where=str(where), base_dir=str(run.get("study_dir") or path))
+    if study.sha256() != run["config_sha256"]:
+        raise RunDirError(
+            f"{where}: its configuration hash {study.sha256()[:12]}... does not match "
+            f"run.json's config_sha256 {str(run['config_sha256'])[:12]}...; refusing to resume"
+        )
+    study = dataclasses.replace(study, source=str(run.get("study_file") or where))
+    run = {**run, "resumed": [*run.get("resumed", []), _now()]}
+    run["resume_command"] = command if command is not None else list(sys.argv)
+    return _execute(
+        study, path, int(run["seed"]), run, progress, checkpoint=bool(run.get("checkpointed", True))
+    )
+
+
+def _execute(
+    study: Study,
+    path: Path,
+    seed: int,
+    run: dict[str, Any],
+    progress: Progress,
+    *,
+    checkpoint: bool,
+) -> RunInfo:
+    """Compute the study in the prepared directory ``path``, write its files, mark it complete."""
+    from . import figures as fig
+    from . import results as res_
+    from .checkpoint import Checkpoint
+    from .studies import run_pareto_study, run_sweep_study, scenes_of
+
+    t0 = time.perf_counter()
     timings: dict[str, float] = {}
     figures: list[Path] = []
-
-    t = time.perf_counter()
-    if study.kind == "sweep":
-        sres = run_sweep_study(study, phase=progress.phase)
-        timings.update({f"compute/{k}": v for k, v in sres.timings.items()})
-        results = res_.sweep_json(sres)
-    else:
-        pres = run_pareto_study(study, seed, phase=progress.phase, progress=progress.generations)
+    identity = {"config_sha256": study.sha256(), "seed": seed}
+    ckdir = path / "checkpoint"
+    ck = Checkpoint.open(ckdir, identity) if checkpoint else Checkpoint(None)
+    if ck.restored:
+        progress.phase(f"{study.name}: resuming at {ck.restored}")
+    try:
+        with ck.interruptible():
+            t = time.perf_counter()
+            if study.kind == "sweep":
+                sres = run_sweep_study(study, phase=progress.phase, checkpoint=ck)
+                timings.update({f"compute/{k}": v for k, v in sres.timings.items()})
+                results = res_.sweep_json(sres)
+            else:
+                pres = run_pareto_study(
+                    study,
+                    seed,
+                    phase=progress.phase,
+                    progress=progress.generations,
+                    checkpoint=ck,
+                )
+                progress.done()
+                timings.update({f"compute/{k}": v for k, v in pres.timings.items()})
+                results = res_.pareto_json(pres)
+    except KeyboardInterrupt:
         progress.done()
-        timings.update({f"compute/{k}": v for k, v in pres.timings.items()})
-        results = res_.pareto_json(pres)
+        if not checkpoint:
+            raise
+        raise KeyboardInterrupt(
+            f"checkpoint saved in {ckdir}; resume with `vopf run --resume {path}`"
+        ) from None
     timings["compute"] = time.perf_counter() - t
     results = {"seed": seed, **results}
 
@@ -260,13 +399,13 @@ def run_study(
         pareto_doc = res_.pareto_sets_json(pres)
         write_json(path / "pareto.json", pareto_doc)
         if study.table.policy is not None:
-            write_table_of(path, study, seed, pareto_doc)
+            write_table_of(path, study, seed, pareto_doc, created=_created(run["started"]))
         for rr in pres.robots:
-            for run in (rr.algorithm1, rr.per_level, rr.grid):
-                if run is not None:
-                    name = run.method.replace("-", "_")
+            for prun in (rr.algorithm1, rr.per_level, rr.grid):
+                if prun is not None:
+                    name = prun.method.replace("-", "_")
                     atomic_write_text(
-                        path / "csv" / f"{rr.robot.label}_{name}.csv", res_.fronts_csv(run)
+                        path / "csv" / f"{rr.robot.label}_{name}.csv", res_.fronts_csv(prun)
                     )
     timings["write"] = time.perf_counter() - t
 
@@ -334,22 +473,23 @@ def run_study(
     timings["figures"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t0
 
+    finished = _now()
     run = {
-        "study": study.name,
-        "study_file": study.source,
-        "config_sha256": study.sha256(),
-        "seed": seed,
-        **environment(),
-        "command": command if command is not None else list(sys.argv),
-        "started": started,
-        "finished": _now(),
+        **run,
+        "completed": True,
+        "finished": finished,
         "timings": {k: round(v, 4) for k, v in timings.items()},
     }
+    if run["resumed"]:
+        run["timings_note"] = "timings of the last session only (the run was resumed)"
     write_json(path / "run.json", run)
     files = sorted(
-        str(p.relative_to(path)) for p in path.rglob("*") if p.is_file() and p.name != MARKER
+        str(p.relative_to(path))
+        for p in path.rglob("*")
+        if p.is_file() and p.name != MARKER and "checkpoint" not in p.relative_to(path).parts
     )
-    write_json(path / COMPLETE, {"finished": run["finished"], "files": files})
+    write_json(path / COMPLETE, {"finished": finished, "files": files})
+    shutil.rmtree(ckdir, ignore_errors=True)  # the run is complete: nothing left to resume
     return RunInfo(path, study, seed, results, tuple(figures), timings)
 
 

@@ -21,6 +21,7 @@ from vopf_runtime.escape import Escape
 from vopf_runtime.sensing import Sensor
 
 from .algorithms import NSGASettings, ParetoRun, run_algorithm1, run_per_level, sub_seed
+from .checkpoint import Checkpoint
 from .config import Case, Robot, Study, StudyError, Variant
 from .grid import LevelScore, axis, compare_to_grid, grid_fronts
 from .objectives import SEC_3_2, SEC_3_4, ObjectiveSpec
@@ -187,16 +188,25 @@ def _run_case(
     return alone, both
 
 
-def run_sweep_study(study: Study, *, phase: Phase = _noop) -> SweepStudyResult:
-    """Every case's lambda sweep (and lam x eta grid), then every sensitivity variant."""
+def run_sweep_study(
+    study: Study, *, phase: Phase = _noop, checkpoint: Checkpoint | None = None
+) -> SweepStudyResult:
+    """Every case's lambda sweep (and lam x eta grid), then every sensitivity variant.
+
+    With a ``checkpoint``, each case and variant is a part of it (kept once done).
+    """
+    ck = checkpoint or Checkpoint(None)
     t0 = time.perf_counter()
     scenes = scenes_of(study)
     spec = spec_of(study)
     cases = []
     for case in study.cases:
         phase(f"{study.name}: case {case.label}")
-        alone, both = _run_case(
-            study, case, scenes=scenes, spec=spec, eta=case.eta, margin=case.safety_margin
+        alone, both = ck.part(
+            f"case {case.label}",
+            lambda case=case: _run_case(
+                study, case, scenes=scenes, spec=spec, eta=case.eta, margin=case.safety_margin
+            ),
         )
         cases.append(CaseResult(case, alone, both))
     t1 = time.perf_counter()
@@ -205,13 +215,16 @@ def run_sweep_study(study: Study, *, phase: Phase = _noop) -> SweepStudyResult:
     for v in study.sensitivity:
         phase(f"{study.name}: sensitivity {v.label}")
         case = by_label[v.case]
-        alone, both = _run_case(
-            study,
-            case,
-            scenes=scenes_of(study, offset=v.offset, goal=v.goal),
-            spec=spec_of(study, window=v.window),
-            eta=case.eta if v.eta is None else v.eta,
-            margin=case.safety_margin if v.safety_margin is None else v.safety_margin,
+        alone, both = ck.part(
+            f"sensitivity {v.label}",
+            lambda case=case, v=v: _run_case(
+                study,
+                case,
+                scenes=scenes_of(study, offset=v.offset, goal=v.goal),
+                spec=spec_of(study, window=v.window),
+                eta=case.eta if v.eta is None else v.eta,
+                margin=case.safety_margin if v.safety_margin is None else v.safety_margin,
+            ),
         )
         variants.append(VariantResult(v, alone, both))
     t2 = time.perf_counter()
@@ -305,8 +318,15 @@ def run_pareto_study(
     *,
     phase: Phase = _noop,
     progress: Callable[[str], Progress] | None = None,
+    checkpoint: Checkpoint | None = None,
 ) -> ParetoStudyResult:
-    """Algorithm 1 for every robot; the per-level runs and the grid where asked for."""
+    """Algorithm 1 for every robot; the per-level runs and the grid where asked for.
+
+    With a ``checkpoint``, each robot (and inside it each run) is a part of it,
+    and the NSGA-II runs save after every generation: a resumed study carries on
+    where it stopped and computes what the uninterrupted one would have.
+    """
+    ck = checkpoint or Checkpoint(None)
     scenes = scenes_of(study)
     spec = spec_of(study)
     settings = nsga_settings(study)
@@ -314,36 +334,57 @@ def run_pareto_study(
     timings: dict[str, float] = {}
     robots = []
     for i, robot in enumerate(study.robots):
-        setting = setting_of(study, scenes, robot.robot_radius, robot.safety_margin, spec)
-        steps = step_levels(robot.robot_radius, study.pareto.step_levels)
-        rseed = sub_seed(seed, i)
 
-        def prog(name: str, label: str = robot.label) -> Progress | None:
-            return progress(f"{study.name} {label} {name}") if progress else None
+        def one_robot(i: int = i, robot: Robot = robot) -> RobotResult:
+            setting = setting_of(study, scenes, robot.robot_radius, robot.safety_margin, spec)
+            steps = step_levels(robot.robot_radius, study.pareto.step_levels)
+            rseed = sub_seed(seed, i)
+            key = f"robot {i} {robot.label}"
 
-        phase(f"{study.name}: {robot.label}: algorithm 1")
-        a1 = run_algorithm1(setting, steps, settings, rseed, progress=prog("algorithm-1"), **bounds)
-        timings[f"{robot.label}/algorithm-1"] = a1.seconds
-        pl = None
-        if robot.per_level:
-            phase(f"{study.name}: {robot.label}: per-level NSGA-II")
-            pl = run_per_level(
-                setting, steps, settings, rseed, progress=prog("per-level"), **bounds
-            )
-            timings[f"{robot.label}/per-level"] = pl.seconds
-        grid = a1_scores = pl_scores = None
-        if robot.grid:
-            phase(f"{study.name}: {robot.label}: reference grid")
-            grid = grid_fronts(
-                setting,
-                steps,
-                axis(study.pareto.lambda_bounds, study.grid.lambda_count),
-                axis(study.pareto.eta_bounds, study.grid.eta_count),
-            )
-            timings[f"{robot.label}/grid"] = grid.seconds
-            a1_scores = compare_to_grid(a1, grid)
-            pl_scores = compare_to_grid(pl, grid) if pl is not None else None
-        robots.append(RobotResult(robot, steps, a1, pl, grid, a1_scores, pl_scores, rseed))
+            def prog(name: str, label: str = robot.label) -> Progress | None:
+                return progress(f"{study.name} {label} {name}") if progress else None
+
+            phase(f"{study.name}: {robot.label}: algorithm 1")
+            a1 = ck.part(
+                f"{key}/algorithm-1",
+                lambda: run_algorithm1(
+                    setting, steps, settings, rseed, progress=prog("algorithm-1"),
+                    checkpoint=ck, key=f"{key}/algorithm-1", **bounds,
+                ),
+            )  # fmt: skip
+            pl = None
+            if robot.per_level:
+                phase(f"{study.name}: {robot.label}: per-level NSGA-II")
+                pl = ck.part(
+                    f"{key}/per-level",
+                    lambda: run_per_level(
+                        setting, steps, settings, rseed, progress=prog("per-level"),
+                        checkpoint=ck, key=f"{key}/per-level", **bounds,
+                    ),
+                )  # fmt: skip
+            grid = a1_scores = pl_scores = None
+            if robot.grid:
+                phase(f"{study.name}: {robot.label}: reference grid")
+                grid = ck.part(
+                    f"{key}/grid",
+                    lambda: grid_fronts(
+                        setting,
+                        steps,
+                        axis(study.pareto.lambda_bounds, study.grid.lambda_count),
+                        axis(study.pareto.eta_bounds, study.grid.eta_count),
+                    ),
+                )
+                a1_scores = compare_to_grid(a1, grid)
+                pl_scores = compare_to_grid(pl, grid) if pl is not None else None
+            return RobotResult(robot, steps, a1, pl, grid, a1_scores, pl_scores, rseed)
+
+        rr = ck.part(f"robot {i} {robot.label}", one_robot)
+        timings[f"{robot.label}/algorithm-1"] = rr.algorithm1.seconds
+        if rr.per_level is not None:
+            timings[f"{robot.label}/per-level"] = rr.per_level.seconds
+        if rr.grid is not None:
+            timings[f"{robot.label}/grid"] = rr.grid.seconds
+        robots.append(rr)
     fig8 = None
     if study.figure_8 is not None:
         f8 = study.figure_8

@@ -1,0 +1,161 @@
+"""Checkpoint and resume: SIGKILL at random moments, then ``vopf run --resume``, loses nothing.
+
+A real ``vopf run`` of studies/smoke.toml is killed with SIGKILL at seeded random
+moments and resumed until it completes; every file it writes (but run.json's
+times and the timings in results.json) is byte-identical to an uninterrupted
+run's. ``SOURCE_DATE_EPOCH`` fixes table.json's ``created`` for both runs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+SMOKE = REPO / "studies" / "smoke.toml"
+ENV = {**os.environ, "PYTHONPATH": str(REPO), "SOURCE_DATE_EPOCH": "1800000000"}
+VOLATILE = {"run.json", "complete", ".vopf-output", "results.json"}
+
+
+def vopf(*args: str) -> list[str]:
+    return [sys.executable, "-m", "vopf_study.cli", *args]
+
+
+def _strip_seconds(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _strip_seconds(v) for k, v in x.items() if k != "seconds"}
+    if isinstance(x, list):
+        return [_strip_seconds(v) for v in x]
+    return x
+
+
+def snapshot(run_dir: Path) -> dict[str, bytes]:
+    """Every file of a finished run directory that must not depend on interruptions."""
+    files = {
+        str(p.relative_to(run_dir)): p.read_bytes()
+        for p in sorted(run_dir.rglob("*"))
+        if p.is_file() and p.name not in VOLATILE
+    }
+    results = json.loads((run_dir / "results.json").read_text())
+    files["results.json minus seconds"] = json.dumps(_strip_seconds(results)).encode()
+    return files
+
+
+def assert_identical(got: Path, want: Path) -> None:
+    a, b = snapshot(got), snapshot(want)
+    assert sorted(a) == sorted(b)
+    for name in a:
+        assert a[name] == b[name], f"{name} differs after interruption"
+    assert (got / "complete").is_file()
+    assert json.loads((got / "run.json").read_text())["completed"] is True
+    assert not (got / "checkpoint").exists()
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, float]:
+    out = tmp_path_factory.mktemp("reference") / "run"
+    t0 = time.monotonic()
+    subprocess.run(vopf("run", str(SMOKE), "--out", str(out)), env=ENV, check=True,
+                   capture_output=True, timeout=300)  # fmt: skip
+    return out, time.monotonic() - t0
+
+
+def _wait_for_saves(proc: subprocess.Popen[bytes], state: Path, n: int) -> bool:
+    """Wait until ``state`` has been replaced ``n`` times (or the process ended)."""
+    seen = None
+    count = 0
+    deadline = time.monotonic() + 120
+    while proc.poll() is None and time.monotonic() < deadline:
+        try:
+            ino = state.stat().st_ino
+        except FileNotFoundError:
+            ino = None
+        if ino is not None and ino != seen:
+            seen = ino
+            count += 1
+            if count > n:
+                return True
+        time.sleep(0.0005)
+    return False
+
+
+def test_sigkill_at_random_moments_then_resume_is_identical(
+    reference: tuple[Path, float], tmp_path: Path
+) -> None:
+    """Six SIGKILLs: some at a random time during start-up, most after a random number
+    of checkpoints plus a random fraction of a generation; then resume to the end."""
+    ref, _ = reference
+    out = tmp_path / "killed"
+    state = out / "checkpoint" / "state.pkl"
+    rng = random.Random(20261213)
+    start = vopf("run", str(SMOKE), "--out", str(out))
+    cmd = start
+    kills = mid_run = 0
+    finished = False
+    while kills < 6:
+        proc = subprocess.Popen(cmd, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        if rng.random() < 0.25:
+            time.sleep(rng.uniform(0.0, 2.0))  # start-up: imports, directory set-up
+            alive = proc.poll() is None
+        else:
+            alive = _wait_for_saves(proc, state, rng.randint(0, 60))
+            time.sleep(rng.uniform(0.0, 0.01))
+            alive = alive and proc.poll() is None
+        if not alive:  # finished before the kill was due
+            _, err = proc.communicate()
+            assert proc.returncode == 0, err.decode()
+            finished = True
+            break
+        proc.send_signal(signal.SIGKILL)
+        proc.communicate()
+        kills += 1
+        mid_run += state.exists()
+        # killed before the directory was set up (no run.json): start it again
+        cmd = vopf("run", "--resume", str(out)) if (out / "run.json").exists() else [
+            *start, "--force"]  # fmt: skip
+    if not finished:
+        done = subprocess.run(cmd, env=ENV, capture_output=True, timeout=300)
+        assert done.returncode == 0, done.stderr.decode()
+    assert kills >= 3 and mid_run >= 2, (kills, mid_run)
+    assert_identical(out, ref)
+
+
+def test_sigint_stops_after_a_checkpoint_and_resumes(
+    reference: tuple[Path, float], tmp_path: Path
+) -> None:
+    ref, _ = reference
+    out = tmp_path / "interrupted"
+    proc = subprocess.Popen(vopf("run", str(SMOKE), "--out", str(out)), env=ENV,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+    state = out / "checkpoint" / "state.pkl"
+    deadline = time.monotonic() + 120
+    while not state.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert proc.poll() is None, "the run ended before its first checkpoint"
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    lines = err.decode().strip().splitlines()
+    assert proc.returncode == 130
+    assert lines == [
+        f"vopf: interrupted; checkpoint saved in {out / 'checkpoint'}; resume with "
+        f"`vopf run --resume {out}`"
+    ]
+    run = json.loads((out / "run.json").read_text())
+    assert run["completed"] is False and state.exists() and not (out / "complete").exists()
+    done = subprocess.run(vopf("run", "--resume", str(out)), env=ENV, capture_output=True,
+                          timeout=300)  # fmt: skip
+    assert done.returncode == 0, done.stderr.decode()
+    assert_identical(out, ref)
+    again = subprocess.run(vopf("run", "--resume", str(out)), env=ENV, capture_output=True,
+                           timeout=300)  # fmt: skip
+    assert again.returncode == 2
+    assert "the run is complete; nothing to resume" in again.stderr.decode()
