@@ -88,7 +88,7 @@ def test_missing_key_is_named():
 def test_non_finite_numbers_in_a_file_are_refused(tmp_path):
     path = tmp_path / "nan.json"
     path.write_text(json.dumps(_doc()).replace("0.1]", "NaN]"))
-    with pytest.raises(SceneError, match=r"non-finite number NaN is not allowed"):
+    with pytest.raises(SceneError, match=r"non-finite literal NaN"):
         load_scenes(path)
 
 

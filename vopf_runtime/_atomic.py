@@ -10,9 +10,24 @@ from pathlib import Path
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     """Write ``data`` to ``path`` via a temporary file in the same folder, fsync, rename.
 
-    On any error the temporary file is removed and ``path`` is left as it was.
+    On any error the temporary file is removed and ``path`` is left as it was; an
+    ``OSError`` (a full disk, a read-only folder) is raised again naming ``path``,
+    what failed and that nothing was written.
     """
     target = Path(path)
+    try:
+        return _write(target, data)
+    except OSError as exc:
+        if exc.filename is not None and os.fspath(exc.filename) != os.fspath(target):
+            raise  # about another file (the folder): its own name says more
+        raise type(exc)(
+            exc.errno,
+            f"cannot write the file: {exc.strerror or exc}; nothing was written",
+            os.fspath(target),
+        ) from None
+
+
+def _write(target: Path, data: bytes) -> Path:
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     try:
         umask = os.umask(0)

@@ -82,7 +82,13 @@ def prepare_dir(path: str | os.PathLike[str], *, force: bool, kind: str = "run")
                 shutil.rmtree(e)
             else:
                 e.unlink()
-    p.mkdir(parents=True, exist_ok=True)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RunDirError(
+            f"{p}: cannot create the output directory: {exc.strerror or exc}; expected a path "
+            "where a folder can be made"
+        ) from None
     write_json(p / MARKER, {"kind": kind, "created": _now(), "package_version": __version__})
     return p
 
@@ -243,10 +249,13 @@ def run_study(
     every generation in ``out/checkpoint/`` unless ``checkpoint`` is False, so
     that :func:`resume_study` can carry on after a kill or Ctrl-C.
     """
+    from .studies import scenes_of
+
     progress = progress or Progress()
     seed = study.study.seed if seed is None else int(seed)
     if seed < 0:
         raise ValueError(f"run: `seed` must be an integer >= 0; got {seed}")
+    scenes_of(study)  # a bad scene file is refused before the run directory is made
     path = prepare_dir(out, force=force)
     started = _now()
     atomic_write_text(path / "study.toml", study_text if study_text is not None else "")
@@ -373,6 +382,15 @@ def _execute(
                 progress.done()
                 timings.update({f"compute/{k}": v for k, v in pres.timings.items()})
                 results = res_.pareto_json(pres)
+    except OSError as exc:  # a full disk: say so, and how to carry on once there is room
+        progress.done()
+        if not checkpoint:
+            raise
+        raise type(exc)(
+            exc.errno,
+            f"{exc.strerror or exc}; once that is fixed, resume with `vopf run --resume {path}`",
+            exc.filename,
+        ) from None
     except KeyboardInterrupt:
         progress.done()
         if not checkpoint:

@@ -122,7 +122,7 @@ def scene_from_json(data: Any, *, where: str = "scene") -> Scene:
     if not isinstance(meta, Mapping):
         raise SceneError(f"{where}: `meta` must be an object; got {meta!r}")
     try:
-        return Scene(
+        scene = Scene(
             name=data["name"],
             start=data["start"],
             goal=data["goal"],
@@ -132,6 +132,20 @@ def scene_from_json(data: Any, *, where: str = "scene") -> Scene:
         )
     except SceneError as exc:
         raise SceneError(f"{where}: {exc}") from None
+    _outside_obstacles(where, scene)
+    return scene
+
+
+def _outside_obstacles(where: str, scene: Scene) -> None:
+    """Refuse a start or goal strictly inside an obstacle disc (on its rim is allowed)."""
+    for key in ("start", "goal"):
+        px, py = getattr(scene, key)
+        for i, (x, y, r) in enumerate(scene.obstacles):
+            if r > 0.0 and math.hypot(px - x, py - y) < r:
+                raise SceneError(
+                    f"{where}: `{key}` {[px, py]} lies inside `obstacles[{i}]` (centre "
+                    f"{[x, y]}, radius {r:g}); expected a {key} outside every obstacle"
+                )
 
 
 def load_scenes(path: str | os.PathLike[str]) -> list[Scene]:
@@ -151,7 +165,7 @@ def load_scenes(path: str | os.PathLike[str]) -> list[Scene]:
 
 
 def _reject_constant(name: str) -> Any:
-    raise ValueError(f"non-finite number {name} is not allowed")
+    raise ValueError(f"expected finite numbers only; found the non-finite literal {name}")
 
 
 def scenes_from_json(data: Any, *, where: str = "scenes") -> list[Scene]:
