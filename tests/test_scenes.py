@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 from hypothesis import given, settings
@@ -39,6 +40,10 @@ scene_st = st.builds(
     obstacles=st.lists(st.tuples(coord, coord, st.floats(0, 5)), max_size=6).map(tuple),
     reference_path_length=st.none() | st.floats(0.1, 100),
     meta=st.dictionaries(st.sampled_from(["barn_world", "seed"]), st.integers(0, 300)),
+).filter(  # a file may not put the start or goal inside an obstacle (load_scenes refuses it)
+    lambda s: all(
+        math.hypot(p[0] - x, p[1] - y) >= r for p in (s.start, s.goal) for x, y, r in s.obstacles
+    )
 )
 
 
