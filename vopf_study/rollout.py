@@ -91,6 +91,10 @@ def obstacle_array(where: str, obstacles: Any) -> np.ndarray:
             raise ValueError(
                 f"{where}: `obstacles[{i}][{c}]` must be a finite number; got {float(arr[i, c])!r}"
             )
+        big = np.argwhere(np.abs(arr) > _checks.COORD_MAX)
+        if big.size:
+            i, c = big[0]
+            _checks.coordinate(where, f"obstacles[{i}][{c}]", float(arr[i, c]))
         neg = np.flatnonzero(arr[:, 2] < 0)
         if neg.size:
             raise ValueError(

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from vopf_runtime._atomic import atomic_write_text
+from vopf_runtime._checks import COORD_MAX
 
 FORMAT = "vopf-scenes/1"
 UNITS = "metres; obstacles are [x, y, radius] discs"
@@ -81,10 +82,20 @@ def _number(where: str, key: str, value: Any) -> float:
     return x
 
 
+def _coordinate(where: str, key: str, value: Any) -> float:
+    x = _number(where, key, value)
+    if abs(x) > COORD_MAX:
+        raise SceneError(
+            f"{where}: `{key}` must be within +-{COORD_MAX:g} m (distances beyond it "
+            f"overflow); got {x!r}"
+        )
+    return x
+
+
 def _point(where: str, key: str, value: Any) -> tuple[float, float]:
     if not isinstance(value, (Sequence, np.ndarray)) or isinstance(value, str) or len(value) != 2:
         raise SceneError(f"{where}: `{key}` must be a point [x, y]; got {value!r}")
-    return _number(where, f"{key}[0]", value[0]), _number(where, f"{key}[1]", value[1])
+    return _coordinate(where, f"{key}[0]", value[0]), _coordinate(where, f"{key}[1]", value[1])
 
 
 def _discs(where: str, value: Any) -> tuple[tuple[float, float, float], ...]:
@@ -97,9 +108,9 @@ def _discs(where: str, value: Any) -> tuple[tuple[float, float, float], ...]:
         key = f"obstacles[{i}]"
         if not isinstance(row, (Sequence, np.ndarray)) or isinstance(row, str) or len(row) != 3:
             raise SceneError(f"{where}: `{key}` must be a disc [x, y, radius]; got {row!r}")
-        x = _number(where, f"{key}[0]", row[0])
-        y = _number(where, f"{key}[1]", row[1])
-        r = _number(where, f"{key}[2]", row[2])
+        x = _coordinate(where, f"{key}[0]", row[0])
+        y = _coordinate(where, f"{key}[1]", row[1])
+        r = _coordinate(where, f"{key}[2]", row[2])
         if r < 0:
             raise SceneError(f"{where}: `{key}` radius must be >= 0; got {r!r}")
         out.append((x, y, r))
