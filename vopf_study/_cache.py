@@ -13,6 +13,7 @@ import hashlib
 from pathlib import Path
 
 import vopf_runtime
+from vopf_runtime._atomic import atomic_write_text
 
 _SOURCES = ("law.py", "sensing.py", "escape.py", "policy.py")
 _STAMP = "vopf-runtime-sources.sha256"
@@ -46,7 +47,7 @@ def invalidate_stale_kernels() -> bool:
             pass
     try:
         cache.mkdir(exist_ok=True)
-        stamp.write_text(current)
+        atomic_write_text(stamp, current)
     except OSError:
         pass  # a read-only install: its sources cannot change under it either
     return removed

@@ -1,0 +1,163 @@
+"""Kill-and-resume trials: SIGKILL a real `vopf run` at random moments, resume, compare.
+
+Each trial runs studies/smoke.toml (or --study) into a fresh directory, kills
+the process with SIGKILL ``--kills`` times -- a quarter of the kills at a
+random moment of start-up, the rest after a random number of checkpoints plus a
+random fraction of a generation -- resuming with ``vopf run --resume DIR``
+after each, then lets the last session finish. Every file of the finished
+directory but run.json (times), ``complete`` (its time) and results.json's
+``seconds`` must be byte-identical to an uninterrupted run's, and so must
+table.json (``SOURCE_DATE_EPOCH`` fixes its ``created`` for both).
+
+    PYTHONPATH=. python benchmarks/kill_resume.py --trials 10 --kills 6 --seed 1
+
+prints one line per trial and a JSON summary; exits 1 unless every trial is
+identical.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parent.parent
+VOLATILE = {"run.json", "complete", ".vopf-output", "results.json"}
+
+
+def vopf(*args: str) -> list[str]:
+    return [sys.executable, "-m", "vopf_study.cli", *args]
+
+
+def _strip_seconds(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _strip_seconds(v) for k, v in x.items() if k != "seconds"}
+    if isinstance(x, list):
+        return [_strip_seconds(v) for v in x]
+    return x
+
+
+def snapshot(run_dir: Path) -> dict[str, bytes]:
+    files = {
+        str(p.relative_to(run_dir)): p.read_bytes()
+        for p in sorted(run_dir.rglob("*"))
+        if p.is_file() and p.name not in VOLATILE
+    }
+    results = json.loads((run_dir / "results.json").read_text())
+    files["results.json minus seconds"] = json.dumps(_strip_seconds(results)).encode()
+    return files
+
+
+def wait_for_saves(proc: subprocess.Popen[bytes], state: Path, n: int) -> bool:
+    """Wait until ``state`` has been replaced ``n`` times; False if the process ended."""
+    seen = None
+    count = 0
+    deadline = time.monotonic() + 300
+    while proc.poll() is None and time.monotonic() < deadline:
+        try:
+            ino = state.stat().st_ino
+        except FileNotFoundError:
+            ino = None
+        if ino is not None and ino != seen:
+            seen = ino
+            count += 1
+            if count > n:
+                return True
+        time.sleep(0.0005)
+    return False
+
+
+def trial(
+    study: Path, out: Path, rng: random.Random, kills_wanted: int, env: dict[str, str]
+) -> dict[str, Any]:
+    state = out / "checkpoint" / "state.pkl"
+    start = vopf("run", str(study), "--out", str(out))
+    cmd = start
+    kills = mid_run = restarts = 0
+    finished = False
+    while kills < kills_wanted:
+        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        if rng.random() < 0.25:
+            time.sleep(rng.uniform(0.0, 2.0))
+            alive = proc.poll() is None
+        else:
+            alive = wait_for_saves(proc, state, rng.randint(0, 60))
+            time.sleep(rng.uniform(0.0, 0.01))
+            alive = alive and proc.poll() is None
+        if not alive:
+            _, err = proc.communicate()
+            if proc.returncode != 0:
+                raise RuntimeError(err.decode())
+            finished = True
+            break
+        proc.send_signal(signal.SIGKILL)
+        proc.communicate()
+        kills += 1
+        mid_run += state.exists()
+        if (out / "run.json").exists():
+            cmd = vopf("run", "--resume", str(out))
+        else:  # killed before the directory was set up
+            cmd = [*start, "--force"]
+            restarts += 1
+    if not finished:
+        done = subprocess.run(cmd, env=env, capture_output=True, timeout=600)
+        if done.returncode != 0:
+            raise RuntimeError(done.stderr.decode())
+    return {"kills": kills, "mid_run": mid_run, "restarts": restarts}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--study", type=Path, default=REPO / "studies" / "smoke.toml")
+    ap.add_argument("--trials", type=int, default=10)
+    ap.add_argument("--kills", type=int, default=6)
+    ap.add_argument("--seed", type=int, default=1)
+    args = ap.parse_args(argv)
+    env = {**os.environ, "PYTHONPATH": str(REPO), "SOURCE_DATE_EPOCH": "1800000000"}
+    tmp = Path(tempfile.mkdtemp(prefix="vopf-kill-"))
+    rng = random.Random(args.seed)
+    t0 = time.perf_counter()
+    try:
+        ref = tmp / "reference"
+        subprocess.run(vopf("run", str(args.study), "--out", str(ref)), env=env, check=True,
+                       capture_output=True)  # fmt: skip
+        want = snapshot(ref)
+        rows = []
+        for i in range(args.trials):
+            out = tmp / f"trial-{i}"
+            row = trial(args.study, out, rng, args.kills, env)
+            got = snapshot(out)
+            row["identical"] = got == want
+            row["differing"] = sorted(k for k in set(got) | set(want) if got.get(k) != want.get(k))
+            rows.append(row)
+            print(f"trial {i}: {json.dumps(row)}", flush=True)
+            shutil.rmtree(out)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    summary = {
+        "study": str(
+            args.study.relative_to(REPO) if args.study.is_relative_to(REPO) else args.study
+        ),
+        "seed": args.seed,
+        "trials": len(rows),
+        "identical": sum(r["identical"] for r in rows),
+        "kills": sum(r["kills"] for r in rows),
+        "kills_mid_run": sum(r["mid_run"] for r in rows),
+        "restarts_before_set_up": sum(r["restarts"] for r in rows),
+        "seconds": round(time.perf_counter() - t0, 1),
+    }
+    print(json.dumps(summary, indent=1))
+    return 0 if summary["identical"] == summary["trials"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
