@@ -10,6 +10,7 @@ directory but run.json (times), ``complete`` (its time) and results.json's
 table.json (``SOURCE_DATE_EPOCH`` fixes its ``created`` for both).
 
     PYTHONPATH=. python benchmarks/kill_resume.py --trials 10 --kills 6 --seed 1
+    PYTHONPATH=. python benchmarks/kill_resume.py --checkpoint-every 1   # the default
 
 prints one line per trial and a JSON summary; exits 1 unless every trial is
 identical.
@@ -77,10 +78,15 @@ def wait_for_saves(proc: subprocess.Popen[bytes], state: Path, n: int) -> bool:
 
 
 def trial(
-    study: Path, out: Path, rng: random.Random, kills_wanted: int, env: dict[str, str]
+    study: Path,
+    out: Path,
+    rng: random.Random,
+    kills_wanted: int,
+    env: dict[str, str],
+    every: tuple[str, ...] = (),
 ) -> dict[str, Any]:
     state = out / "checkpoint" / "state.pkl"
-    start = vopf("run", str(study), "--out", str(out))
+    start = vopf("run", str(study), "--out", str(out), *every)
     cmd = start
     kills = mid_run = restarts = 0
     finished = False
@@ -104,7 +110,7 @@ def trial(
         kills += 1
         mid_run += state.exists()
         if (out / "run.json").exists():
-            cmd = vopf("run", "--resume", str(out))
+            cmd = vopf("run", "--resume", str(out), *every)
         else:  # killed before the directory was set up
             cmd = [*start, "--force"]
             restarts += 1
@@ -121,6 +127,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--trials", type=int, default=10)
     ap.add_argument("--kills", type=int, default=6)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--checkpoint-every", default="0",
+                    help="passed to vopf run (0: a checkpoint after every generation)")  # fmt: skip
     args = ap.parse_args(argv)
     env = {**os.environ, "PYTHONPATH": str(REPO), "SOURCE_DATE_EPOCH": "1800000000"}
     tmp = Path(tempfile.mkdtemp(prefix="vopf-kill-"))
@@ -134,7 +142,8 @@ def main(argv: list[str] | None = None) -> int:
         rows = []
         for i in range(args.trials):
             out = tmp / f"trial-{i}"
-            row = trial(args.study, out, rng, args.kills, env)
+            every = ("--checkpoint-every", args.checkpoint_every)
+            row = trial(args.study, out, rng, args.kills, env, every)
             got = snapshot(out)
             row["identical"] = got == want
             row["differing"] = sorted(k for k in set(got) | set(want) if got.get(k) != want.get(k))
@@ -148,6 +157,7 @@ def main(argv: list[str] | None = None) -> int:
             args.study.relative_to(REPO) if args.study.is_relative_to(REPO) else args.study
         ),
         "seed": args.seed,
+        "checkpoint_every": args.checkpoint_every,
         "trials": len(rows),
         "identical": sum(r["identical"] for r in rows),
         "kills": sum(r["kills"] for r in rows),

@@ -97,7 +97,8 @@ def test_sigkill_at_random_moments_then_resume_is_identical(
     out = tmp_path / "killed"
     state = out / "checkpoint" / "state.pkl"
     rng = random.Random(20261213)
-    start = vopf("run", str(SMOKE), "--out", str(out))
+    every = ("--checkpoint-every", "0")  # a checkpoint after every generation: the most states
+    start = vopf("run", str(SMOKE), "--out", str(out), *every)
     cmd = start
     kills = mid_run = 0
     finished = False
@@ -120,7 +121,7 @@ def test_sigkill_at_random_moments_then_resume_is_identical(
         kills += 1
         mid_run += state.exists()
         # killed before the directory was set up (no run.json): start it again
-        cmd = vopf("run", "--resume", str(out)) if (out / "run.json").exists() else [
+        cmd = vopf("run", "--resume", str(out), *every) if (out / "run.json").exists() else [
             *start, "--force"]  # fmt: skip
     if not finished:
         done = subprocess.run(cmd, env=ENV, capture_output=True, timeout=300)

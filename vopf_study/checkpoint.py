@@ -2,14 +2,19 @@
 
 A study is a tree of *parts* (a robot; its Algorithm 1 run; one per-level run;
 its reference grid; a sweep case) whose results are kept once computed, and
-NSGA-II runs that advance one generation at a time. After every generation the
-whole state -- the results of the finished parts and the running algorithm with
-its population and random generator -- is written to ``DIR/checkpoint/state.pkl``
+NSGA-II runs that advance one generation at a time. After every generation --
+or, with ``every`` > 0, after the first generation that ends at least ``every``
+seconds after the last checkpoint, and after every finished part -- the whole
+state (the results of the finished parts and the running algorithm with its
+population and random generator) is written to ``DIR/checkpoint/state.pkl``
 atomically (temporary file, fsync, rename): a kill at any moment leaves the last
-complete checkpoint. Resuming restores the algorithm and calls ``next()`` where
-it stopped; because the algorithm's random generator travels with it and the
-rollouts are deterministic, the resumed run computes exactly what the
-uninterrupted one would have.
+complete checkpoint. Which generations are saved changes nothing in the
+results, only how much work a kill can lose.
+
+Resuming restores the algorithm and calls ``next()`` where it stopped; because
+the algorithm's random generator travels with it and the rollouts are
+deterministic, the resumed run computes exactly what the uninterrupted one
+would have.
 
 The running algorithm is pickled without its problem (which holds the packed
 scenes and compiled kernels): the problem is written as a reference and the
@@ -24,6 +29,7 @@ import io
 import pickle
 import signal
 import threading
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -83,8 +89,16 @@ class Checkpoint:
     stored and checked on :meth:`open`.
     """
 
-    def __init__(self, directory: Path | None, identity: dict[str, Any] | None = None) -> None:
+    def __init__(
+        self,
+        directory: Path | None,
+        identity: dict[str, Any] | None = None,
+        *,
+        every: float = 0.0,
+    ) -> None:
         self.directory = directory
+        self.every = float(every)  # [s] least time between two generation checkpoints
+        self._last = time.monotonic()
         self.identity = dict(identity or {})
         self.parts: dict[str, Any] = {}
         self.current: tuple[str, int, bytes] | None = None  # key, generation, algorithm
@@ -100,9 +114,9 @@ class Checkpoint:
         return None if self.directory is None else self.directory / STATE
 
     @classmethod
-    def open(cls, directory: Path, identity: dict[str, Any]) -> Checkpoint:
+    def open(cls, directory: Path, identity: dict[str, Any], *, every: float = 0.0) -> Checkpoint:
         """The checkpoint in ``directory`` (a fresh one when there is none yet)."""
-        ck = cls(directory, identity)
+        ck = cls(directory, identity, every=every)
         path = directory / STATE
         if not path.exists():
             return ck
@@ -141,6 +155,7 @@ class Checkpoint:
         self.directory.mkdir(exist_ok=True)
         atomic_write_bytes(self.directory / STATE, pickle.dumps(state, pickle.HIGHEST_PROTOCOL))
         self.saves += 1
+        self._last = time.monotonic()
         if self.stop_requested:
             raise KeyboardInterrupt
 
@@ -178,7 +193,9 @@ class Checkpoint:
         try:
             while algo.has_next():
                 algo.next()
-                if self.directory is not None:
+                if self.directory is not None and (
+                    self.stop_requested or time.monotonic() - self._last >= self.every
+                ):
                     self.current = (key, int(algo.n_gen), dump_algorithm(algo))
                     self.save()
                 if progress is not None:

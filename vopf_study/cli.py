@@ -79,6 +79,16 @@ def _positive_float(text: str) -> float:
     return x
 
 
+def _non_negative_float(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0; got {text!r}") from None
+    if not (x >= 0 and x < float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0; got {text!r}")
+    return x
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="vopf", description="Tune and deploy virtual-obstacle potential-field planners."
@@ -105,6 +115,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace an existing run directory")
     p.add_argument("--resume", metavar="DIR",
                    help="carry on the interrupted run in DIR (its study and seed)")  # fmt: skip
+    p.add_argument("--checkpoint-every", metavar="SECONDS", type=_non_negative_float, default=1.0,
+                   help="least time between two generation checkpoints; 0: after every "
+                        "generation (1)")  # fmt: skip
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("reproduce", help="run the paper's three studies and write the report")

@@ -28,7 +28,7 @@ def run_command(args: argparse.Namespace) -> int:
                 "run: --resume DIR takes the study file, seed and output directory from DIR; "
                 "give it alone"
             )
-        info = resume_study(resume, progress=Progress())
+        info = resume_study(resume, progress=Progress(), checkpoint_every=args.checkpoint_every)
         print(
             f"{info.study.name}: run directory {info.path} resumed and complete "
             f"({info.timings['total']:.1f} s this session, seed {info.seed})"
@@ -40,8 +40,9 @@ def run_command(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / study.name
     text = Path(args.study).read_text(encoding="utf-8")
     info = run_study(
-        study, out, seed=args.seed, force=args.force, study_text=text, progress=Progress()
-    )
+        study, out, seed=args.seed, force=args.force, study_text=text, progress=Progress(),
+        checkpoint_every=args.checkpoint_every,
+    )  # fmt: skip
     print(
         f"{study.name}: run directory {info.path} ({info.timings['total']:.1f} s, seed {info.seed})"
     )

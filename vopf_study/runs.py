@@ -42,6 +42,7 @@ from vopf_runtime._atomic import atomic_write_text
 from .config import Study
 
 COMPLETE = "complete"
+CHECKPOINT_EVERY = 1.0  # [s] default least time between generation checkpoints
 
 
 class RunDirError(ValueError):
@@ -241,13 +242,16 @@ def run_study(
     progress: Progress | None = None,
     command: list[str] | None = None,
     checkpoint: bool = True,
+    checkpoint_every: float = CHECKPOINT_EVERY,
 ) -> RunInfo:
     """Run ``study`` into the run directory ``out`` (see the module docstring).
 
     The directory is set up first (marker, study file, configuration, ``run.json``
     with ``"completed": false``); then the study runs, saving a checkpoint after
     every generation in ``out/checkpoint/`` unless ``checkpoint`` is False, so
-    that :func:`resume_study` can carry on after a kill or Ctrl-C.
+    that :func:`resume_study` can carry on after a kill or Ctrl-C: after the
+    first generation that ends ``checkpoint_every`` seconds or more after the
+    last checkpoint (0: after every generation), and after every finished part.
     """
     from .studies import scenes_of
 
@@ -276,7 +280,7 @@ def run_study(
         "resumed": [],
     }
     write_json(path / "run.json", run)  # last: from here on the directory can be resumed
-    return _execute(study, path, seed, run, progress, checkpoint=checkpoint)
+    return _execute(study, path, seed, run, progress, checkpoint=checkpoint, every=checkpoint_every)
 
 
 def read_run(out: str | os.PathLike[str]) -> tuple[Path, dict[str, Any]]:
@@ -314,6 +318,7 @@ def resume_study(
     *,
     progress: Progress | None = None,
     command: list[str] | None = None,
+    checkpoint_every: float = CHECKPOINT_EVERY,
 ) -> RunInfo:
     """Carry on the interrupted run in ``out``: its study file and seed, from its checkpoint."""
     import tomllib
@@ -337,8 +342,9 @@ def resume_study(
     run = {**run, "resumed": [*run.get("resumed", []), _now()]}
     run["resume_command"] = command if command is not None else list(sys.argv)
     return _execute(
-        study, path, int(run["seed"]), run, progress, checkpoint=bool(run.get("checkpointed", True))
-    )
+        study, path, int(run["seed"]), run, progress,
+        checkpoint=bool(run.get("checkpointed", True)), every=checkpoint_every,
+    )  # fmt: skip
 
 
 def _execute(
@@ -349,6 +355,7 @@ def _execute(
     progress: Progress,
     *,
     checkpoint: bool,
+    every: float = CHECKPOINT_EVERY,
 ) -> RunInfo:
     """Compute the study in the prepared directory ``path``, write its files, mark it complete."""
     from . import figures as fig
@@ -361,7 +368,7 @@ def _execute(
     figures: list[Path] = []
     identity = {"config_sha256": study.sha256(), "seed": seed}
     ckdir = path / "checkpoint"
-    ck = Checkpoint.open(ckdir, identity) if checkpoint else Checkpoint(None)
+    ck = Checkpoint.open(ckdir, identity, every=every) if checkpoint else Checkpoint(None)
     if ck.restored:
         progress.phase(f"{study.name}: resuming at {ck.restored}")
     try:
