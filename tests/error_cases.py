@@ -195,6 +195,9 @@ def _run_dir(d: Path, *, complete: bool) -> Path:
     return out
 
 
+_HELD: list[int] = []
+
+
 def _resume(kind: str) -> Callable[[Path], list[str]]:
     def setup(d: Path) -> list[str]:
         if kind == "missing":
@@ -213,6 +216,15 @@ def _resume(kind: str) -> Callable[[Path], list[str]]:
             out = _run_dir(d, complete=False)
             text = (out / "study.toml").read_text().replace("n_gen = 20", "n_gen = 21")
             _write(out / "study.toml", text)
+            return ["run", "--resume", str(out)]
+        if kind == "running":  # another process holds the run's lock
+            import fcntl
+
+            out = _run_dir(d, complete=False)
+            (out / "checkpoint").mkdir()
+            fd = os.open(out / "checkpoint" / "lock", os.O_RDWR | os.O_CREAT)
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            _HELD.append(fd)  # held as long as this process lives, as by a running `vopf run`
             return ["run", "--resume", str(out)]
         if kind == "with-study":
             return ["run", str(SMOKE), "--resume", str(_run_dir(d, complete=False))]
@@ -365,6 +377,8 @@ CASES: list[Case] = [
          _resume("not-set-up")),
     Case("resume-edited", "arguments", "`--resume` after its study.toml was edited",
          _resume("edited")),
+    Case("resume-running", "arguments", "`--resume` of a run another process is running",
+         _resume("running")),
     Case("resume-with-study", "arguments", "`--resume` with a study file as well",
          _resume("with-study")),
     Case("export-missing", "arguments", "`vopf export` of a folder that does not exist",
@@ -430,12 +444,13 @@ MESSAGES: dict[str, str] = {
     'resume-complete': '{D}/run: the run is complete; nothing to resume (to run it again: `vopf run {REPO}/studies/smoke.toml --out {D}/run --force`)',
     'resume-not-set-up': '{D}/run: the run stopped before it was set up (no run.json); start it again with `vopf run STUDY.toml --out {D}/run --force`',
     'resume-edited': "{D}/run/study.toml: its configuration hash 6e1c06730136... does not match run.json's config_sha256 d2f99384cdfa...; refusing to resume",
+    'resume-running': '{D}/run: another vopf process is running this study (it holds checkpoint/lock); wait for it to finish or stop it first',
     'resume-with-study': 'run: --resume DIR takes the study file, seed and output directory from DIR; give it alone',
     'export-missing': '{D}/nowhere: not a run directory (no such folder)',
     'export-incomplete': '{D}/run: the run did not complete (no `complete` marker)',
     'export-exists': '--out {D}/t.json: exists; pass --force to replace it',
     'export-disk-full': '{D}/t.json: cannot write the file: No space left on device; nothing was written',
-    'run-disk-full': '{D}/out/checkpoint/state.pkl: cannot write the file: No space left on device; nothing was written; once that is fixed, resume with `vopf run --resume {D}/out`',
+    'run-disk-full': '{D}/out/{*}: cannot write the file: No space left on device; nothing was written; once that is fixed, resume with `vopf run --resume {D}/out`',
 }  # fmt: skip
 
 
@@ -481,8 +496,9 @@ def disk_full(after: int = 0) -> Iterator[None]:
 def markdown_rows() -> list[str]:
     rows = []
     for c in CASES:
-        msg = c.message.replace("|", "\\|")
-        rows.append(f"| `{c.id}` | {c.group} | {c.what} | `vopf: error: {msg}` |")
+        msg = "vopf: error: " + c.message.replace("|", "\\|")
+        code = f"`` {msg} ``" if "`" in msg else f"`{msg}`"  # a code span may hold backticks
+        rows.append(f"| `{c.id}` | {c.group} | {c.what} | {code} |")
     return rows
 
 

@@ -358,37 +358,11 @@ def _execute(
     every: float = CHECKPOINT_EVERY,
 ) -> RunInfo:
     """Compute the study in the prepared directory ``path``, write its files, mark it complete."""
-    from . import figures as fig
-    from . import results as res_
-    from .checkpoint import Checkpoint
-    from .studies import run_pareto_study, run_sweep_study, scenes_of
-
     t0 = time.perf_counter()
-    timings: dict[str, float] = {}
-    figures: list[Path] = []
-    identity = {"config_sha256": study.sha256(), "seed": seed}
     ckdir = path / "checkpoint"
-    ck = Checkpoint.open(ckdir, identity, every=every) if checkpoint else Checkpoint(None)
-    if ck.restored:
-        progress.phase(f"{study.name}: resuming at {ck.restored}")
+    lock = _lock(path, ckdir) if checkpoint else None
     try:
-        with ck.interruptible():
-            t = time.perf_counter()
-            if study.kind == "sweep":
-                sres = run_sweep_study(study, phase=progress.phase, checkpoint=ck)
-                timings.update({f"compute/{k}": v for k, v in sres.timings.items()})
-                results = res_.sweep_json(sres)
-            else:
-                pres = run_pareto_study(
-                    study,
-                    seed,
-                    phase=progress.phase,
-                    progress=progress.generations,
-                    checkpoint=ck,
-                )
-                progress.done()
-                timings.update({f"compute/{k}": v for k, v in pres.timings.items()})
-                results = res_.pareto_json(pres)
+        return _compute_and_write(study, path, seed, run, progress, checkpoint, every, t0)
     except OSError as exc:  # a full disk: say so, and how to carry on once there is room
         progress.done()
         if not checkpoint:
@@ -405,6 +379,70 @@ def _execute(
         raise KeyboardInterrupt(
             f"checkpoint saved in {ckdir}; resume with `vopf run --resume {path}`"
         ) from None
+    finally:
+        if lock is not None:
+            os.close(lock)
+
+
+def _lock(path: Path, ckdir: Path) -> int:
+    """Hold ``checkpoint/lock`` (flock) while this process runs the study; refuse a second one.
+
+    The kernel releases the lock when the process ends, however it ends (SIGKILL too).
+    """
+    import fcntl
+
+    ckdir.mkdir(exist_ok=True)
+    fd = os.open(ckdir / "lock", os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise RunDirError(
+            f"{path}: another vopf process is running this study (it holds checkpoint/lock); "
+            "wait for it to finish or stop it first"
+        ) from None
+    return fd
+
+
+def _compute_and_write(
+    study: Study,
+    path: Path,
+    seed: int,
+    run: dict[str, Any],
+    progress: Progress,
+    checkpoint: bool,
+    every: float,
+    t0: float,
+) -> RunInfo:
+    from . import figures as fig
+    from . import results as res_
+    from .checkpoint import Checkpoint
+    from .studies import run_pareto_study, run_sweep_study, scenes_of
+
+    timings: dict[str, float] = {}
+    figures: list[Path] = []
+    identity = {"config_sha256": study.sha256(), "seed": seed}
+    ckdir = path / "checkpoint"  # its lock is held by _execute
+    ck = Checkpoint.open(ckdir, identity, every=every) if checkpoint else Checkpoint(None)
+    if ck.restored:
+        progress.phase(f"{study.name}: resuming at {ck.restored}")
+    with ck.interruptible():
+        t = time.perf_counter()
+        if study.kind == "sweep":
+            sres = run_sweep_study(study, phase=progress.phase, checkpoint=ck)
+            timings.update({f"compute/{k}": v for k, v in sres.timings.items()})
+            results = res_.sweep_json(sres)
+        else:
+            pres = run_pareto_study(
+                study,
+                seed,
+                phase=progress.phase,
+                progress=progress.generations,
+                checkpoint=ck,
+            )
+            progress.done()
+            timings.update({f"compute/{k}": v for k, v in pres.timings.items()})
+            results = res_.pareto_json(pres)
     timings["compute"] = time.perf_counter() - t
     results = {"seed": seed, **results}
 
