@@ -1,16 +1,17 @@
 """Kill-and-resume trials: SIGKILL a real `vopf run` at random moments, resume, compare.
 
 Each trial runs studies/smoke.toml (or --study) into a fresh directory, kills
-the process with SIGKILL ``--kills`` times -- a quarter of the kills at a
-random moment of start-up, the rest after a random number of checkpoints plus a
-random fraction of a generation -- resuming with ``vopf run --resume DIR``
+the process with SIGKILL ``--kills`` times -- ``--mode saves``: a quarter of the
+kills at a random moment of start-up, the rest after a random number of
+checkpoints plus a random fraction of a generation; ``--mode time``: at a
+moment uniform over an uninterrupted run's wall time -- resuming with ``vopf run --resume DIR``
 after each, then lets the last session finish. Every file of the finished
 directory but run.json (times), ``complete`` (its time) and results.json's
 ``seconds`` must be byte-identical to an uninterrupted run's, and so must
 table.json (``SOURCE_DATE_EPOCH`` fixes its ``created`` for both).
 
     PYTHONPATH=. python benchmarks/kill_resume.py --trials 10 --kills 6 --seed 1
-    PYTHONPATH=. python benchmarks/kill_resume.py --checkpoint-every 1   # the default
+    PYTHONPATH=. python benchmarks/kill_resume.py --checkpoint-every 1 --mode time
 
 prints one line per trial and a JSON summary; exits 1 unless every trial is
 identical.
@@ -84,6 +85,7 @@ def trial(
     kills_wanted: int,
     env: dict[str, str],
     every: tuple[str, ...] = (),
+    wall: float | None = None,
 ) -> dict[str, Any]:
     state = out / "checkpoint" / "state.pkl"
     start = vopf("run", str(study), "--out", str(out), *every)
@@ -92,7 +94,10 @@ def trial(
     finished = False
     while kills < kills_wanted:
         proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        if rng.random() < 0.25:
+        if wall is not None:  # time mode: a moment uniform over an uninterrupted run's wall time
+            time.sleep(rng.uniform(0.0, wall))
+            alive = proc.poll() is None
+        elif rng.random() < 0.25:
             time.sleep(rng.uniform(0.0, 2.0))
             alive = proc.poll() is None
         else:
@@ -108,6 +113,9 @@ def trial(
         proc.send_signal(signal.SIGKILL)
         proc.communicate()
         kills += 1
+        if (out / "complete").exists():  # killed after it finished, before it exited
+            finished = True
+            break
         mid_run += state.exists()
         if (out / "run.json").exists():
             cmd = vopf("run", "--resume", str(out), *every)
@@ -118,6 +126,10 @@ def trial(
         done = subprocess.run(cmd, env=env, capture_output=True, timeout=600)
         if done.returncode != 0:
             raise RuntimeError(done.stderr.decode())
+    if (out / "complete").exists() and (out / "checkpoint").exists():
+        # killed between `complete` and removing the checkpoint: --resume tidies it up
+        tidy = subprocess.run(vopf("run", "--resume", str(out)), env=env, capture_output=True)
+        assert b"the run is complete" in tidy.stderr
     return {"kills": kills, "mid_run": mid_run, "restarts": restarts}
 
 
@@ -127,6 +139,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--trials", type=int, default=10)
     ap.add_argument("--kills", type=int, default=6)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--mode", choices=["saves", "time"], default="saves",
+                    help="saves: after a random number of checkpoints (a quarter at start-up); "
+                         "time: at a random moment of a whole run's wall time")  # fmt: skip
     ap.add_argument("--checkpoint-every", default="0",
                     help="passed to vopf run (0: a checkpoint after every generation)")  # fmt: skip
     args = ap.parse_args(argv)
@@ -136,14 +151,16 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     try:
         ref = tmp / "reference"
+        t = time.monotonic()
         subprocess.run(vopf("run", str(args.study), "--out", str(ref)), env=env, check=True,
                        capture_output=True)  # fmt: skip
+        wall = time.monotonic() - t if args.mode == "time" else None
         want = snapshot(ref)
         rows = []
         for i in range(args.trials):
             out = tmp / f"trial-{i}"
             every = ("--checkpoint-every", args.checkpoint_every)
-            row = trial(args.study, out, rng, args.kills, env, every)
+            row = trial(args.study, out, rng, args.kills, env, every, wall)
             got = snapshot(out)
             row["identical"] = got == want
             row["differing"] = sorted(k for k in set(got) | set(want) if got.get(k) != want.get(k))
@@ -158,6 +175,7 @@ def main(argv: list[str] | None = None) -> int:
         ),
         "seed": args.seed,
         "checkpoint_every": args.checkpoint_every,
+        "mode": args.mode,
         "trials": len(rows),
         "identical": sum(r["identical"] for r in rows),
         "kills": sum(r["kills"] for r in rows),

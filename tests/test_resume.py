@@ -119,6 +119,9 @@ def test_sigkill_at_random_moments_then_resume_is_identical(
         proc.send_signal(signal.SIGKILL)
         proc.communicate()
         kills += 1
+        if (out / "complete").exists():  # killed after it finished, before it exited
+            finished = True
+            break
         mid_run += state.exists()
         # killed before the directory was set up (no run.json): start it again
         cmd = vopf("run", "--resume", str(out), *every) if (out / "run.json").exists() else [
@@ -126,6 +129,10 @@ def test_sigkill_at_random_moments_then_resume_is_identical(
     if not finished:
         done = subprocess.run(cmd, env=ENV, capture_output=True, timeout=300)
         assert done.returncode == 0, done.stderr.decode()
+    if (out / "complete").exists() and (out / "checkpoint").exists():
+        # killed between `complete` and removing the checkpoint: --resume tidies it up
+        tidy = subprocess.run(vopf("run", "--resume", str(out)), env=ENV, capture_output=True)
+        assert b"the run is complete" in tidy.stderr
     assert kills >= 3 and mid_run >= 2, (kills, mid_run)
     assert_identical(out, ref)
 

@@ -283,6 +283,17 @@ def run_study(
     return _execute(study, path, seed, run, progress, checkpoint=checkpoint, every=checkpoint_every)
 
 
+def tidy(path: Path) -> list[Path]:
+    """Remove the temporary files that a killed atomic write left in ``path`` (``.NAME.*.tmp``)."""
+    stray = [p for p in path.rglob(".*.tmp") if p.is_file()]
+    for p in stray:
+        try:
+            p.unlink()
+        except OSError:
+            pass
+    return stray
+
+
 def read_run(out: str | os.PathLike[str]) -> tuple[Path, dict[str, Any]]:
     """The run directory ``out`` and its ``run.json``, if it is a run that can be resumed."""
     p = Path(out)
@@ -306,6 +317,9 @@ def read_run(out: str | os.PathLike[str]) -> tuple[Path, dict[str, Any]]:
             f"{', '.join(needed)})"
         )
     if run["completed"] or (p / COMPLETE).exists():
+        if (p / COMPLETE).exists():  # killed between `complete` and the clean-up: finish it
+            shutil.rmtree(p / "checkpoint", ignore_errors=True)
+            tidy(p)
         raise RunDirError(
             f"{p}: the run is complete; nothing to resume (to run it again: "
             f"`vopf run {run.get('study_file') or 'STUDY.toml'} --out {p} --force`)"
@@ -361,6 +375,7 @@ def _execute(
     t0 = time.perf_counter()
     ckdir = path / "checkpoint"
     lock = _lock(path, ckdir) if checkpoint else None
+    tidy(path)  # a resumed run: what a kill left half-written (never a target file)
     try:
         return _compute_and_write(study, path, seed, run, progress, checkpoint, every, t0)
     except OSError as exc:  # a full disk: say so, and how to carry on once there is room
