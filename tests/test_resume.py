@@ -167,3 +167,33 @@ def test_sigint_stops_after_a_checkpoint_and_resumes(
                            timeout=300)  # fmt: skip
     assert again.returncode == 2
     assert "the run is complete; nothing to resume" in again.stderr.decode()
+
+
+def test_sweep_study_interrupted_in_process_resumes_identically(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A sweep study (sections 3.2/3.3) stopped after its first case resumes to the same files."""
+    from vopf_study.checkpoint import Checkpoint
+    from vopf_study.config import load_study
+    from vopf_study.runs import resume_study, run_study
+
+    path = REPO / "studies" / "paper_3_2.toml"
+    study, text = load_study(path), path.read_text(encoding="utf-8")
+    ref = run_study(study, tmp_path / "ref", study_text=text).path
+    real_part = Checkpoint.part
+
+    def stop_after_first_case(self: Checkpoint, key: str, compute: Any) -> Any:
+        value = real_part(self, key, compute)
+        if key.startswith("case "):
+            raise KeyboardInterrupt
+        return value
+
+    out = tmp_path / "stopped"
+    monkeypatch.setattr(Checkpoint, "part", stop_after_first_case)
+    with pytest.raises(KeyboardInterrupt, match="resume with `vopf run --resume"):
+        run_study(study, out, study_text=text)
+    monkeypatch.undo()
+    assert json.loads((out / "run.json").read_text())["completed"] is False
+    info = resume_study(out)
+    assert info.path == out
+    assert_identical(out, ref)  # figures included
