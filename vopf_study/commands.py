@@ -10,7 +10,7 @@ from pathlib import Path
 from vopf_runtime._atomic import atomic_write_bytes
 
 from .config import load_study
-from .runs import Progress, RunDirError, prepare_dir, resume_study, run_study
+from .runs import CHECKPOINT_EVERY, Progress, RunDirError, prepare_dir, resume_study, run_study
 
 PAPER_STUDIES = ("paper_3_2", "paper_3_3", "paper_3_4")
 
@@ -22,13 +22,14 @@ def default_studies_dir() -> Path:
 
 def run_command(args: argparse.Namespace) -> int:
     resume = getattr(args, "resume", None)
+    every = getattr(args, "checkpoint_every", CHECKPOINT_EVERY)
     if resume is not None:
         if args.study is not None or args.out or args.seed is not None or args.force:
             raise RunDirError(
                 "run: --resume DIR takes the study file, seed and output directory from DIR; "
                 "give it alone"
             )
-        info = resume_study(resume, progress=Progress(), checkpoint_every=args.checkpoint_every)
+        info = resume_study(resume, progress=Progress(), checkpoint_every=every)
         print(
             f"{info.study.name}: run directory {info.path} resumed and complete "
             f"({info.timings['total']:.1f} s this session, seed {info.seed})"
@@ -41,7 +42,7 @@ def run_command(args: argparse.Namespace) -> int:
     text = Path(args.study).read_text(encoding="utf-8")
     info = run_study(
         study, out, seed=args.seed, force=args.force, study_text=text, progress=Progress(),
-        checkpoint_every=args.checkpoint_every,
+        checkpoint_every=every,
     )  # fmt: skip
     print(
         f"{study.name}: run directory {info.path} ({info.timings['total']:.1f} s, seed {info.seed})"
