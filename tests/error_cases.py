@@ -226,6 +226,16 @@ def _resume(kind: str) -> Callable[[Path], list[str]]:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             _HELD.append(fd)  # held as long as this process lives, as by a running `vopf run`
             return ["run", "--resume", str(out)]
+        if kind in ("corrupt-checkpoint", "other-version"):
+            import pickle
+
+            out = _run_dir(d, complete=False)
+            (out / "checkpoint").mkdir()
+            state = pickle.dumps({"format": 1, "identity": {"seed": 7, "pymoo": "0.1"},
+                                  "parts": {}, "current": None})  # fmt: skip
+            data = state[: len(state) // 2] if kind == "corrupt-checkpoint" else state
+            _write(out / "checkpoint" / "state.pkl", data)
+            return ["run", "--resume", str(out)]
         if kind == "with-study":
             return ["run", str(SMOKE), "--resume", str(_run_dir(d, complete=False))]
         raise AssertionError(kind)
@@ -381,6 +391,10 @@ CASES: list[Case] = [
          _resume("edited")),
     Case("resume-running", "arguments", "`--resume` of a run another process is running",
          _resume("running")),
+    Case("resume-corrupt-checkpoint", "arguments", "`--resume` with a damaged checkpoint",
+         _resume("corrupt-checkpoint")),
+    Case("resume-other-version", "arguments",
+         "`--resume` of a checkpoint from another library version", _resume("other-version")),
     Case("resume-with-study", "arguments", "`--resume` with a study file as well",
          _resume("with-study")),
     Case("export-missing", "arguments", "`vopf export` of a folder that does not exist",
@@ -448,6 +462,8 @@ MESSAGES: dict[str, str] = {
     'resume-not-set-up': '{D}/run: the run stopped before it was set up (no run.json); start it again with `vopf run STUDY.toml --out {D}/run --force`',
     'resume-edited': "{D}/run/study.toml: its configuration hash 6e1c06730136... does not match run.json's config_sha256 d2f99384cdfa...; refusing to resume",
     'resume-running': '{D}/run: another vopf process is running this study (it holds checkpoint/lock); wait for it to finish or stop it first',
+    'resume-corrupt-checkpoint': '{D}/run/checkpoint/state.pkl: unreadable checkpoint (pickle data was truncated); start the run again with --force',
+    'resume-other-version': "{D}/run/checkpoint/state.pkl: checkpoint of another study, seed or library version (expected {*}, found {'seed': 7, 'pymoo': '0.1'}); start the run again with --force",
     'resume-with-study': 'run: --resume DIR takes the study file, seed and output directory from DIR; give it alone',
     'export-missing': '{D}/nowhere: not a run directory (no such folder)',
     'export-incomplete': '{D}/run: the run did not complete (no `complete` marker)',

@@ -127,13 +127,15 @@ class Checkpoint:
                 f"{path}: cannot read checkpoint: {exc.strerror or exc}"
             ) from None
         except Exception as exc:  # any unpickling failure
-            raise CheckpointError(f"{path}: unreadable checkpoint ({exc})") from None
+            raise CheckpointError(
+                f"{path}: unreadable checkpoint ({exc}); start the run again with --force"
+            ) from None
         if not isinstance(state, dict) or state.get("format") != FORMAT:
             raise CheckpointError(f"{path}: not a vopf checkpoint of format {FORMAT}")
         if state.get("identity") != ck.identity:
             raise CheckpointError(
-                f"{path}: checkpoint of another study or seed (expected {ck.identity}, "
-                f"found {state.get('identity')})"
+                f"{path}: checkpoint of another study, seed or library version (expected "
+                f"{ck.identity}, found {state.get('identity')}); start the run again with --force"
             )
         ck.parts = dict(state["parts"])
         ck.current = state["current"]

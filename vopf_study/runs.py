@@ -436,7 +436,13 @@ def _compute_and_write(
 
     timings: dict[str, float] = {}
     figures: list[Path] = []
-    identity = {"config_sha256": study.sha256(), "seed": seed}
+    import numpy
+    import pymoo
+
+    # a checkpoint is resumed only by the same study, seed and libraries (pickles of
+    # pymoo's objects need not carry over between versions, nor give the same stream)
+    identity = {"config_sha256": study.sha256(), "seed": seed, "package_version": __version__,
+                "pymoo": pymoo.__version__, "numpy": numpy.__version__}  # fmt: skip
     ckdir = path / "checkpoint"  # its lock is held by _execute
     ck = Checkpoint.open(ckdir, identity, every=every) if checkpoint else Checkpoint(None)
     if ck.restored:
