@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 from vopf_runtime import __version__
 
-from ._argtypes import int_at_least, positive_float
+from ._argtypes import int_at_least, non_negative_float, positive_float
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
@@ -81,13 +81,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_sweep, diameter_default=[0.3, 0.4])
 
     p = sub.add_parser("run", help="run one study file into a run directory")
-    p.add_argument("study", metavar="STUDY.toml", help="the study file")
+    p.add_argument("study", metavar="STUDY.toml", nargs="?", help="the study file")
     p.add_argument("--out", metavar="DIR", help="run directory (default: runs/<study name>)")
     p.add_argument("--seed", type=int_at_least(0), help="random seed (default: the study file's)")
     p.add_argument("--force", action="store_true", help="replace an existing run directory")
     p.add_argument("--dask", metavar="ADDRESS",
                    help="evaluate on a Dask cluster: tcp://HOST:PORT of a scheduler, or local:N "
                         "for N worker processes here (the same results as in-process)")  # fmt: skip
+    p.add_argument("--resume", metavar="DIR",
+                   help="carry on the interrupted run in DIR (its study and seed)")  # fmt: skip
+    p.add_argument("--checkpoint-every", metavar="SECONDS", type=non_negative_float, default=1.0,
+                   help="least time between two generation checkpoints; 0: after every "
+                        "generation (1)")  # fmt: skip
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("reproduce", help="run the paper's three studies and write the report")
@@ -122,8 +127,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.diameter = args.diameter_default
     try:
         return int(args.func(args))
-    except KeyboardInterrupt:
-        print("vopf: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        detail = str(exc)
+        print(f"vopf: interrupted{'; ' + detail if detail else ''}", file=sys.stderr)
         return 130
     except (ValueError, OSError) as exc:
         if os.environ.get("VOPF_TRACEBACK"):

@@ -12,7 +12,7 @@ from pathlib import Path
 from vopf_runtime._atomic import atomic_write_bytes
 
 from .config import load_study
-from .runs import Progress, RunDirError, prepare_dir, run_study
+from .runs import CHECKPOINT_EVERY, Progress, RunDirError, prepare_dir, resume_study, run_study
 
 PAPER_STUDIES = ("paper_3_2", "paper_3_3", "paper_3_4")
 
@@ -40,12 +40,29 @@ def run_command(args: argparse.Namespace) -> int:
 
 
 def _run_command(args: argparse.Namespace) -> int:
+    resume = getattr(args, "resume", None)
+    every = getattr(args, "checkpoint_every", CHECKPOINT_EVERY)
+    if resume is not None:
+        if args.study is not None or args.out or args.seed is not None or args.force:
+            raise RunDirError(
+                "run: --resume DIR takes the study file, seed and output directory from DIR; "
+                "give it alone"
+            )
+        info = resume_study(resume, progress=Progress(), checkpoint_every=every)
+        print(
+            f"{info.study.name}: run directory {info.path} resumed and complete "
+            f"({info.timings['total']:.1f} s this session, seed {info.seed})"
+        )
+        return 0
+    if args.study is None:
+        raise RunDirError("run: give a study file (vopf run STUDY.toml) or --resume DIR")
     study = load_study(args.study)
     out = Path(args.out) if args.out else Path("runs") / study.name
     text = Path(args.study).read_text(encoding="utf-8")
     info = run_study(
-        study, out, seed=args.seed, force=args.force, study_text=text, progress=Progress()
-    )
+        study, out, seed=args.seed, force=args.force, study_text=text, progress=Progress(),
+        checkpoint_every=every,
+    )  # fmt: skip
     print(
         f"{study.name}: run directory {info.path} ({info.timings['total']:.1f} s, seed {info.seed})"
     )
