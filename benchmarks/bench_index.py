@@ -11,7 +11,6 @@ Run: python benchmarks/bench_index.py [--plot docs/figures/cost-vs-obstacles.png
 from __future__ import annotations
 
 import argparse
-import io
 import statistics
 import time
 from pathlib import Path
@@ -56,9 +55,11 @@ def per_step(obs, start, goal, index: bool, repeat: int) -> tuple[float, int]:
     path = np.empty((steps + 1, 2))
     clear = np.empty(steps + 1)
     esc = np.zeros(6)
+    levels = np.zeros((0, 3))
+    policy = np.array([0.0, STEP, STEP, 1.0])  # constant step
     args = (*start, *goal, obs, 0.6, 0.05, STEP, 0.1, 1.0, 2.0, True, steps,
-            0, 2.0, 1, 0.1, False, esc, index, g.meta, g.start, g.items, g.near_start,
-            g.near_items, path, clear)  # fmt: skip
+            0, 2.0, 1, 0.1, False, esc, levels, 0, policy, index, g.meta, g.start, g.items,
+            g.near_start, g.near_items, path, clear)  # fmt: skip
     n, _, _ = rollout(*args)
     times = []
     for _ in range(repeat):
@@ -129,12 +130,9 @@ def main() -> None:
               f"(target >= 1.8x)")  # fmt: skip
 
     if args.plot:
-        import matplotlib
+        from vopf_study.plotting import pyplot, save_png
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        from vopf_runtime._atomic import atomic_write_bytes
+        plt = pyplot()
 
         n = [r[0] for r in rows]
         fig, ax = plt.subplots(figsize=(5, 3.4))
@@ -145,9 +143,7 @@ def main() -> None:
         ax.grid(alpha=0.3, which="both")
         ax.legend()
         fig.tight_layout()
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=120)
-        atomic_write_bytes(args.plot, buf.getvalue())
+        save_png(fig, args.plot, dpi=120)
         print(f"wrote {args.plot}")
 
 

@@ -8,7 +8,6 @@ so a figure appears whole or not at all.
 
 from __future__ import annotations
 
-import io
 import math
 import os
 from collections.abc import Sequence
@@ -19,9 +18,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from vopf_runtime._atomic import atomic_write_bytes
-
 from .algorithms import non_dominated
+from .plotting import save_png
 from .rollout import Rollout, simulate
 from .scenes import Scene
 from .studies import CaseResult, Figure8Data, RobotResult
@@ -31,9 +29,7 @@ DPI = 100
 
 def save(fig: Figure, path: str | os.PathLike[str]) -> Path:
     """Render ``fig`` as PNG and write it atomically."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=DPI)
-    return atomic_write_bytes(path, buf.getvalue())
+    return save_png(fig, path, dpi=DPI, close=False)
 
 
 @dataclass(frozen=True)
@@ -324,7 +320,15 @@ def hypervolume_figure(rr: RobotResult) -> Figure:
     ax.set_xticks(x, [f"{s:.3g}" for s in rr.step_sizes])
     ax.set_xlabel("step size [m]")
     ax.set_ylabel("hypervolume / grid hypervolume")
-    ax.set_ylim(0, max(1.15, ax.get_ylim()[1]))
+    ratios = [
+        s.ratio
+        for sc in (rr.algorithm1_scores, rr.per_level_scores)
+        if sc
+        for s in sc
+        if s.ratio is not None
+    ]
+    low = min([0.9, *(r - 0.05 for r in ratios)])
+    ax.set_ylim(max(0.0, low), max(1.15, *(r + 0.03 for r in ratios)))
     grid_n = rr.grid.evaluations if rr.grid is not None else 0
     ax.set_title(f"robot {rr.robot.label}: against a grid of {grid_n} evaluations", fontsize=9)
     ax.legend(fontsize=7, loc="lower right")
