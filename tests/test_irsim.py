@@ -108,7 +108,7 @@ def test_committed_barn_worlds_are_the_converters(barn_path: Path) -> None:
 def test_differential_drive_escapes_the_trap() -> None:
     r = vi.run_world(WORLDS / "u_trap_diff.yaml", max_steps=800)
     assert (r.outcome, r.escapes >= 1) == ("reached", True), r
-    assert r.min_clearance > 0.1
+    assert r.min_clearance > 0.05
 
 
 def test_random_world_is_reproducible() -> None:

@@ -10,17 +10,12 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from .validate_cli import _int_positive, _params, _positive
+from ._argtypes import int_at_least, positive_float
+from .validate_cli import _params
 
-
-def _seed(text: str) -> int:
-    try:
-        x = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0; got {text!r}") from None
-    if x < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0; got {text!r}")
-    return x
+_int_positive = int_at_least(1)
+_positive = positive_float
+_seed = int_at_least(0)
 
 
 def register(sub: Any) -> None:
