@@ -61,10 +61,13 @@ def _planner(name: str, escape: str | None) -> Planner:
     return Planner(name, levels, escape=esc)
 
 
-def kernel(scenes: list[Scene], max_steps: int) -> dict[tuple[str, str], dict[str, Any]]:
+def kernel(
+    scenes: list[Scene], max_steps: int, names: list[str]
+) -> dict[tuple[str, str], dict[str, Any]]:
     """``vopf validate``'s rollouts of the twins, per (scene, controller)."""
     out = {}
-    for name, (_, escape) in CONTROLLERS.items():
+    for name in names:
+        escape = CONTROLLERS[name][1]
         v = validate(scenes, _planner(name, escape), robot_diameter=0.4,
                      sensor=Sensor.lidar(beams=360, resolution=math.radians(1.0)),
                      policy=StepPolicy.constant(0.05), max_steps=max_steps)  # fmt: skip
@@ -83,6 +86,8 @@ def main() -> int:
     p.add_argument("--max-steps", type=int, default=1200)
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--only", nargs="+", metavar="WORLD", help="these worlds only (file stems)")
+    p.add_argument("--controllers", nargs="+", choices=list(CONTROLLERS), metavar="NAME",
+                   help="these controllers only")  # fmt: skip
     p.add_argument("--merge", nargs="+", type=Path, metavar="JSON",
                    help="tabulate these results.json files, run nothing")  # fmt: skip
     args = p.parse_args()
@@ -102,10 +107,12 @@ def main() -> int:
     scenes = [
         twins.get(w.stem) or barn[w.stem] for w in worlds if w.stem in twins or w.stem in barn
     ]
-    ref = kernel(scenes, args.max_steps)
+    chosen = args.controllers or list(CONTROLLERS)
+    ref = kernel(scenes, args.max_steps, chosen)
     rows = []
     for w in worlds:
-        for name, (kw, _) in CONTROLLERS.items():
+        for name in chosen:
+            kw = CONTROLLERS[name][0]
             t0 = time.perf_counter()
             r = vi.run_world(w, max_steps=args.max_steps, **kw)
             row = {
