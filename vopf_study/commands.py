@@ -18,8 +18,12 @@ PAPER_STUDIES = ("paper_3_2", "paper_3_3", "paper_3_4")
 
 
 def default_studies_dir() -> Path:
-    """``studies/`` beside the package (a source checkout or an editable install)."""
-    return Path(__file__).resolve().parent.parent / "studies"
+    """``studies/`` beside the package (a checkout or an editable install), else in the
+    current folder (a regular install run from the checkout, as README's main command)."""
+    beside = Path(__file__).resolve().parent.parent / "studies"
+    if (beside / f"{PAPER_STUDIES[0]}.toml").is_file():
+        return beside
+    return Path.cwd() / "studies"
 
 
 @contextlib.contextmanager
