@@ -32,31 +32,13 @@ import time
 from pathlib import Path
 from typing import Any
 
+from vopf_study.runs import reproducible_content
+
 REPO = Path(__file__).resolve().parent.parent
-VOLATILE = {"run.json", "complete", ".vopf-output", "results.json"}
 
 
 def vopf(*args: str) -> list[str]:
     return [sys.executable, "-m", "vopf_study.cli", *args]
-
-
-def _strip_seconds(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {k: _strip_seconds(v) for k, v in x.items() if k != "seconds"}
-    if isinstance(x, list):
-        return [_strip_seconds(v) for v in x]
-    return x
-
-
-def snapshot(run_dir: Path) -> dict[str, bytes]:
-    files = {
-        str(p.relative_to(run_dir)): p.read_bytes()
-        for p in sorted(run_dir.rglob("*"))
-        if p.is_file() and p.name not in VOLATILE
-    }
-    results = json.loads((run_dir / "results.json").read_text())
-    files["results.json minus seconds"] = json.dumps(_strip_seconds(results)).encode()
-    return files
 
 
 def wait_for_saves(proc: subprocess.Popen[bytes], state: Path, n: int) -> bool:
@@ -155,13 +137,13 @@ def main(argv: list[str] | None = None) -> int:
         subprocess.run(vopf("run", str(args.study), "--out", str(ref)), env=env, check=True,
                        capture_output=True)  # fmt: skip
         wall = time.monotonic() - t if args.mode == "time" else None
-        want = snapshot(ref)
+        want = reproducible_content(ref)
         rows = []
         for i in range(args.trials):
             out = tmp / f"trial-{i}"
             every = ("--checkpoint-every", args.checkpoint_every)
             row = trial(args.study, out, rng, args.kills, env, every, wall)
-            got = snapshot(out)
+            got = reproducible_content(out)
             row["identical"] = got == want
             row["differing"] = sorted(k for k in set(got) | set(want) if got.get(k) != want.get(k))
             rows.append(row)

@@ -20,38 +20,19 @@ from typing import Any
 
 import pytest
 
+from vopf_study.runs import reproducible_content
+
 REPO = Path(__file__).resolve().parent.parent
 SMOKE = REPO / "studies" / "smoke.toml"
 ENV = {**os.environ, "PYTHONPATH": str(REPO), "SOURCE_DATE_EPOCH": "1800000000"}
-VOLATILE = {"run.json", "complete", ".vopf-output", "results.json"}
 
 
 def vopf(*args: str) -> list[str]:
     return [sys.executable, "-m", "vopf_study.cli", *args]
 
 
-def _strip_seconds(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {k: _strip_seconds(v) for k, v in x.items() if k != "seconds"}
-    if isinstance(x, list):
-        return [_strip_seconds(v) for v in x]
-    return x
-
-
-def snapshot(run_dir: Path) -> dict[str, bytes]:
-    """Every file of a finished run directory that must not depend on interruptions."""
-    files = {
-        str(p.relative_to(run_dir)): p.read_bytes()
-        for p in sorted(run_dir.rglob("*"))
-        if p.is_file() and p.name not in VOLATILE
-    }
-    results = json.loads((run_dir / "results.json").read_text())
-    files["results.json minus seconds"] = json.dumps(_strip_seconds(results)).encode()
-    return files
-
-
 def assert_identical(got: Path, want: Path) -> None:
-    a, b = snapshot(got), snapshot(want)
+    a, b = reproducible_content(got), reproducible_content(want)
     assert sorted(a) == sorted(b)
     for name in a:
         assert a[name] == b[name], f"{name} differs after interruption"

@@ -60,6 +60,33 @@ def write_json(path: Path, data: Any) -> Path:
 MARKER = ".vopf-output"  # written first: a folder vopf made, which --force may clear
 
 
+def _strip_seconds(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _strip_seconds(v) for k, v in x.items() if k != "seconds"}
+    if isinstance(x, list):
+        return [_strip_seconds(v) for v in x]
+    return x
+
+
+def reproducible_content(run_dir: str | os.PathLike[str]) -> dict[str, bytes]:
+    """Every file of a finished run that must not depend on interruptions or timing.
+
+    All files but ``run.json``, ``complete`` and the marker, byte for byte, and
+    ``results.json`` without its ``seconds`` entries: what a resumed run must
+    share with an uninterrupted one of the same study and seed.
+    """
+    root = Path(run_dir)
+    volatile = {"run.json", COMPLETE, MARKER, "results.json"}
+    files = {
+        str(p.relative_to(root)): p.read_bytes()
+        for p in sorted(root.rglob("*"))
+        if p.is_file() and p.name not in volatile
+    }
+    results = json.loads((root / "results.json").read_text())
+    files["results.json minus seconds"] = json.dumps(_strip_seconds(results)).encode()
+    return files
+
+
 def prepare_dir(path: str | os.PathLike[str], *, force: bool, kind: str = "run") -> Path:
     """Create ``path`` with its :data:`MARKER`; refuse an existing one unless ``force``.
 
