@@ -84,8 +84,15 @@ def test_vopf_validate_end_to_end_on_barn_scenes(barn_path, tmp_path):
         capture_output=True, text=True,
     )  # fmt: skip
     assert again.returncode == 2
-    assert "directory exists and is not empty; pass --force" in again.stderr
+    assert f"{out}: directory exists; use --force to replace it" in again.stderr
     assert "Traceback" not in again.stderr
+    forced = subprocess.run(
+        [sys.executable, "-m", "vopf_study.cli", "validate", "--scenes", str(small),
+         "--params", "0.6,0.1", "--robot-diameter", "0.4", "--out", str(out), "--force"],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert forced.returncode == 0, forced.stderr  # a vopf output directory is replaced
+    assert json.loads((out / "metrics.json").read_text())["settings"]["params"] == [0.6, 0.1]
 
 
 @pytest.mark.parametrize(

@@ -150,20 +150,12 @@ def load_named_table(name: str, *, sensor: str = "disc") -> tuple[Any, str]:
     return vopf_runtime.load_table(Path(name)), str(name)
 
 
-def prepare_out(out: Path, force: bool) -> None:
-    """Create the output directory; refuse a non-empty one unless ``force``."""
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out}: exists and is not a directory")
-    if out.exists() and any(out.iterdir()) and not force:
-        raise ValueError(f"--out {out}: directory exists and is not empty; pass --force to replace")
-    out.mkdir(parents=True, exist_ok=True)
-
-
 def run(args: argparse.Namespace) -> int:
     from vopf_runtime.policy import StepPolicy
     from vopf_runtime.sensing import Sensor
 
     from . import validation_figures as figs
+    from .runs import prepare_dir
     from .scenes import load_scenes
     from .validate import metrics, per_scene_rows, validate
 
@@ -182,7 +174,7 @@ def run(args: argparse.Namespace) -> int:
         policy = StepPolicy.by_clearance(*values)
     else:
         policy = StepPolicy.constant(args.step or 0.05)
-    prepare_out(args.out, args.force)
+    prepare_dir(args.out, force=args.force, kind="validation")
     t0 = time.perf_counter()
     v = validate(scenes, primary, robot_diameter=args.robot_diameter, sensor=sensor,
                  policy=policy, max_steps=args.max_steps)  # fmt: skip
