@@ -19,8 +19,8 @@ import numba
 import numpy as np
 
 from vopf_study import PackedScenes, evaluate_batch, load_scenes
-from vopf_study.index import build_index
-from vopf_study.kernel import rollout
+from vopf_study.engine.index import build_index
+from vopf_study.engine.kernel import rollout
 
 REPO = Path(__file__).resolve().parents[1]
 BARN = REPO.parent / "shared" / "data" / "barn" / "barn-200.json"
@@ -130,7 +130,7 @@ def main() -> None:
               f"(target >= 1.8x)")  # fmt: skip
 
     if args.plot:
-        from vopf_study.plotting import pyplot, save_png
+        from vopf_study.figures.png import pyplot, save_png
 
         plt = pyplot()
 

@@ -1,7 +1,7 @@
 """Cost of the jitted rollout per step and per obstacle-step, against pure Python.
 
 Every figure is measured in this one run, so the ratios hold on a noisy, shared
-machine: the jitted kernel (`vopf_study.kernel.rollout`) and the same law run
+machine: the jitted kernel (`vopf_study.engine.kernel.rollout`) and the same law run
 as a plain-Python loop (`vopf_runtime.law.net_force` and `advance`) on the same
 scenes; then the parallel batch (`vopf_study.evaluate_batch`) on one thread and
 on two.
@@ -19,8 +19,9 @@ import numba
 import numpy as np
 
 from vopf_runtime import law
-from vopf_study import Scene, evaluate_batch, kernel
-from vopf_study.index import plain as plain_index
+from vopf_study import Scene, evaluate_batch
+from vopf_study.engine import kernel
+from vopf_study.engine.index import plain as plain_index
 
 STEPS = 2000  # moves per rollout: the goal is far, so every rollout runs all of them
 STEP = 0.1  # [m]

@@ -22,8 +22,8 @@ import numpy as np
 from vopf_runtime.escape import Escape
 from vopf_runtime.sensing import Sensor
 from vopf_study import load_scenes
-from vopf_study.algorithms import NSGASettings, run_algorithm1
-from vopf_study.problem import Setting, step_levels
+from vopf_study.optimize.algorithms import NSGASettings, run_algorithm1
+from vopf_study.optimize.problem import Setting, step_levels
 
 BARN = Path(__file__).resolve().parents[2] / "shared" / "data" / "barn" / "barn-200.json"
 
@@ -80,7 +80,7 @@ def main() -> None:
     for g, t in by_gen:
         print(f"| {g} | {t:.3f} |")
     if args.plot:
-        from vopf_study.plotting import pyplot, save_png
+        from vopf_study.figures.png import pyplot, save_png
 
         plt = pyplot()
 

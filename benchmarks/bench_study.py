@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def bench_reproduce(repeat: int) -> None:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    cmd = [sys.executable, "-m", "vopf_study.cli", "reproduce", "--force"]
+    cmd = [sys.executable, "-m", "vopf_study.cli.main", "reproduce", "--force"]
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "rep"
         subprocess.run([*cmd, "--out", str(out)], env=env, check=True, capture_output=True)
@@ -51,7 +51,7 @@ def bench_reproduce(repeat: int) -> None:
 
 
 def _per_generation(make_algo, problem, n_gen: int, seed: int) -> float:  # type: ignore[no-untyped-def]
-    from vopf_study.algorithms import drive
+    from vopf_study.optimize.algorithms import drive
 
     algo = make_algo()
     t = time.perf_counter()
@@ -65,8 +65,8 @@ def bench_generation(n_gen: int, repeat: int) -> None:
     from pymoo.problems import get_problem
 
     from vopf_study import SEC_3_4, paper_figure2
-    from vopf_study.algorithms import NSGASettings, algorithm1
-    from vopf_study.problem import Setting, VOPFProblem, step_levels
+    from vopf_study.optimize.algorithms import NSGASettings, algorithm1
+    from vopf_study.optimize.problem import Setting, VOPFProblem, step_levels
 
     zdt1 = get_problem("zdt1", n_var=30)
 
@@ -109,12 +109,12 @@ def bench_generation(n_gen: int, repeat: int) -> None:
 
 
 def bench_seeds(seeds: list[int], study_file: str | None) -> None:
-    from vopf_study.algorithms import run_algorithm1, run_per_level, sub_seed
-    from vopf_study.commands import default_studies_dir
-    from vopf_study.config import load_study
-    from vopf_study.grid import axis, compare_to_grid, grid_fronts
-    from vopf_study.problem import Setting, step_levels
-    from vopf_study.studies import nsga_settings, scenes_of, spec_of
+    from vopf_study.cli.run import default_studies_dir
+    from vopf_study.optimize.algorithms import run_algorithm1, run_per_level, sub_seed
+    from vopf_study.optimize.grid import axis, compare_to_grid, grid_fronts
+    from vopf_study.optimize.problem import Setting, step_levels
+    from vopf_study.studies.compute import nsga_settings, scenes_of, spec_of
+    from vopf_study.studies.config import load_study
 
     study = load_study(study_file or default_studies_dir() / "paper_3_4.toml")
     settings = nsga_settings(study)

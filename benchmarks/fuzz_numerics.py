@@ -222,7 +222,7 @@ class Checker:
     def __init__(self) -> None:
         from vopf_runtime import Controller, shipped_table, total_force
         from vopf_study import simulate
-        from vopf_study.objectives import SEC_3_4
+        from vopf_study.engine.objectives import SEC_3_4
 
         self.total_force = total_force
         self.simulate = simulate
@@ -311,7 +311,7 @@ class Checker:
     def batch(self, chunk: list[State], report: Report) -> None:
         """The chunk's valid states as scenes, two parameter rows, one evaluate_batch call."""
         from vopf_study import evaluate_batch
-        from vopf_study.scenes import Scene
+        from vopf_study.scenes.format import Scene
 
         scenes = []
         used = []

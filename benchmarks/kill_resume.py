@@ -32,13 +32,13 @@ import time
 from pathlib import Path
 from typing import Any
 
-from vopf_study.runs import reproducible_content
+from vopf_study.runs.execute import reproducible_content
 
 REPO = Path(__file__).resolve().parent.parent
 
 
 def vopf(*args: str) -> list[str]:
-    return [sys.executable, "-m", "vopf_study.cli", *args]
+    return [sys.executable, "-m", "vopf_study.cli.main", *args]
 
 
 def wait_for_saves(proc: subprocess.Popen[bytes], state: Path, n: int) -> bool:

@@ -184,7 +184,7 @@ def _run_dir(d: Path, *, complete: bool) -> Path:
     out.mkdir()
     _write(out / ".vopf-output", '{"kind": "run"}\n')
     _write(out / "study.toml", SMOKE.read_text(encoding="utf-8"))
-    from vopf_study.config import load_study
+    from vopf_study.studies.config import load_study
 
     sha = load_study(SMOKE).sha256()
     run = {"study": "smoke", "study_file": str(SMOKE), "study_dir": str(SMOKE.parent),
@@ -246,7 +246,7 @@ def _resume(kind: str) -> Callable[[Path], list[str]]:
 def _small_study() -> Any:
     import tomllib
 
-    from vopf_study.config import parse_study
+    from vopf_study.studies.config import parse_study
 
     text = SMOKE.read_text(encoding="utf-8").replace("n_gen = 20", "n_gen = 3")
 
@@ -260,7 +260,7 @@ def _export(kind: str) -> Callable[[Path], list[str]]:
         if kind == "incomplete":
             return ["export", str(_run_dir(d, complete=False)), "--out", str(d / "t.json")]
         if kind == "complete":
-            from vopf_study.runs import run_study
+            from vopf_study.runs.execute import run_study
 
             run_study(_small_study(), d / "run", progress=None)
             return ["export", str(d / "run"), "--out", str(d / "t.json")]
@@ -477,7 +477,7 @@ def run_case(case: Case, d: Path) -> tuple[int, str]:
     """Run one case in-process; (exit status, standard error)."""
     import io
 
-    from vopf_study.cli import main
+    from vopf_study.cli.main import main
 
     argv = case.setup(d)
     err = io.StringIO()

@@ -47,7 +47,7 @@ def _calls(path: Path) -> list[tuple[int, str]]:
                 "pickle", "fig", "json"
             ):  # fmt: skip
                 if name == "save" and f.value.id == "fig":
-                    continue  # vopf_study.figures.save: atomic
+                    continue  # vopf_study.figures.study.save: atomic
                 found.append((node.lineno, f"{f.value.id}.{name}(...)"))
             elif name in ("write_text", "write_bytes", "savetxt", "to_csv", "savefig"):
                 found.append((node.lineno, f".{name}(...)"))
@@ -101,7 +101,7 @@ def test_an_interrupted_export_leaves_no_table(
     from error_cases import _export
 
     argv = _export("complete")(tmp_path)  # a finished run and `vopf export ... --out t.json`
-    from vopf_study.cli import main
+    from vopf_study.cli.main import main
 
     def interrupted(_: int) -> None:
         raise KeyboardInterrupt

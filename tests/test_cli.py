@@ -5,7 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
-from vopf_study.cli import main
+from vopf_study.cli.main import main
 
 
 def test_sweep_prints_lambda_star(capsys):
@@ -18,7 +18,7 @@ def test_sweep_prints_lambda_star(capsys):
 
 def test_bad_argument_is_one_line_without_traceback():
     proc = subprocess.run(
-        [sys.executable, "-m", "vopf_study.cli", "sweep", "--step", "-1"],
+        [sys.executable, "-m", "vopf_study.cli.main", "sweep", "--step", "-1"],
         capture_output=True,
         text=True,
     )

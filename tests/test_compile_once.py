@@ -7,7 +7,8 @@ import numpy as np
 from vopf_runtime.escape import Escape
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
-from vopf_study import evaluate_batch, kernel, paper_figure2, path_objectives, simulate
+from vopf_study import evaluate_batch, paper_figure2, path_objectives, simulate
+from vopf_study.engine import kernel
 
 
 def test_each_kernel_has_one_signature_whatever_the_options():

@@ -41,7 +41,7 @@ from vopf_runtime.sensing import (
 )
 from vopf_runtime.table import SCHEMA_VERSION, EscapeSpec, table_schema
 from vopf_study import simulate
-from vopf_study.validate import escape_from_options, escape_to_json
+from vopf_study.validation.validate import escape_from_options, escape_to_json
 
 TABLE = paper_table()  # the paper-case table: its entries carry no escape
 START, GOAL = (0.0, 0.0), (3.0, 0.0)
@@ -574,7 +574,7 @@ def test_from_spec_and_to_spec() -> None:
     assert info.value.field == "robots[3].escape.kind" and info.value.source == "t.json"
     with pytest.raises(TableError, match=r"^escape\.window: expected a finite number > 0 \[m\]"):
         Escape.from_spec(EscapeSpec(ESCAPE_KIND, (("window", math.nan),)))
-    # the study's names for them (vopf_study.validate) are these
+    # the study's names for them (vopf_study.validation.validate) are these
     assert escape_to_json(e) == e.to_spec().to_json()
     assert escape_from_options(ESCAPE_KIND, {"window": 1.5, "gap": 0.2}) == Escape(
         window=1.5, gap=0.2
@@ -686,7 +686,7 @@ def test_steer_is_the_kernel_state_machine() -> None:
 @pytest.mark.parametrize("sensing", ["disc", "lidar"])
 def test_escape_controller_equals_simulate_on_barn_scenes(barn_path: Any, sensing: str) -> None:
     """The default table at 0.4 m, the clearance step policy, the escape on: as ``validate``."""
-    from vopf_study.scenes import load_scenes
+    from vopf_study.scenes.format import load_scenes
 
     scenes = load_scenes(barn_path)[:: 200 // 4][:4]
     radius = 0.2

@@ -11,9 +11,9 @@ import pytest
 distributed = pytest.importorskip("distributed")  # the `dask` extra, in `dev` too
 
 from vopf_runtime.escape import Escape  # noqa: E402
-from vopf_study.distributed import using  # noqa: E402
-from vopf_study.problem import Setting  # noqa: E402
-from vopf_study.scenes import load_scenes, paper_figure2  # noqa: E402
+from vopf_study.optimize.distributed import using  # noqa: E402
+from vopf_study.optimize.problem import Setting  # noqa: E402
+from vopf_study.scenes.format import load_scenes, paper_figure2  # noqa: E402
 
 STUDY = """
 [study]
@@ -72,7 +72,7 @@ def test_vopf_run_on_a_local_cluster_gives_the_same_files(tmp_path):
 
     def run(out, *extra):
         proc = subprocess.run(
-            [sys.executable, "-m", "vopf_study.cli", "run", str(study), "--out", str(out), *extra],
+            [sys.executable, "-m", "vopf_study.cli.main", "run", str(study), "--out", str(out), *extra],
             capture_output=True, text=True,
         )  # fmt: skip
         assert proc.returncode == 0, proc.stderr
@@ -100,7 +100,7 @@ def test_bad_cluster_addresses_are_one_line(tmp_path, spec, message):
     study = tmp_path / "s.toml"
     study.write_text(STUDY)
     proc = subprocess.run(
-        [sys.executable, "-m", "vopf_study.cli", "run", str(study), "--out", str(tmp_path / "o"),
+        [sys.executable, "-m", "vopf_study.cli.main", "run", str(study), "--out", str(tmp_path / "o"),
          "--dask", spec],
         capture_output=True, text=True,
     )  # fmt: skip

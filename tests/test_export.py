@@ -15,10 +15,10 @@ from hypothesis import strategies as st
 
 from vopf_runtime import Controller, TableError, load_table
 from vopf_study import simulate
-from vopf_study.export import choose, export_table, group_by_step, non_dominated, write_table
-from vopf_study.objectives import SEC_3_2
-from vopf_study.scenes import paper_figure2
-from vopf_study.sweeps import sweep
+from vopf_study.deploy.export import choose, export_table, group_by_step, non_dominated, write_table
+from vopf_study.engine.objectives import SEC_3_2
+from vopf_study.optimize.sweeps import sweep
+from vopf_study.scenes.format import paper_figure2
 
 GEN = {"config_sha256": "0" * 64, "seed": 3, "description": "test"}
 

@@ -9,7 +9,7 @@ import sys
 import pytest
 
 import vopf_runtime
-from vopf_study.cli import main
+from vopf_study.cli.main import main
 
 
 def _pareto_run(tmp_path, complete=True):
@@ -70,7 +70,7 @@ def test_export_refuses_what_it_cannot_use(tmp_path, setup, message):
         [
             sys.executable,
             "-m",
-            "vopf_study.cli",
+            "vopf_study.cli.main",
             "export",
             str(run),
             "--out",
@@ -91,7 +91,7 @@ def test_export_refuses_to_overwrite(tmp_path):
     with pytest.raises(ValueError, match="exists; pass --force"):
         import argparse
 
-        from vopf_study.export_cli import run as export_run
+        from vopf_study.cli.export import run as export_run
 
         export_run(argparse.Namespace(run_dir=run, policy="min-F", out=out, force=False))
     assert out.read_text() == "keep"

@@ -12,9 +12,9 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from vopf_study import generators as gen
-from vopf_study.rollout import simulate
-from vopf_study.scenes import load_scenes, save_scenes
+from vopf_study.engine.rollout import simulate
+from vopf_study.scenes import generators as gen
+from vopf_study.scenes.format import load_scenes, save_scenes
 
 KINDS = sorted(gen.GENERATORS)
 PLAIN = {"lam": 0.6, "eta": 1.0, "step": 0.05, "robot_radius": 0.2, "virtual": False}
@@ -226,7 +226,7 @@ def test_impossible_request_says_so():
 
 def _vopf(*args):
     return subprocess.run(
-        [sys.executable, "-m", "vopf_study.cli", *args], capture_output=True, text=True
+        [sys.executable, "-m", "vopf_study.cli.main", *args], capture_output=True, text=True
     )
 
 

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from vopf_runtime.sensing import Sensor
 from vopf_study import Scene, evaluate_batch, simulate
-from vopf_study.index import SUBDIVISIONS, build_index
+from vopf_study.engine.index import SUBDIVISIONS, build_index
 
 
 def _field(rng, n, size, radii=(0.0, 0.05, 0.3)):
@@ -105,7 +105,7 @@ def test_property_batch_with_and_without_index(seed, n, sensor):
 
 
 def test_nearest_surface_through_the_index_is_exact_everywhere():
-    from vopf_study.kernel import nearest_indexed, nearest_surface
+    from vopf_study.engine.kernel import nearest_indexed, nearest_surface
 
     rng = np.random.default_rng(4)
     for n, size in ((3, 10.0), (40, 20.0), (500, 15.0)):

@@ -23,10 +23,10 @@ import pytest
 from vopf_runtime.integrations import irsim as vi
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
-from vopf_study.cli import main
-from vopf_study.rollout import STATUS_NAMES
-from vopf_study.scenes import Scene, load_scenes
-from vopf_study.validate import Planner, escape_from_options, validate
+from vopf_study.cli.main import main
+from vopf_study.engine.rollout import STATUS_NAMES
+from vopf_study.scenes.format import Scene, load_scenes
+from vopf_study.validation.validate import Planner, escape_from_options, validate
 
 REPO = Path(__file__).resolve().parents[1]
 WORLDS = REPO / "studies" / "irsim"

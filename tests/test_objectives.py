@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from vopf_study import SEC_3_2, SEC_3_4, ObjectiveSpec, paper_figure2, path_objectives
-from vopf_study.sweeps import lambda_grid, lambda_sweep
+from vopf_study.optimize.sweeps import lambda_grid, lambda_sweep
 
 # A staircase: right, up, right. Turns: +pi/2 at (1, 0), -pi/2 at (1, 1).
 STAIRS = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [2.0, 1.0]])

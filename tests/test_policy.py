@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from vopf_runtime.policy import StepPolicy, clearance_step, interpolate
 from vopf_study import paper_figure2, simulate
-from vopf_study.kernel import nearest_surface
+from vopf_study.engine.kernel import nearest_surface
 
 LEVELS = [(0.02, 0.5, 1.0), (0.05, 0.6, 2.0), (0.1, 0.8, 5.0)]
 

@@ -7,9 +7,9 @@ import pytest
 from pymoo.core.population import Population
 
 from vopf_study import SEC_3_4, paper_figure2
-from vopf_study import rollout as rollout_mod
-from vopf_study.algorithms import StepNichedSurvival, non_dominated, shares
-from vopf_study.problem import (
+from vopf_study.engine import rollout as rollout_mod
+from vopf_study.optimize.algorithms import StepNichedSurvival, non_dominated, shares
+from vopf_study.optimize.problem import (
     Setting,
     StepIndexRepair,
     StratifiedSampling,
@@ -149,7 +149,7 @@ def test_non_dominated_drops_duplicates_and_dominated() -> None:
 def test_crowding_distance_is_pymoos() -> None:
     from pymoo.operators.survival.rank_and_crowding.metrics import calc_crowding_distance
 
-    from vopf_study.algorithms import crowding_distance
+    from vopf_study.optimize.algorithms import crowding_distance
 
     rng = np.random.default_rng(0)
     for _ in range(300):
@@ -159,7 +159,7 @@ def test_crowding_distance_is_pymoos() -> None:
 
 
 def test_niche_tournament_rules() -> None:
-    from vopf_study.algorithms import niche_tournament
+    from vopf_study.optimize.algorithms import niche_tournament
 
     n = 6
     X = np.zeros((n, 3))
@@ -176,7 +176,7 @@ def test_niche_tournament_rules() -> None:
 def test_results_do_not_depend_on_numba_threads(setting: Setting) -> None:
     import numba
 
-    from vopf_study.problem import SERIAL_BELOW
+    from vopf_study.optimize.problem import SERIAL_BELOW
 
     rng = np.random.default_rng(4)
     for m in (50, SERIAL_BELOW + 10):  # one thread below the threshold, the pool above

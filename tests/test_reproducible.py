@@ -18,9 +18,9 @@ from pathlib import Path
 
 import pytest
 
-from vopf_study.config import load_study
-from vopf_study.problem import SERIAL_BELOW
-from vopf_study.runs import run_study
+from vopf_study.optimize.problem import SERIAL_BELOW
+from vopf_study.runs.execute import run_study
+from vopf_study.studies.config import load_study
 
 REPO = Path(__file__).resolve().parent.parent
 SMOKE = REPO / "studies" / "smoke.toml"
@@ -70,7 +70,7 @@ per_level = false
 
 def _run(study: Path, out: Path, threads: int) -> None:
     env = {**os.environ, "PYTHONPATH": str(REPO), "NUMBA_NUM_THREADS": str(threads)}
-    subprocess.run([sys.executable, "-m", "vopf_study.cli", "run", str(study), "--out", str(out)],
+    subprocess.run([sys.executable, "-m", "vopf_study.cli.main", "run", str(study), "--out", str(out)],
                    env=env, check=True, capture_output=True, timeout=600)  # fmt: skip
     assert json.loads((out / "run.json").read_text())["numba_threads"] == threads
 

@@ -20,7 +20,7 @@ from typing import Any
 
 import pytest
 
-from vopf_study.runs import reproducible_content
+from vopf_study.runs.execute import reproducible_content
 
 REPO = Path(__file__).resolve().parent.parent
 SMOKE = REPO / "studies" / "smoke.toml"
@@ -28,7 +28,7 @@ ENV = {**os.environ, "PYTHONPATH": str(REPO), "SOURCE_DATE_EPOCH": "1800000000"}
 
 
 def vopf(*args: str) -> list[str]:
-    return [sys.executable, "-m", "vopf_study.cli", *args]
+    return [sys.executable, "-m", "vopf_study.cli.main", *args]
 
 
 def assert_identical(got: Path, want: Path) -> None:
@@ -154,9 +154,9 @@ def test_sweep_study_interrupted_in_process_resumes_identically(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """A sweep study (sections 3.2/3.3) stopped after its first case resumes to the same files."""
-    from vopf_study.checkpoint import Checkpoint
-    from vopf_study.config import load_study
-    from vopf_study.runs import resume_study, run_study
+    from vopf_study.optimize.checkpoint import Checkpoint
+    from vopf_study.runs.execute import resume_study, run_study
+    from vopf_study.studies.config import load_study
 
     path = REPO / "studies" / "paper_3_2.toml"
     study, text = load_study(path), path.read_text(encoding="utf-8")

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vopf_study import Scene, SceneError, load_scenes, paper_figure1, paper_figure2, save_scenes
-from vopf_study.scenes import scenes_from_json, scenes_to_json
+from vopf_study.scenes.format import scenes_from_json, scenes_to_json
 
 
 def test_paper_scenes():

@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 import vopf_runtime
-from vopf_study.config import load_study
-from vopf_study.runs import run_study
+from vopf_study.runs.execute import run_study
+from vopf_study.studies.config import load_study
 
 STUDIES = Path(__file__).resolve().parents[1] / "studies"
 

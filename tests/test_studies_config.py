@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 from _study_files import PARETO, SWEEP, write
 
-from vopf_study.commands import default_studies_dir
-from vopf_study.config import StudyError, load_study
+from vopf_study.cli.run import default_studies_dir
+from vopf_study.studies.config import StudyError, load_study
 
 STUDIES = default_studies_dir()
 

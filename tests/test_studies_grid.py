@@ -6,15 +6,21 @@ import numpy as np
 import pytest
 
 from vopf_study import SEC_3_4, paper_figure2
-from vopf_study.algorithms import (
+from vopf_study.optimize.algorithms import (
     LevelFront,
     NSGASettings,
     non_dominated,
     run_algorithm1,
     run_per_level,
 )
-from vopf_study.grid import axis, compare_to_grid, grid_fronts, hypervolume, reference_point
-from vopf_study.problem import Setting, score, step_levels
+from vopf_study.optimize.grid import (
+    axis,
+    compare_to_grid,
+    grid_fronts,
+    hypervolume,
+    reference_point,
+)
+from vopf_study.optimize.problem import Setting, score, step_levels
 
 R = 0.35
 BOUNDS = {"lambda_bounds": (0.01, 0.99), "eta_bounds": (0.0, 6.0)}

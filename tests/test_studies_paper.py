@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vopf_study.commands import default_studies_dir
-from vopf_study.config import load_study
-from vopf_study.results import sweep_json
-from vopf_study.studies import run_sweep_study
+from vopf_study.cli.run import default_studies_dir
+from vopf_study.studies.compute import run_sweep_study
+from vopf_study.studies.config import load_study
+from vopf_study.studies.results import sweep_json
 
 GAP = float(np.hypot(0.5, 0.1))  # goal (2, 1) to the obstacle (1.5, 1.1) [m]
 

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from _study_files import PARETO, SWEEP, write
 
-from vopf_study.cli import main
-from vopf_study.commands import default_studies_dir
-from vopf_study.config import load_study
-from vopf_study.runs import run_study
+from vopf_study.cli.main import main
+from vopf_study.cli.run import default_studies_dir
+from vopf_study.runs.execute import run_study
+from vopf_study.studies.config import load_study
 
 
 def _run(tmp_path: Path, text: str, out: str, *extra: str) -> tuple[int, Path]:
@@ -131,7 +131,7 @@ def test_no_progress_lines_when_not_a_terminal(tmp_path: Path, capsys) -> None: 
 def test_progress_lines_on_a_terminal(tmp_path: Path) -> None:
     import io
 
-    from vopf_study.runs import Progress
+    from vopf_study.runs.execute import Progress
 
     class Tty(io.StringIO):
         def isatty(self) -> bool:

@@ -26,7 +26,7 @@ from vopf_runtime import (
     seal_table,
 )
 from vopf_runtime.table import DIAMETER_RTOL, content_sha256
-from vopf_study.export import write_table
+from vopf_study.deploy.export import write_table
 
 DEFAULT = (
     Path(__file__).resolve().parents[1] / "vopf_runtime" / "data" / "paper-table.json"

@@ -12,7 +12,7 @@ import pytest
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
 from vopf_study import Scene, load_scenes, save_scenes
-from vopf_study.validate import Planner, fixed_levels, metrics, validate
+from vopf_study.validation.validate import Planner, fixed_levels, metrics, validate
 
 
 def _run(scenes, planner, sensor=None):
@@ -65,7 +65,7 @@ def test_vopf_validate_end_to_end_on_barn_scenes(barn_path, tmp_path):
     save_scenes(small, scenes, source="first six BARN worlds")
     out = tmp_path / "val"
     proc = subprocess.run(
-        [sys.executable, "-m", "vopf_study.cli", "validate", "--scenes", str(small),
+        [sys.executable, "-m", "vopf_study.cli.main", "validate", "--scenes", str(small),
          "--table", "default", "--robot-diameter", "0.4", "--out", str(out)],
         capture_output=True, text=True,
     )  # fmt: skip
@@ -79,7 +79,7 @@ def test_vopf_validate_end_to_end_on_barn_scenes(barn_path, tmp_path):
     for fig in ("success.png", "paths.png", "clearance.png"):
         assert (out / fig).stat().st_size > 1000
     again = subprocess.run(
-        [sys.executable, "-m", "vopf_study.cli", "validate", "--scenes", str(small),
+        [sys.executable, "-m", "vopf_study.cli.main", "validate", "--scenes", str(small),
          "--params", "0.6,0.1", "--robot-diameter", "0.4", "--out", str(out)],
         capture_output=True, text=True,
     )  # fmt: skip
@@ -87,7 +87,7 @@ def test_vopf_validate_end_to_end_on_barn_scenes(barn_path, tmp_path):
     assert f"{out}: directory exists; use --force to replace it" in again.stderr
     assert "Traceback" not in again.stderr
     forced = subprocess.run(
-        [sys.executable, "-m", "vopf_study.cli", "validate", "--scenes", str(small),
+        [sys.executable, "-m", "vopf_study.cli.main", "validate", "--scenes", str(small),
          "--params", "0.6,0.1", "--robot-diameter", "0.4", "--out", str(out), "--force"],
         capture_output=True, text=True,
     )  # fmt: skip
@@ -106,7 +106,7 @@ def test_vopf_validate_end_to_end_on_barn_scenes(barn_path, tmp_path):
 def test_bad_arguments_are_one_line(tmp_path, barn_path, args, message):
     base = ["--scenes", str(barn_path), "--robot-diameter", "0.4", "--out", str(tmp_path / "o")]
     proc = subprocess.run(
-        [sys.executable, "-m", "vopf_study.cli", "validate", *base, *args],
+        [sys.executable, "-m", "vopf_study.cli.main", "validate", *base, *args],
         capture_output=True, text=True,
     )  # fmt: skip
     assert proc.returncode == 2

@@ -8,9 +8,14 @@ path planning using genetic algorithm". The force law is
 from __future__ import annotations
 
 from vopf_runtime import __version__
-
-from .objectives import SEC_3_2, SEC_3_4, ObjectiveSpec, PathObjectives, path_objectives
-from .rollout import (
+from vopf_study.engine.objectives import (
+    SEC_3_2,
+    SEC_3_4,
+    ObjectiveSpec,
+    PathObjectives,
+    path_objectives,
+)
+from vopf_study.engine.rollout import (
     STATUS_NAMES,
     BatchResult,
     PackedScenes,
@@ -18,7 +23,14 @@ from .rollout import (
     evaluate_batch,
     simulate,
 )
-from .scenes import Scene, SceneError, load_scenes, paper_figure1, paper_figure2, save_scenes
+from vopf_study.scenes.format import (
+    Scene,
+    SceneError,
+    load_scenes,
+    paper_figure1,
+    paper_figure2,
+    save_scenes,
+)
 
 __all__ = [
     "SEC_3_2",

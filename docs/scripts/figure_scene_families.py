@@ -23,8 +23,8 @@ from matplotlib.collections import PatchCollection
 from matplotlib.patches import Circle, Rectangle
 
 from vopf_runtime._atomic import atomic_write_bytes
-from vopf_study.generators import GENERATORS, plan_path
-from vopf_study.rollout import simulate
+from vopf_study.engine.rollout import simulate
+from vopf_study.scenes.generators import GENERATORS, plan_path
 
 SEED = 1
 PANELS = (

@@ -13,8 +13,8 @@ from __future__ import annotations
 import argparse
 from collections import Counter
 
-from vopf_study.generators import GENERATORS
-from vopf_study.rollout import simulate
+from vopf_study.engine.rollout import simulate
+from vopf_study.scenes.generators import GENERATORS
 
 PLANNERS = (("classical", 1.0, False), ("paper-fixed", 5.15, True))
 

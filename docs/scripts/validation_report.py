@@ -21,7 +21,7 @@ FAMILIES = ("disc-field", "u-trap", "narrow-gap", "gnron", "corridor")
 
 
 def vopf(*args: str) -> None:
-    cmd = [sys.executable, "-m", "vopf_study.cli", *args]
+    cmd = [sys.executable, "-m", "vopf_study.cli.main", *args]
     print("$ vopf " + " ".join(args), file=sys.stderr, flush=True)
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
 
@@ -50,7 +50,7 @@ def table(rows: list[tuple[str, str, dict]]) -> str:
 
 def write_held_out(path: Path) -> None:
     """The 60 BARN worlds the training split leaves out (index % 10 >= 7)."""
-    from vopf_study.scenes import load_scenes, save_scenes
+    from vopf_study.scenes.format import load_scenes, save_scenes
 
     scenes = [s for i, s in enumerate(load_scenes(BARN)) if i % 10 >= 7]
     save_scenes(path, scenes, source="BARN worlds held out of studies/barn_train.toml",

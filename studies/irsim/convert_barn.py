@@ -111,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--lidar-range", type=float, default=LIDAR_RANGE, help="lidar range [m] (2.05)")
     p.add_argument("--out", required=True, type=Path, help="output directory")
     args = p.parse_args(argv)
-    from vopf_study.scenes import load_scenes
+    from vopf_study.scenes.format import load_scenes
 
     try:
         scenes = load_scenes(args.scenes)

@@ -28,9 +28,9 @@ from vopf_runtime.escape import Escape
 from vopf_runtime.integrations import irsim as vi
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
-from vopf_study.rollout import STATUS_NAMES
-from vopf_study.scenes import Scene, load_scenes
-from vopf_study.validate import Planner, escape_from_options, fixed_levels, validate
+from vopf_study.engine.rollout import STATUS_NAMES
+from vopf_study.scenes.format import Scene, load_scenes
+from vopf_study.validation.validate import Planner, escape_from_options, fixed_levels, validate
 
 HERE = Path(__file__).resolve().parent
 BARN = HERE.parents[1].parent / "shared" / "data" / "barn" / "barn-200.json"

@@ -1,0 +1,115 @@
+"""``vopf run`` and ``vopf reproduce``: argument handling around runs and the report."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+from vopf_runtime._atomic import atomic_write_bytes
+from vopf_study.runs.execute import (
+    CHECKPOINT_EVERY,
+    Progress,
+    RunDirError,
+    prepare_dir,
+    resume_study,
+    run_study,
+)
+from vopf_study.studies.config import load_study
+
+PAPER_STUDIES = ("paper_3_2", "paper_3_3", "paper_3_4")
+
+
+def default_studies_dir() -> Path:
+    """``studies/`` beside the package (a checkout or an editable install), else in the
+    current folder (a regular install run from the checkout, as README's main command)."""
+    beside = Path(__file__).resolve().parent.parent / "studies"
+    if (beside / f"{PAPER_STUDIES[0]}.toml").is_file():
+        return beside
+    return Path.cwd() / "studies"
+
+
+@contextlib.contextmanager
+def cluster(spec: str | None) -> Iterator[None]:
+    """Within the block, evaluations run on the Dask cluster ``spec`` (None: in-process)."""
+    if spec is None:
+        yield
+        return
+    from vopf_study.optimize.distributed import connect, using
+
+    with connect(spec) as client, using(client):
+        yield
+
+
+def run_command(args: argparse.Namespace) -> int:
+    with cluster(getattr(args, "dask", None)):
+        return _run_command(args)
+
+
+def _run_command(args: argparse.Namespace) -> int:
+    resume = getattr(args, "resume", None)
+    every = getattr(args, "checkpoint_every", CHECKPOINT_EVERY)
+    if resume is not None:
+        if args.study is not None or args.out or args.seed is not None or args.force:
+            raise RunDirError(
+                "run: --resume DIR takes the study file, seed and output directory from DIR; "
+                "give it alone"
+            )
+        info = resume_study(resume, progress=Progress(), checkpoint_every=every)
+        print(
+            f"{info.study.name}: run directory {info.path} resumed and complete "
+            f"({info.timings['total']:.1f} s this session, seed {info.seed})"
+        )
+        return 0
+    if args.study is None:
+        raise RunDirError("run: give a study file (vopf run STUDY.toml) or --resume DIR")
+    study = load_study(args.study)
+    out = Path(args.out) if args.out else Path("runs") / study.name
+    text = Path(args.study).read_text(encoding="utf-8")
+    info = run_study(
+        study, out, seed=args.seed, force=args.force, study_text=text, progress=Progress(),
+        checkpoint_every=every,
+    )  # fmt: skip
+    print(
+        f"{study.name}: run directory {info.path} ({info.timings['total']:.1f} s, seed {info.seed})"
+    )
+    return 0
+
+
+def reproduce_command(args: argparse.Namespace) -> int:
+    from vopf_study.reports.reproduction import summary, write_report
+
+    t0 = time.perf_counter()
+    folder = Path(args.studies) if args.studies else default_studies_dir()
+    files = [folder / f"{name}.toml" for name in PAPER_STUDIES]
+    missing = [f for f in files if not f.is_file()]
+    if missing:
+        raise RunDirError(f"{missing[0]}: study file not found (use --studies DIR)")
+    studies = [load_study(f) for f in files]  # every file checked before any work
+    out = prepare_dir(args.out, force=args.force, kind="reproduction")
+    progress = Progress()
+    infos = []
+    for f, study in zip(files, studies, strict=True):
+        progress.phase(f"running {f}")
+        infos.append(
+            run_study(
+                study,
+                out / "runs" / study.name,
+                seed=args.seed,
+                study_text=f.read_text(encoding="utf-8"),
+                progress=progress,
+                command=list(sys.argv),
+            )
+        )
+    (out / "figures").mkdir(exist_ok=True)
+    for info in infos:
+        for fig in info.figures:
+            atomic_write_bytes(out / "figures" / fig.name, fig.read_bytes())
+    paths = write_report(out, infos, seconds=time.perf_counter() - t0)
+    for line in summary(out):
+        print(line)
+    print(f"reproduction: {', '.join(str(p) for p in paths)} ({time.perf_counter() - t0:.1f} s)")
+    return 0

@@ -1,0 +1,200 @@
+"""``vopf validate``: drive a scene file with the controller under test and the baselines.
+
+The parser imports nothing heavy; the computation loads when the command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from vopf_runtime._atomic import atomic_write_text
+from vopf_study.cli.argtypes import int_at_least, positive_float
+
+
+def _params(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    try:
+        lam, eta = (float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected LAM,ETA (two numbers, lam in (0, 1], eta > 0); got {text!r}"
+        ) from None
+    if not (0 < lam <= 1) or not (eta > 0 and math.isfinite(eta)):
+        raise argparse.ArgumentTypeError(
+            f"expected LAM,ETA with lam in (0, 1] and eta > 0; got {text!r}"
+        )
+    return lam, eta
+
+
+def _step_policy(text: str) -> tuple[str, tuple[float, ...]]:
+    """``clearance:SLOWEST,FASTEST[,WITHIN]`` [m]."""
+    kind, _, rest = text.partition(":")
+    if kind != "clearance" or not rest:
+        raise argparse.ArgumentTypeError(
+            f"expected clearance:SLOWEST,FASTEST[,WITHIN] in metres; got {text!r}"
+        )
+    try:
+        values = tuple(float(p) for p in rest.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected clearance:SLOWEST,FASTEST[,WITHIN] in metres; got {text!r}"
+        ) from None
+    if len(values) not in (2, 3) or not all(v > 0 and math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(
+            f"expected clearance:SLOWEST,FASTEST[,WITHIN], positive metres; got {text!r}"
+        )
+    if values[0] > values[1]:
+        raise argparse.ArgumentTypeError(f"SLOWEST must be <= FASTEST; got {text!r}")
+    return kind, values
+
+
+def _metres(x: float | None) -> str:
+    return "-" if x is None else f"{x:.3f} m"
+
+
+def register(sub: Any) -> None:
+    """Add ``validate`` to the subparsers ``sub`` of ``vopf``."""
+    p = sub.add_parser(
+        "validate",
+        help="drive every scene of a scene file with a controller and the baselines",
+        description="Drive every scene of a vopf-scenes/1 file with the controller under test "
+        "(primary) and, always, the baselines classical and paper-fixed; write metrics.json, "
+        "scenes.csv and figures into --out. Kinematic: no robot dynamics.",
+    )
+    p.add_argument("--scenes", required=True, type=Path, help="a vopf-scenes/1 file")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--table", default="default",
+                       help="a table file, or 'default' (shipped, BARN-trained; with "
+                            "--sensor lidar its lidar twin) or 'paper' (shipped, the paper's "
+                            "test case) (default: default)")  # fmt: skip
+    which.add_argument("--params", type=_params, metavar="LAM,ETA",
+                       help="fixed lam and eta instead of a table")  # fmt: skip
+    p.add_argument("--robot-diameter", required=True, type=positive_float, metavar="D",
+                   help="robot diameter [m]")  # fmt: skip
+    step = p.add_mutually_exclusive_group()
+    step.add_argument("--step", type=positive_float, help="constant step size [m] (default 0.05)")
+    step.add_argument("--step-policy", type=_step_policy, metavar="clearance:SLOW,FAST[,WITHIN]",
+                      help="step from SLOW at contact to FAST at a gap of WITHIN m "
+                           "(1) or more")  # fmt: skip
+    p.add_argument("--sensor", choices=["disc", "lidar"], default="disc",
+                   help="what the robot senses (disc)")  # fmt: skip
+    p.add_argument("--sensing-range", type=positive_float, default=None,
+                   help="disc sensing range, or lidar range [m] (disc 2, lidar 12)")  # fmt: skip
+    p.add_argument("--lidar-beams", type=int_at_least(1), default=360, help="lidar beams (360)")
+    p.add_argument("--lidar-resolution", type=positive_float, default=1.0,
+                   help="lidar angular resolution [deg] (1)")  # fmt: skip
+    esc = p.add_mutually_exclusive_group()
+    esc.add_argument("--escape", dest="escape", action="store_true", default=None,
+                     help="switch the local-minimum escape on "
+                          "(default: as the table says)")  # fmt: skip
+    esc.add_argument("--no-escape", dest="escape", action="store_false",
+                     help="switch the escape off")  # fmt: skip
+    p.add_argument("--max-steps", type=int_at_least(1), default=4000, help="moves per scene (4000)")
+    p.add_argument("--overlays", type=int, default=6, help="scenes in the path figure (6)")
+    p.add_argument("--out", required=True, type=Path, help="output directory")
+    p.add_argument("--force", action="store_true", help="replace an existing output directory")
+    p.set_defaults(func=run)
+
+
+def _primary(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
+    import numpy as np
+
+    from vopf_runtime.escape import Escape
+    from vopf_study.validation.validate import Planner, escape_from_options, fixed_levels
+
+    if args.params is not None:
+        lam, eta = args.params
+        escape = Escape() if args.escape else None
+        planner = Planner("primary", fixed_levels(lam, eta), escape=escape,
+                          description=f"fixed lam = {lam}, eta = {eta}")  # fmt: skip
+        return planner, {"params": [lam, eta]}
+    table, label = load_named_table(args.table, sensor=args.sensor)
+    entry = table.robot(args.robot_diameter)
+    levels = np.array([[s.step_size, s.lam, s.eta] for s in entry.steps])
+    escape = None
+    if entry.escape is not None:
+        escape = escape_from_options(entry.escape.kind, dict(entry.escape.options))
+    if args.escape is True and escape is None:
+        escape = Escape()
+    if args.escape is False:
+        escape = None
+    planner = Planner("primary", levels, escape=escape,
+                      description=f"table {label}, entry for {entry.robot_diameter} m")  # fmt: skip
+    return planner, {"table": label, "table_sha256": table.content_sha256,
+                     "table_entry_diameter": entry.robot_diameter}  # fmt: skip
+
+
+def load_named_table(name: str, *, sensor: str = "disc") -> tuple[Any, str]:
+    """A table by name (``default``, ``paper``) or path; returns (table, label).
+
+    ``default`` with lidar sensing is the shipped ``default-lidar`` table, trained
+    the same way with the lidar in the loop.
+    """
+    import vopf_runtime
+
+    if name == "default":
+        shipped = "default-lidar" if sensor == "lidar" else "default"
+        return vopf_runtime.shipped_table(shipped), shipped
+    if name in ("paper", "default-lidar"):
+        return vopf_runtime.shipped_table(name), name
+    return vopf_runtime.load_table(Path(name)), str(name)
+
+
+def run(args: argparse.Namespace) -> int:
+    from vopf_runtime.policy import StepPolicy
+    from vopf_runtime.sensing import Sensor
+    from vopf_study.figures import validation as figs
+    from vopf_study.runs.execute import prepare_dir
+    from vopf_study.scenes.format import load_scenes
+    from vopf_study.validation.validate import metrics, per_scene_rows, validate
+
+    scenes = load_scenes(args.scenes)
+    primary, source = _primary(args)
+    if args.sensor == "disc":
+        sensor = Sensor.disc(args.sensing_range or 2.0)
+    else:
+        sensor = Sensor.lidar(
+            beams=args.lidar_beams,
+            resolution=math.radians(args.lidar_resolution),
+            range=args.sensing_range or 12.0,
+        )
+    if args.step_policy is not None:
+        _, values = args.step_policy
+        policy = StepPolicy.by_clearance(*values)
+    else:
+        policy = StepPolicy.constant(args.step or 0.05)
+    prepare_dir(args.out, force=args.force, kind="validation")
+    t0 = time.perf_counter()
+    v = validate(scenes, primary, robot_diameter=args.robot_diameter, sensor=sensor,
+                 policy=policy, max_steps=args.max_steps)  # fmt: skip
+    elapsed = time.perf_counter() - t0
+    v.settings.update(source)
+    v.settings["seconds"] = round(elapsed, 3)
+    doc = metrics(v, scenes_file=str(args.scenes))
+    atomic_write_text(args.out / "metrics.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    rows = per_scene_rows(v)
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write_text(args.out / "scenes.csv", buf.getvalue())
+    figs.success_by_planner(v, args.out / "success.png")
+    figs.path_overlays(v, args.out / "paths.png", figs.sample_scenes(v, max(1, args.overlays)))
+    figs.clearance_histogram(v, args.out / "clearance.png")
+    for name, m in doc["planners"].items():
+        print(f"{name:12s} success {m['success_rate']:6.1%}  "
+              f"collisions {m['collision_rate']:6.1%}  stalled {m['stalled_rate']:6.1%}  "
+              f"max_steps {m['max_steps_rate']:6.1%}  "
+              f"min clearance {_metres(m['min_clearance'])}")  # fmt: skip
+    print(
+        f"{len(scenes)} scenes in {elapsed:.1f} s; wrote {args.out}/metrics.json", file=sys.stderr
+    )
+    return 0

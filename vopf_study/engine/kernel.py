@@ -1,0 +1,430 @@
+"""Private jitted kernels: the rollout, the paper's objectives, the batch.
+
+The kernels validate nothing and allocate only scratch space; the public,
+validating wrappers are in :mod:`vopf_study.engine.rollout` and
+:mod:`vopf_study.engine.objectives`. Status codes are :data:`STATUS_NAMES` indices.
+
+The rollout senses, computes the field, optionally steers out of a local
+minimum, and moves (docs/model.md, docs/validation.md). With a spatial index
+(:mod:`vopf_study.engine.index`) it visits only the obstacles near the robot, in their
+original order, so that its path is bit-for-bit the path of the plain loop.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from vopf_runtime.escape import EVENTS, STATE_SIZE
+from vopf_runtime.law import ARRIVED, MOVED
+from vopf_runtime.law import STALLED as STALLED_MOVE
+from vopf_runtime.policy import CLEARANCE
+from vopf_runtime.sensing import DISC, FULL, LIDAR
+from vopf_study.engine._cache import invalidate_stale_kernels
+from vopf_study.engine.law import (
+    advance,
+    beam_directions,
+    clearance_step,
+    escape_reset,
+    field,
+    interpolate,
+    land,
+    lidar_ranges,
+    scan_start,
+    steer,
+    surface_distance,
+)
+
+invalidate_stale_kernels()
+
+REACHED, COLLISION, STALLED, MAX_STEPS = 0, 1, 2, 3
+STATUS_NAMES = ("reached", "collision", "stalled", "max_steps")
+
+# Windows of d (eq. 6): which path positions it sums over.
+WINDOW_INFLUENCE, WINDOW_A_TO_B, WINDOW_PATH = 0, 1, 2
+# Turn terms: eq. 7 (squared) or eqs. 9-11 (penalised, section 3.4).
+TURN_SQUARED, TURN_PENALISED = 0, 1
+
+LOOSE = 1.0 + 1e-9  # squared-distance pre-filters keep every borderline obstacle
+
+
+@njit(cache=True)
+def nearest_surface(qx, qy, obstacles):
+    """Smallest surface distance from ``(qx, qy)`` to any obstacle [m]; inf if none.
+
+    The same arithmetic as :func:`vopf_runtime.law.repulsion`, so the value is
+    bit-for-bit the one the plain loop finds.
+    """
+    best = math.inf
+    for i in range(obstacles.shape[0]):
+        dx = qx - obstacles[i, 0]
+        dy = qy - obstacles[i, 1]
+        r = obstacles[i, 2]
+        c2 = dx * dx + dy * dy
+        if best < math.inf:
+            reach = best + r
+            if reach >= 0.0 and c2 > reach * reach * LOOSE:
+                continue  # farther than the best so far: no square root
+        rho = math.sqrt(c2) - r
+        if rho < best:
+            best = rho
+    return best
+
+
+@njit(cache=True)
+def _cell_of(qx, qy, grid_meta):
+    """Cell holding ``(qx, qy)``, clamped to the grid, and whether it lies inside."""
+    x0 = grid_meta[0]
+    y0 = grid_meta[1]
+    h = grid_meta[2]
+    nx = int(grid_meta[3])
+    ny = int(grid_meta[4])
+    fx = (qx - x0) / h
+    fy = (qy - y0) / h
+    inside = fx >= 0.0 and fy >= 0.0 and fx < nx and fy < ny
+    ix = 0 if not fx > 0.0 else (nx - 1 if fx >= nx - 1 else int(fx))
+    iy = 0 if not fy > 0.0 else (ny - 1 if fy >= ny - 1 else int(fy))
+    return iy * nx + ix, inside
+
+
+@njit(cache=True)
+def nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items):
+    """:func:`nearest_surface` through the index's nearest-candidate lists.
+
+    Exact: the list of the robot's cell holds every obstacle that can be the
+    nearest for a point of the cell; a robot outside the grid, or in a cell
+    without a list, scans every obstacle.
+    """
+    c, inside = _cell_of(qx, qy, grid_meta)
+    lo = near_start[c]
+    hi = near_start[c + 1]
+    if not inside or hi == lo:
+        return nearest_surface(qx, qy, obstacles)
+    best = math.inf
+    for t in range(lo, hi):
+        i = near_items[t]
+        dx = qx - obstacles[i, 0]
+        dy = qy - obstacles[i, 1]
+        rho = math.sqrt(dx * dx + dy * dy) - obstacles[i, 2]
+        if rho < best:
+            best = rho
+    return best
+
+
+@njit(cache=True)
+def _gather(qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, out):
+    """Copy into ``out`` the obstacles whose surface may lie within ``reach``, in order.
+
+    Returns ``(k, nearest)``: how many, and the exact smallest surface distance
+    among them (inf if none). Without the index every obstacle is a candidate.
+    """
+    if use_index:
+        c, _ = _cell_of(qx, qy, grid_meta)
+        lo = nb_start[c]
+        hi = nb_start[c + 1]
+    else:
+        lo, hi = 0, obstacles.shape[0]
+    k = 0
+    nearest = math.inf
+    for t in range(lo, hi):
+        i = nb_items[t] if use_index else t
+        dx = qx - obstacles[i, 0]
+        dy = qy - obstacles[i, 1]
+        r = obstacles[i, 2]
+        lim = reach + r
+        c2 = dx * dx + dy * dy
+        if c2 > lim * lim * LOOSE:
+            continue
+        rho = math.sqrt(c2) - r
+        if rho < nearest:
+            nearest = rho
+        out[k, 0] = obstacles[i, 0]
+        out[k, 1] = obstacles[i, 1]
+        out[k, 2] = r
+        k += 1
+    return k, nearest
+
+
+@njit(cache=True)
+def rollout(
+    sx, sy, gx, gy, obstacles, lam, eta, step, robot_radius, zeta, rho0, virtual, max_steps,
+    sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
+    use_index, grid_meta, nb_start, nb_items, near_start, near_items, path, clearance,
+):  # fmt: skip
+    """Fill ``path[:n]`` and ``clearance[:n]``; return ``(n, status, escapes)``.
+
+    With ``n_levels`` > 0, (lam, eta) at each move come from ``levels[:n_levels]``
+    (rows step, lam, eta) at that move's step size (:func:`vopf_runtime.policy.interpolate`);
+    ``policy`` = (kind, slowest, fastest, slow_within) chooses the step size:
+    ``step`` throughout (CONSTANT) or by the sensed clearance (CLEARANCE).
+
+    ``clearance[k]`` is the true smallest surface distance at position k [m]
+    (``inf`` without obstacles), whatever the robot senses. ``sensor`` is FULL,
+    DISC or LIDAR (:mod:`vopf_runtime.sensing`); ``escape`` switches on the
+    boundary-following escape of :mod:`vopf_runtime.escape`.
+    """
+    n_obs = obstacles.shape[0]
+    reach = rho0 if rho0 > robot_radius else robot_radius  # nothing farther acts or collides
+    plain = sensor == FULL and not use_index
+    cap = n_obs if n_obs > beams else beams
+    near = np.empty((n_obs if n_obs > 0 else 1, 3))
+    sensed = np.empty((cap if cap > 0 else 1, 3))
+    ranges = np.empty(beams if sensor == LIDAR else 1)
+    ux = np.empty(ranges.size)
+    uy = np.empty(ranges.size)
+    full_scan = beams * resolution >= 2.0 * math.pi * (1.0 - 1e-12)
+    if sensor == LIDAR and full_scan:
+        beam_directions(0.0, resolution, ux, uy)  # a full circle starts at 0 whatever the heading
+    state = np.zeros(STATE_SIZE)
+    escape_reset(state, math.hypot(gx - sx, gy - sy))
+    qx = sx
+    qy = sy
+    hx = gx - sx  # heading: the last move's direction, at first toward the goal
+    hy = gy - sy
+    n = 0
+    arrived = False
+    by_clearance = policy[0] == CLEARANCE
+    for moves in range(max_steps + 1):
+        lam_k = lam
+        eta_k = eta
+        step_k = step
+        if plain:
+            if by_clearance or n_levels > 0:
+                true_clear = nearest_surface(qx, qy, obstacles)
+                sensed_clear = true_clear
+                step_k, lam_k, eta_k = _schedule(
+                    sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels
+                )
+            fx, fy, rx, ry, rho_min = field(
+                qx, qy, gx, gy, obstacles, lam_k, eta_k, zeta, rho0, virtual
+            )
+            true_clear = rho_min
+            sensed_clear = rho_min
+            src = obstacles
+            m = n_obs
+        else:
+            k, true_clear = _gather(
+                qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, near
+            )
+            if not true_clear <= reach and n_obs > 0:
+                if use_index:
+                    true_clear = nearest_indexed(
+                        qx, qy, obstacles, grid_meta, near_start, near_items
+                    )
+                else:
+                    true_clear = nearest_surface(qx, qy, obstacles)
+            if sensor == FULL:
+                m = k
+                sensed_clear = true_clear
+                src = near
+            elif sensor == DISC:
+                m = 0
+                sensed_clear = math.inf
+                for i in range(k):
+                    c = surface_distance(qx, qy, near[i, 0], near[i, 1], near[i, 2])
+                    if c <= sensor_range:
+                        sensed[m, 0] = near[i, 0]
+                        sensed[m, 1] = near[i, 1]
+                        sensed[m, 2] = near[i, 2]
+                        m += 1
+                        if c < sensed_clear:
+                            sensed_clear = c
+                src = sensed
+            else:
+                start = 0.0
+                if not full_scan:
+                    start = scan_start(math.atan2(hy, hx), beams, resolution)
+                    beam_directions(start, resolution, ux, uy)
+                cast = sensor_range if sensor_range < reach else reach
+                lidar_ranges(qx, qy, near, k, start, resolution, cast, ux, uy, ranges)
+                m = 0
+                sensed_clear = math.inf
+                for b in range(beams):
+                    t = ranges[b]
+                    if t <= cast:
+                        sensed[m, 0] = qx + t * ux[b]
+                        sensed[m, 1] = qy + t * uy[b]
+                        sensed[m, 2] = 0.0
+                        c = surface_distance(qx, qy, sensed[m, 0], sensed[m, 1], 0.0)
+                        m += 1
+                        if c < sensed_clear:
+                            sensed_clear = c
+                src = sensed
+            step_k, lam_k, eta_k = _schedule(
+                sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels
+            )
+            fx, fy, rx, ry, _ = field(qx, qy, gx, gy, src[:m], lam_k, eta_k, zeta, rho0, virtual)
+        path[n, 0] = qx
+        path[n, 1] = qy
+        clearance[n] = true_clear
+        n += 1
+        if true_clear < robot_radius:
+            return n, COLLISION, int(state[EVENTS])
+        if arrived:
+            return n, REACHED, int(state[EVENTS])
+        if moves == max_steps:
+            return n, MAX_STEPS, int(state[EVENTS])
+        if escape:
+            fx, fy = steer(
+                state, escape_params, qx, qy, gx, gy, fx, fy, rx, ry, sensed_clear, step_k
+            )
+        px = qx
+        py = qy
+        qx, qy, outcome = advance(qx, qy, gx, gy, fx, fy, step_k)
+        if outcome == STALLED_MOVE:
+            return n, STALLED, int(state[EVENTS])
+        if escape and outcome == MOVED:
+            qx, qy = land(px, py, qx, qy, src, m, robot_radius)
+        arrived = outcome == ARRIVED
+        if qx != px or qy != py:
+            hx = qx - px
+            hy = qy - py
+    return n, MAX_STEPS, int(state[EVENTS])  # unreachable: the loop returns at moves == max_steps
+
+
+@njit(cache=True)
+def _schedule(sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels):
+    """(step, lam, eta) of one move: the policy's step, and the table's (lam, eta) at it."""
+    if policy[0] == CLEARANCE:
+        step = clearance_step(sensed_clear, robot_radius, policy[1], policy[2], policy[3])
+    if n_levels > 0:
+        lam, eta, _ = interpolate(levels, n_levels, step)
+    return step, lam, eta
+
+
+@njit(cache=True)
+def signed_turn(ax, ay, bx, by):
+    """Signed angle from segment a to segment b, in (-pi, pi] [rad]; 0 if either is empty."""
+    cross = ax * by - ay * bx
+    dot = ax * bx + ay * by
+    if cross == 0.0 and dot == 0.0:
+        return 0.0
+    angle = math.atan2(cross, dot)
+    if angle == -math.pi:
+        return math.pi
+    return angle
+
+
+@njit(cache=True)
+def objectives(
+    path, clearance, n, robot_radius, margin, rho0, penalty, scale, window, turn,
+    sharp_factor, inside_tolerance, inside_gain,
+):  # fmt: skip
+    """Return ``(d, alphapath, min_safe)`` of ``path[:n]`` (eqs. 5-7, 9-11).
+
+    safe_k = clearance_k - robot_radius - margin (eq. 5). d sums
+    ``(safe'/scale)**2`` over the window, safe' = penalty * safe where safe < 0
+    (eq. 6). alphapath sums the turn at every inner vertex: ``(astep/pi)**2``
+    (eq. 7) or the section 3.4 form (eqs. 9-11). min_safe is over every position.
+    """
+    d = 0.0
+    min_safe = math.inf
+    started = False  # window A-to-B: A reached
+    finished = False  # window A-to-B: B passed
+    for k in range(n):
+        safe = clearance[k] - robot_radius - margin
+        if safe < min_safe:
+            min_safe = safe
+        if window == WINDOW_INFLUENCE:
+            inside = clearance[k] <= rho0
+        elif window == WINDOW_PATH:
+            inside = True
+        else:
+            if not started and safe <= 0.0:
+                started = True
+            elif started and not finished and k > 0:
+                away = clearance[k] > clearance[k - 1]
+                if away and clearance[k] > robot_radius and safe > 0.0:
+                    finished = True
+            inside = started and not finished
+        if inside:
+            s = safe * penalty if safe < 0.0 else safe
+            d += (s / scale) ** 2
+    alpha = 0.0
+    for k in range(1, n - 1):
+        a = signed_turn(
+            path[k, 0] - path[k - 1, 0],
+            path[k, 1] - path[k - 1, 1],
+            path[k + 1, 0] - path[k, 0],
+            path[k + 1, 1] - path[k, 1],
+        )
+        if turn == TURN_SQUARED:
+            alpha += (a / math.pi) ** 2
+        else:
+            a = abs(a)
+            if a > 0.5 * math.pi:
+                a = sharp_factor * a  # eq. 9
+            safe = clearance[k] - robot_radius - margin
+            if safe < -inside_tolerance:
+                a = a + inside_gain * (-inside_tolerance - safe) / margin  # eq. 10
+            alpha += a / math.pi  # eq. 11
+    return d, alpha, min_safe
+
+
+@njit(cache=True, parallel=True)
+def evaluate_batch(
+    params, obstacles, offsets, starts, goals, robot_radius, margin, zeta, rho0, virtual,
+    max_steps, max_travel,
+    penalty, scale, window, turn, sharp_factor, inside_tolerance, inside_gain,
+    sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
+    use_index, grid_meta, nb_start, start_offsets, nb_items, nb_offsets, near_start,
+    near_items, near_offsets,
+    out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes, out_turn,
+):  # fmt: skip
+    """Roll out every (candidate, scene) pair in parallel; fill the ``out_*`` arrays.
+
+    A candidate's rollouts stop after ``max_steps`` moves or, when ``max_travel``
+    [m] > 0, after ``ceil(max_travel / step)`` moves if fewer (a travel budget).
+    ``params`` is (m, 3): lam, eta, step; ``levels`` (m, L, 3) candidate i's table,
+    used where ``n_levels`` > 0 (see :func:`rollout`). Scene j's obstacles are
+    ``obstacles[offsets[j]:offsets[j + 1]]``; its index (:mod:`vopf_study.engine.index`) is
+    ``grid_meta[j]``, ``nb_start[start_offsets[j]:start_offsets[j + 1]]`` and
+    ``nb_items[nb_offsets[j]:nb_offsets[j + 1]]``. Outputs are (m, k).
+    """
+    m = params.shape[0]
+    k = starts.shape[0]
+    for t in prange(m * k):
+        i = t // k
+        j = t % k
+        limit = max_steps
+        if max_travel > 0.0:
+            budget = math.ceil(max_travel / params[i, 2])
+            if budget < limit:
+                limit = int(budget)
+        path = np.empty((limit + 1, 2))
+        clearance = np.empty(limit + 1)
+        n, status, escapes = rollout(
+            starts[j, 0], starts[j, 1], goals[j, 0], goals[j, 1],
+            obstacles[offsets[j]:offsets[j + 1]], params[i, 0], params[i, 1], params[i, 2],
+            robot_radius, zeta, rho0, virtual, limit,
+            sensor, sensor_range, beams, resolution, escape, escape_params, levels[i], n_levels,
+            policy, use_index, grid_meta[j], nb_start[start_offsets[j]:start_offsets[j + 1]],
+            nb_items[nb_offsets[j]:nb_offsets[j + 1]],
+            near_start[start_offsets[j]:start_offsets[j + 1]],
+            near_items[near_offsets[j]:near_offsets[j + 1]], path, clearance,
+        )  # fmt: skip
+        d, alpha, min_safe = objectives(
+            path, clearance, n, robot_radius, margin, rho0, penalty, scale, window, turn,
+            sharp_factor, inside_tolerance, inside_gain,
+        )  # fmt: skip
+        length = 0.0
+        for s in range(1, n):
+            length += math.hypot(path[s, 0] - path[s - 1, 0], path[s, 1] - path[s - 1, 1])
+        turning = 0.0
+        for s in range(1, n - 1):
+            turning += abs(
+                signed_turn(
+                    path[s, 0] - path[s - 1, 0], path[s, 1] - path[s - 1, 1],
+                    path[s + 1, 0] - path[s, 0], path[s + 1, 1] - path[s, 1],
+                )
+            )  # fmt: skip
+        out_d[i, j] = d
+        out_alpha[i, j] = alpha
+        out_min_safe[i, j] = min_safe
+        out_status[i, j] = status
+        out_moves[i, j] = n - 1
+        out_length[i, j] = length
+        out_escapes[i, j] = escapes
+        out_turn[i, j] = turning

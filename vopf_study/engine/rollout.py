@@ -1,0 +1,459 @@
+"""Public, validating wrappers around the jitted rollout and batch kernels.
+
+:func:`simulate` runs one rollout and returns its path; :func:`evaluate_batch`
+rolls out many parameter sets over one or several scenes in one parallel call
+and returns per-candidate objectives and statuses as arrays.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from vopf_runtime import _checks
+from vopf_runtime.escape import Escape
+from vopf_runtime.law import RHO0_DEFAULT, ZETA_DEFAULT
+from vopf_runtime.policy import StepPolicy
+from vopf_runtime.sensing import Sensor
+from vopf_study.engine import kernel
+from vopf_study.engine.index import GridIndex, build_index
+from vopf_study.engine.index import plain as plain_index
+from vopf_study.engine.objectives import (
+    SEC_3_2,
+    ObjectiveSpec,
+    PathObjectives,
+    check_margin,
+    path_objectives,
+)
+from vopf_study.scenes.format import Scene
+
+STATUS_NAMES = kernel.STATUS_NAMES
+MAX_STEPS_DEFAULT = 2000
+
+
+@dataclass(frozen=True, eq=False)
+class Rollout:
+    """One rollout: ``path`` (n, 2) [m], the start first; ``status``; ``clearance``.
+
+    ``clearance[k]`` is the smallest surface distance from ``path[k]`` to an
+    obstacle [m] (``inf`` without obstacles).
+    """
+
+    path: np.ndarray
+    clearance: np.ndarray
+    status: str
+    escapes: int = 0  # stuck events that started the escape
+
+    @property
+    def n_moves(self) -> int:
+        return int(self.path.shape[0] - 1)
+
+    @property
+    def length(self) -> float:
+        """Path length [m]."""
+        return float(np.hypot(*np.diff(self.path, axis=0).T).sum())
+
+    @property
+    def reached(self) -> bool:
+        return self.status == "reached"
+
+    def objectives(
+        self,
+        *,
+        robot_radius: float,
+        margin: float,
+        spec: ObjectiveSpec = SEC_3_2,
+        rho0: float = RHO0_DEFAULT,
+    ) -> PathObjectives:
+        """The paper's objectives of this path (see :func:`path_objectives`)."""
+        return path_objectives(
+            self.path,
+            self.clearance,
+            robot_radius=robot_radius,
+            margin=margin,
+            spec=spec,
+            rho0=rho0,
+        )
+
+
+def obstacle_array(where: str, obstacles: Any) -> np.ndarray:
+    """Validate ``(x, y, radius)`` triples or an (n, 3) array into a C-contiguous array."""
+    if isinstance(obstacles, np.ndarray):
+        arr = np.asarray(obstacles, dtype=np.float64)
+        if arr.size == 0:
+            return np.zeros((0, 3))
+        if arr.ndim != 2 or arr.shape[1] != 3:
+            raise ValueError(
+                f"{where}: `obstacles` must be an (n, 3) array of (x, y, radius); "
+                f"got shape {arr.shape}"
+            )
+        bad = np.argwhere(~np.isfinite(arr))
+        if bad.size:
+            i, c = bad[0]
+            raise ValueError(
+                f"{where}: `obstacles[{i}][{c}]` must be a finite number; got {float(arr[i, c])!r}"
+            )
+        big = np.argwhere(np.abs(arr) > _checks.COORD_MAX)
+        if big.size:
+            i, c = big[0]
+            _checks.coordinate(where, f"obstacles[{i}][{c}]", float(arr[i, c]))
+        neg = np.flatnonzero(arr[:, 2] < 0)
+        if neg.size:
+            raise ValueError(
+                f"{where}: `obstacles[{neg[0]}]` radius must be >= 0; got {float(arr[neg[0], 2])!r}"
+            )
+        return _writeable(arr)
+    return np.array(_checks.discs(where, "obstacles", obstacles), dtype=np.float64).reshape(-1, 3)
+
+
+def _writeable(arr: np.ndarray) -> np.ndarray:
+    """C-contiguous and writeable: numba types a read-only array apart (a second compile)."""
+    arr = np.ascontiguousarray(arr)
+    return arr if arr.flags.writeable else arr.copy()
+
+
+def _common(
+    where: str, robot_radius: float, zeta: float, rho0: float, max_steps: int
+) -> tuple[float, float, float, int]:
+    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)):
+        raise ValueError(f"{where}: `max_steps` must be an integer >= 1; got {max_steps!r}")
+    if max_steps < 1:
+        raise ValueError(f"{where}: `max_steps` must be an integer >= 1; got {max_steps!r}")
+    return (
+        _checks.non_negative(where, "robot_radius", robot_radius),
+        _checks.non_negative(where, "zeta", zeta),
+        _checks.positive(where, "rho0", rho0),
+        int(max_steps),
+    )
+
+
+_FULL = Sensor.full()
+
+
+def _options(
+    where: str, sensor: Sensor | None, escape: Escape | bool | None, robot_radius: float
+) -> tuple[Any, ...]:
+    """Kernel arguments of the sensor and the escape.
+
+    Returns (sensor code, range, beams, resolution, escape on, escape parameters).
+    """
+    if sensor is None:
+        sensor = _FULL
+    if not isinstance(sensor, Sensor):
+        raise ValueError(f"{where}: `sensor` must be a vopf_runtime.sensing.Sensor; got {sensor!r}")
+    if escape is True:
+        escape = Escape()
+    if escape is False:
+        escape = None
+    if escape is not None and not isinstance(escape, Escape):
+        raise ValueError(
+            f"{where}: `escape` must be a vopf_runtime.escape.Escape, True or None; got {escape!r}"
+        )
+    params = np.array((escape or Escape()).params(robot_radius), dtype=np.float64)
+    return (
+        sensor.code,
+        float(sensor.range),
+        int(sensor.beams) if sensor.kind == "lidar" else 1,
+        float(sensor.resolution),
+        escape is not None,
+        params,
+    )
+
+
+def check_levels(where: str, levels: Any) -> np.ndarray:
+    """Rows (step, lam, eta) as an (L, 3) array: steps > 0 rising strictly, lam > 0, eta >= 0."""
+    if levels is None:
+        return np.zeros((0, 3))
+    arr = np.ascontiguousarray(levels, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] == 0:
+        raise ValueError(
+            f"{where}: `levels` must be an (L, 3) array of (step, lam, eta), L >= 1; "
+            f"got shape {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        i, c = np.argwhere(~np.isfinite(arr))[0]
+        raise ValueError(f"{where}: `levels[{i}][{c}]` must be finite; got {float(arr[i, c])!r}")
+    for c, name, ok in (
+        (0, "step", arr[:, 0] > 0),
+        (1, "lam", arr[:, 1] > 0),
+        (2, "eta", arr[:, 2] >= 0),
+    ):
+        if not np.all(ok):
+            i = int(np.flatnonzero(~ok)[0])
+            expected = ">= 0" if name == "eta" else "> 0"
+            raise ValueError(
+                f"{where}: `levels[{i}]` {name} must be {expected}; got {float(arr[i, c])!r}"
+            )
+    if np.any(np.diff(arr[:, 0]) <= 0):
+        raise ValueError(
+            f"{where}: `levels` steps must be strictly increasing; got {arr[:, 0].tolist()}"
+        )
+    return arr
+
+
+def policy_array(where: str, policy: StepPolicy | None, step: float) -> np.ndarray:
+    """(kind, slowest, fastest, slow_within) for the kernel; None is a constant ``step``."""
+    if policy is None:
+        return np.array([0.0, step, step, 1.0])
+    if not isinstance(policy, StepPolicy):
+        raise ValueError(
+            f"{where}: `policy` must be a vopf_runtime.policy.StepPolicy; got {policy!r}"
+        )
+    return np.array([float(policy.code), policy.slowest, policy.fastest, policy.slow_within])
+
+
+def simulate(
+    start: Sequence[float],
+    goal: Sequence[float],
+    obstacles: Any,
+    lam: float,
+    eta: float,
+    step: float,
+    *,
+    robot_radius: float = 0.0,
+    zeta: float = ZETA_DEFAULT,
+    rho0: float = RHO0_DEFAULT,
+    virtual: bool = True,
+    max_steps: int = MAX_STEPS_DEFAULT,
+    sensor: Sensor | None = None,
+    escape: Escape | bool | None = None,
+    index: bool = False,
+    levels: Any = None,
+    policy: StepPolicy | None = None,
+) -> Rollout:
+    """Roll the robot from ``start`` toward ``goal`` under the virtual-obstacle field.
+
+    Each move has length ``step`` [m] along F/|F| (eqs. 1-4), but the last,
+    which lands on the goal once it is within one step. Ends ``"reached"``,
+    ``"collision"`` (the robot disc of ``robot_radius`` [m] overlaps an
+    obstacle; that position last), ``"stalled"`` (|F| is 0 or not finite) or
+    ``"max_steps"``. Raises ``ValueError`` naming a bad argument, or a start
+    that already overlaps an obstacle.
+
+    ``sensor`` (default: every obstacle known, the paper's setting) limits what
+    the robot senses each step; ``escape`` switches on the local-minimum escape
+    (:class:`vopf_runtime.escape.Escape`; ``True`` for its defaults); ``index``
+    visits only nearby obstacles through a spatial index, with a path
+    bit-for-bit that of the plain loop. ``policy`` chooses the step size at
+    each move (default: ``step`` throughout); ``levels``, rows (step, lam, eta)
+    with strictly increasing steps, replace ``lam`` and ``eta`` by the values
+    interpolated at each move's step, as a parameter table does.
+    """
+    where = "simulate()"
+    sx, sy = _checks.point(where, "start", start)
+    gx, gy = _checks.point(where, "goal", goal)
+    obs = obstacle_array(where, obstacles)
+    lam = _checks.positive(where, "lam", lam)
+    eta = _checks.non_negative(where, "eta", eta)
+    step = _checks.positive(where, "step", step)
+    robot_radius, zeta, rho0, max_steps = _common(where, robot_radius, zeta, rho0, max_steps)
+    if obs.shape[0]:
+        rho = np.hypot(obs[:, 0] - sx, obs[:, 1] - sy) - obs[:, 2]
+        i = int(np.argmin(rho))
+        if rho[i] < robot_radius:
+            raise ValueError(
+                f"{where}: `start` {(sx, sy)} overlaps obstacle {i} {tuple(obs[i].tolist())}: "
+                f"surface distance {rho[i]:.6g} m < robot_radius {robot_radius:.6g} m"
+            )
+    options = _options(where, sensor, escape, robot_radius)
+    table = check_levels(where, levels)
+    pol = policy_array(where, policy, step)
+    grid = build_index(obs, max(rho0, robot_radius)) if index else _PLAIN
+    path = np.empty((max_steps + 1, 2))
+    clearance = np.empty(max_steps + 1)
+    n, status, escapes = kernel.rollout(
+        sx, sy, gx, gy, obs, lam, eta, step, robot_radius, zeta, rho0, bool(virtual), max_steps,
+        *options, table, table.shape[0], pol, bool(index), grid.meta, grid.start, grid.items,
+        grid.near_start,
+        grid.near_items, path, clearance,
+    )  # fmt: skip
+    return Rollout(path[:n].copy(), clearance[:n].copy(), STATUS_NAMES[status], int(escapes))
+
+
+@dataclass(frozen=True, eq=False)
+class BatchResult:
+    """Per (candidate, scene) arrays of shape (m, k) from :func:`evaluate_batch`.
+
+    ``status`` holds indices into :data:`STATUS_NAMES`; ``moves`` the number of
+    moves; ``length`` the path length [m]; ``min_safe`` the smallest eq. 5 value
+    [m]; ``escapes`` the escape's stuck events; ``turn`` the total absolute turn
+    along the path [rad].
+    """
+
+    d: np.ndarray
+    alphapath: np.ndarray
+    min_safe: np.ndarray
+    status: np.ndarray
+    moves: np.ndarray
+    length: np.ndarray
+    escapes: np.ndarray
+    turn: np.ndarray
+
+    @property
+    def reached(self) -> np.ndarray:
+        return self.status == kernel.REACHED
+
+
+@dataclass(frozen=True, eq=False)
+class PackedScenes:
+    """Scenes laid out for the kernel: obstacles concatenated, with offsets."""
+
+    obstacles: np.ndarray  # (N, 3) [m]
+    offsets: np.ndarray  # (k + 1,) int64
+    starts: np.ndarray  # (k, 2) [m]
+    goals: np.ndarray  # (k, 2) [m]
+
+    @classmethod
+    def of(cls, scenes: Scene | Sequence[Scene]) -> PackedScenes:
+        if isinstance(scenes, Scene):
+            scenes = [scenes]
+        if len(scenes) == 0:
+            raise ValueError("evaluate_batch(): `scenes` must hold at least one scene; got none")
+        arrays = [s.obstacle_array() for s in scenes]
+        offsets = np.zeros(len(arrays) + 1, dtype=np.int64)
+        offsets[1:] = np.cumsum([a.shape[0] for a in arrays])
+        return cls(
+            np.ascontiguousarray(np.concatenate(arrays, axis=0).reshape(-1, 3)),
+            offsets,
+            np.array([s.start for s in scenes], dtype=np.float64),
+            np.array([s.goal for s in scenes], dtype=np.float64),
+        )
+
+    @property
+    def n_scenes(self) -> int:
+        return int(self.starts.shape[0])
+
+    def indexes(self, reach: float) -> tuple[np.ndarray, ...]:
+        """Every scene's :class:`GridIndex` for ``reach`` [m], flattened for the batch kernel.
+
+        Returns ``(meta (k, 5), start, start_offsets, items, item_offsets,
+        near_start, near_items, near_offsets)``; built once per reach and kept.
+        """
+        cache = self.__dict__.setdefault("_indexes", {})
+        if reach not in cache:
+            grids = [
+                build_index(self.obstacles[self.offsets[j] : self.offsets[j + 1]], reach)
+                for j in range(self.n_scenes)
+            ]
+            cache[reach] = _flatten(grids)
+        return cache[reach]
+
+
+def _flatten(grids: Sequence[GridIndex]) -> tuple[np.ndarray, ...]:
+    meta = np.stack([g.meta for g in grids])
+    start_offsets = np.zeros(len(grids) + 1, dtype=np.int64)
+    start_offsets[1:] = np.cumsum([g.start.size for g in grids])
+    item_offsets = np.zeros(len(grids) + 1, dtype=np.int64)
+    item_offsets[1:] = np.cumsum([g.items.size for g in grids])
+    near_offsets = np.zeros(len(grids) + 1, dtype=np.int64)
+    near_offsets[1:] = np.cumsum([g.near_items.size for g in grids])
+    return (
+        meta,
+        np.concatenate([g.start for g in grids]),
+        start_offsets,
+        np.concatenate([g.items for g in grids]),
+        item_offsets,
+        np.concatenate([g.near_start for g in grids]),
+        np.concatenate([g.near_items for g in grids]),
+        near_offsets,
+    )
+
+
+_PLAIN = plain_index()
+
+
+def _batch_levels(where: str, levels: Any, m: int) -> np.ndarray:
+    if levels is None:
+        return np.zeros((m, 0, 3))
+    arr = np.asarray(levels, dtype=np.float64)
+    if arr.ndim == 2:
+        return np.repeat(check_levels(where, arr)[None], m, axis=0)  # writeable: one signature
+    if arr.ndim != 3 or arr.shape[0] != m:
+        raise ValueError(f"{where}: `levels` must be (L, 3) or ({m}, L, 3); got shape {arr.shape}")
+    for i in range(m):
+        check_levels(f"{where}: candidate {i}", arr[i])
+    return np.array(arr, dtype=np.float64, order="C")  # a writeable copy: one signature
+
+
+def evaluate_batch(
+    params: Any,
+    scenes: Scene | Sequence[Scene] | PackedScenes,
+    *,
+    robot_radius: float,
+    margin: float,
+    spec: ObjectiveSpec = SEC_3_2,
+    zeta: float = ZETA_DEFAULT,
+    rho0: float = RHO0_DEFAULT,
+    virtual: bool = True,
+    max_steps: int = MAX_STEPS_DEFAULT,
+    sensor: Sensor | None = None,
+    escape: Escape | bool | None = None,
+    index: bool = False,
+    levels: Any = None,
+    policy: StepPolicy | None = None,
+    max_travel: float | None = None,
+) -> BatchResult:
+    """Roll out every row (lam, eta, step) of ``params`` on every scene, in parallel.
+
+    One jitted, ``prange``-parallel call; no Python object per rollout. A
+    candidate with lam <= 0, eta < 0 or step <= 0 raises ``ValueError``.
+    ``sensor``, ``escape``, ``index`` and ``policy`` are as in :func:`simulate`
+    (a policy's steps replace the ``step`` column); ``levels`` is one table
+    (L, 3) for every candidate, or one per candidate (m, L, 3). ``max_travel``
+    [m] caps each candidate's moves at ``ceil(max_travel / step)`` as well.
+    """
+    where = "evaluate_batch()"
+    p = _writeable(np.asarray(params, dtype=np.float64))
+    if p.ndim == 1 and p.shape == (3,):
+        p = p.reshape(1, 3)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(
+            f"{where}: `params` must be an (m, 3) array of (lam, eta, step); got shape {p.shape}"
+        )
+    if not np.all(np.isfinite(p)):
+        i, c = np.argwhere(~np.isfinite(p))[0]
+        raise ValueError(f"{where}: `params[{i}][{c}]` must be finite; got {float(p[i, c])!r}")
+    for c, name, ok in (
+        (0, "lam", p[:, 0] > 0),
+        (1, "eta", p[:, 1] >= 0),
+        (2, "step", p[:, 2] > 0),
+    ):
+        if not np.all(ok):
+            i = int(np.flatnonzero(~ok)[0])
+            expected = ">= 0" if name == "eta" else "> 0"
+            raise ValueError(
+                f"{where}: `params[{i}]` {name} must be {expected}; got {float(p[i, c])!r}"
+            )
+    packed = scenes if isinstance(scenes, PackedScenes) else PackedScenes.of(scenes)
+    robot_radius, zeta, rho0, max_steps = _common(where, robot_radius, zeta, rho0, max_steps)
+    margin = check_margin(where, margin, spec)
+    shape = (p.shape[0], packed.n_scenes)
+    out_d = np.empty(shape)
+    out_alpha = np.empty(shape)
+    out_min_safe = np.empty(shape)
+    out_status = np.empty(shape, dtype=np.int8)
+    out_moves = np.empty(shape, dtype=np.int64)
+    out_length = np.empty(shape)
+    out_escapes = np.empty(shape, dtype=np.int64)
+    out_turn = np.empty(shape)
+    options = _options(where, sensor, escape, robot_radius)
+    tables = _batch_levels(where, levels, p.shape[0])
+    pol = policy_array(where, policy, 0.0)
+    travel = 0.0 if max_travel is None else _checks.positive(where, "max_travel", max_travel)
+    if index:
+        grids = packed.indexes(max(rho0, robot_radius))
+    else:
+        grids = _flatten([_PLAIN] * packed.n_scenes)
+    kernel.evaluate_batch(
+        p, packed.obstacles, packed.offsets, packed.starts, packed.goals, robot_radius, margin,
+        zeta, rho0, bool(virtual), max_steps, travel, *spec.kernel_args(), *options, tables,
+        tables.shape[1], pol, bool(index), *grids,
+        out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
+        out_turn,
+    )  # fmt: skip
+    return BatchResult(
+        out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes, out_turn
+    )

@@ -1,0 +1,264 @@
+"""The section 3.4 optimisation as a vectorised pymoo :class:`~pymoo.core.problem.Problem`.
+
+Decision variables, one row per candidate:
+
+* ``x[0] = lam`` in ``lambda_bounds`` (the paper: (0, 1)),
+* ``x[1] = eta`` in ``eta_bounds`` (3.3: (1, 6); 3.4: (0, 6)),
+* ``x[2] = k``, the index of the step level, an integer 0 .. L-1; the step size
+  is ``step_sizes[k]`` (the paper: ten levels 0.1 R .. 1.0 R).
+
+With a single step level the problem has the two variables (lam, eta) alone: the
+plain per-level alternative to the paper's Algorithm 1.
+
+The step index is carried as a float that :class:`StepIndexRepair` rounds after
+sampling, crossover and mutation. That keeps the whole population one float
+array, so pymoo's vectorised operators (SBX, PM, non-dominated sorting) apply
+unchanged; pymoo's ``MixedVariableGA`` would handle each individual as a Python
+dict, an order of magnitude slower per generation, and defaults to
+single-objective survival.
+
+Objectives ``F = (d, alphapath)`` (eqs. 6 and 7 or 11), averaged over the
+scenes when there are several. A candidate whose rollout collides, stalls or
+runs out of moves on any scene is infeasible by pymoo's convention: ``G > 0``
+(the fraction of scenes it fails on). Its objectives stay the finite values of
+its partial path; they are never NaN.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numba
+import numpy as np
+from pymoo.core.problem import Problem
+from pymoo.core.repair import Repair
+from pymoo.core.sampling import Sampling
+
+from vopf_runtime import _checks
+from vopf_runtime.escape import Escape
+from vopf_runtime.sensing import Sensor
+from vopf_study.engine.objectives import SEC_3_4, ObjectiveSpec
+from vopf_study.engine.rollout import MAX_STEPS_DEFAULT, BatchResult, PackedScenes, evaluate_batch
+from vopf_study.scenes.format import Scene
+
+SERIAL_BELOW = 2048  # rollouts: smaller batches run on one numba thread
+BIG = 1e12  # stands in for a non-finite objective of a failed rollout (never NaN)
+
+
+def step_levels(robot_radius: float, n_levels: int = 10) -> np.ndarray:
+    """The paper's discrete step sizes: ``n_levels`` from ``R / n_levels`` to ``R`` [m]."""
+    if isinstance(n_levels, bool) or not isinstance(n_levels, int) or n_levels < 1:
+        raise ValueError(f"step_levels(): `n_levels` must be an integer >= 1; got {n_levels!r}")
+    r = _checks.positive("step_levels()", "robot_radius", robot_radius)
+    return np.round(r * np.arange(1, n_levels + 1) / n_levels, 12)
+
+
+@dataclass(frozen=True, eq=False)
+class Setting:
+    """Everything a rollout needs besides (lam, eta, step): robot, margin, scenes, objectives."""
+
+    scenes: Sequence[Scene]
+    robot_radius: float  # [m]
+    margin: float  # safety margin of eq. 5 [m]
+    spec: ObjectiveSpec = SEC_3_4
+    virtual: bool = True
+    rho0: float = 2.0  # [m]
+    max_steps: int = MAX_STEPS_DEFAULT
+    sensor: Sensor | None = None  # None: every obstacle known (the paper)
+    escape: Escape | None = None  # the local-minimum escape, off by default
+    index: bool = False  # visit nearby obstacles only (same results, faster on big scenes)
+    failure_tolerance: float = 0.0  # share of scenes a feasible candidate may fail on
+    max_travel: float | None = None  # [m] travel budget per rollout (moves <= max_travel / step)
+    packed: PackedScenes = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "packed", PackedScenes.of(list(self.scenes)))
+
+    def evaluate(self, params: np.ndarray) -> BatchResult:
+        """:func:`vopf_study.evaluate_batch` of (m, 3) rows (lam, eta, step), one call.
+
+        Batches of fewer than :data:`SERIAL_BELOW` rollouts run on one numba
+        thread: a rollout costs about a microsecond, and waking the thread pool
+        costs more than that saves (milliseconds when the cores are busy). The
+        results do not depend on the number of threads.
+        """
+        from vopf_study.optimize.distributed import active
+
+        cluster = active()
+        if cluster is not None:  # `vopf run --dask`: the same numbers, computed on a cluster
+            return cluster.evaluate(self, params)
+        return self.evaluate_here(params)
+
+    def evaluate_here(self, params: np.ndarray) -> BatchResult:
+        """:meth:`evaluate` in this process (what a Dask worker runs on its chunk)."""
+        params = np.asarray(params, dtype=np.float64)
+        n = params.reshape(-1, 3).shape[0] * self.packed.n_scenes
+        if n >= SERIAL_BELOW:
+            return self._evaluate(params)
+        previous = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            return self._evaluate(params)
+        finally:
+            numba.set_num_threads(previous)
+
+    def _evaluate(self, params: np.ndarray) -> BatchResult:
+        return evaluate_batch(
+            params,
+            self.packed,
+            robot_radius=self.robot_radius,
+            margin=self.margin,
+            spec=self.spec,
+            virtual=self.virtual,
+            rho0=self.rho0,
+            max_steps=self.max_steps,
+            sensor=self.sensor,
+            escape=self.escape,
+            index=self.index,
+            max_travel=self.max_travel,
+        )
+
+    def score(self, result: BatchResult) -> Scored:
+        return score(result, failure_tolerance=self.failure_tolerance)
+
+
+@dataclass(frozen=True)
+class Scored:
+    """Per-candidate objectives aggregated over scenes, all finite."""
+
+    d: np.ndarray
+    alphapath: np.ndarray
+    min_safe: np.ndarray  # smallest eq. 5 value over scenes [m]
+    failed: np.ndarray  # fraction of scenes not reached, in [0, 1]
+    violation: np.ndarray  # pymoo's G: <= 0 is feasible
+
+    @property
+    def feasible(self) -> np.ndarray:
+        return self.violation <= 0.0
+
+
+def score(result: BatchResult, *, failure_tolerance: float = 0.0) -> Scored:
+    """Aggregate a :class:`BatchResult` over its scenes: mean d and alphapath, worst min_safe.
+
+    With ``failure_tolerance`` 0 (the paper's single test case) a candidate is
+    feasible only if it reaches the goal on every scene, and d and alphapath
+    are means over all scenes. With a tolerance t > 0 (many scenes, where no
+    candidate solves them all) a candidate is feasible if it fails on at most a
+    share t of the scenes and collides on none: G = max(failed - t, collided);
+    d and alphapath are then means over the scenes it reached.
+    """
+
+    def finite(a: np.ndarray) -> np.ndarray:
+        return np.nan_to_num(a, nan=BIG, posinf=BIG, neginf=-BIG)
+
+    reached = result.reached
+    failed = 1.0 - reached.mean(axis=1)
+    if failure_tolerance <= 0.0:
+        d = result.d.mean(axis=1)
+        alpha = result.alphapath.mean(axis=1)
+        violation = failed
+    else:
+        n_ok = reached.sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            d = np.where(n_ok > 0, np.where(reached, result.d, 0.0).sum(axis=1) / n_ok, BIG)
+            alpha = np.where(
+                n_ok > 0, np.where(reached, result.alphapath, 0.0).sum(axis=1) / n_ok, BIG
+            )
+        collided = (result.status == 1).mean(axis=1)
+        violation = np.maximum(failed - failure_tolerance, collided)
+    return Scored(
+        d=finite(d),
+        alphapath=finite(alpha),
+        min_safe=finite(result.min_safe.min(axis=1)),
+        failed=failed,
+        violation=violation,
+    )
+
+
+class VOPFProblem(Problem):
+    """Minimise (d, alphapath) over (lam, eta[, step level]) for one robot and margin.
+
+    ``step_sizes`` are the levels [m]; with one level the variables are (lam, eta).
+    Each ``_evaluate`` is one :func:`vopf_study.evaluate_batch` call for the whole
+    population.
+    """
+
+    def __init__(
+        self,
+        setting: Setting,
+        step_sizes: Sequence[float],
+        *,
+        lambda_bounds: tuple[float, float] = (0.01, 0.99),
+        eta_bounds: tuple[float, float] = (0.0, 6.0),
+    ) -> None:
+        where = "VOPFProblem"
+        steps = np.asarray(step_sizes, dtype=np.float64).ravel()
+        if steps.size == 0:
+            raise ValueError(f"{where}: `step_sizes` must hold at least one step size; got none")
+        for i, s in enumerate(steps):
+            _checks.positive(where, f"step_sizes[{i}]", float(s))
+        lo, hi = (_checks.finite(where, "lambda_bounds", float(b)) for b in lambda_bounds)
+        if not 0.0 < lo < hi:
+            raise ValueError(
+                f"{where}: `lambda_bounds` must satisfy 0 < low < high; got {(lo, hi)}"
+            )
+        elo, ehi = (_checks.finite(where, "eta_bounds", float(b)) for b in eta_bounds)
+        if not 0.0 <= elo < ehi:
+            raise ValueError(
+                f"{where}: `eta_bounds` must satisfy 0 <= low < high; got {(elo, ehi)}"
+            )
+        self.setting = setting
+        self.step_sizes = steps
+        self.multi_level = steps.size > 1
+        xl = [lo, elo] + ([0.0] if self.multi_level else [])
+        xu = [hi, ehi] + ([float(steps.size - 1)] if self.multi_level else [])
+        super().__init__(n_var=len(xl), n_obj=2, n_ieq_constr=1, xl=xl, xu=xu)
+
+    def params(self, X: np.ndarray) -> np.ndarray:
+        """Rows (lam, eta, step [m]) of the decision vectors ``X``."""
+        X = np.atleast_2d(np.asarray(X, dtype=np.float64))
+        return np.column_stack([X[:, 0], X[:, 1], self.steps_of(X)])
+
+    def levels_of(self, X: np.ndarray) -> np.ndarray:
+        """Step-level index of each row of ``X``."""
+        X = np.atleast_2d(X)
+        if not self.multi_level:
+            return np.zeros(X.shape[0], dtype=np.int64)
+        return np.clip(np.rint(X[:, 2]), 0, self.step_sizes.size - 1).astype(np.int64)
+
+    def steps_of(self, X: np.ndarray) -> np.ndarray:
+        return self.step_sizes[self.levels_of(X)]
+
+    def _evaluate(self, X: np.ndarray, out: dict[str, Any], *args: Any, **kwargs: Any) -> None:
+        s = self.setting.score(self.setting.evaluate(self.params(X)))
+        out["F"] = np.column_stack([s.d, s.alphapath])
+        out["G"] = s.violation[:, None]
+
+
+class StepIndexRepair(Repair):
+    """Round the step-level variable (column 2) to its integer level; lam, eta untouched."""
+
+    def _do(self, problem: Any, X: np.ndarray, **kwargs: Any) -> np.ndarray:
+        X = np.array(X, dtype=np.float64)
+        if X.ndim == 2 and X.shape[1] > 2:
+            X[:, 2] = np.clip(np.rint(X[:, 2]), problem.xl[2], problem.xu[2])
+        return X
+
+
+class StratifiedSampling(Sampling):
+    """Uniform (lam, eta) in the bounds; step levels dealt out evenly (N/L each), shuffled.
+
+    The paper's step 1: "a random population ... with step size varying
+    discretely from 0.1*radius to 1*radius".
+    """
+
+    def _do(self, problem: Any, n_samples: int, *args: Any, random_state: Any = None, **kw: Any):
+        rng = random_state if random_state is not None else np.random.default_rng()
+        xl, xu = np.asarray(problem.xl, dtype=float), np.asarray(problem.xu, dtype=float)
+        X = xl + rng.random((n_samples, problem.n_var)) * (xu - xl)
+        if problem.n_var > 2:
+            n_levels = round(xu[2]) + 1
+            X[:, 2] = rng.permutation(np.arange(n_samples) % n_levels)
+        return X

@@ -1,0 +1,255 @@
+"""Validation in unknown environments: drive every scene of a file with each planner.
+
+The controller under test (``primary``) runs beside two baselines, always:
+``classical`` (the field without the virtual obstacle, with the primary's eta
+and no escape) and ``paper-fixed`` (the paper's lam = 0.6, eta = 5.15 of
+section 3.3, no escape). Each planner is one jitted, parallel batch over the
+scenes, with the robot sensing only what its sensor sees (docs/validation.md).
+The figures are kinematic: no robot dynamics.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from vopf_runtime.escape import ESCAPE_KIND as ESCAPE_KIND  # re-exported: the runtime's name
+from vopf_runtime.escape import Escape
+from vopf_runtime.policy import StepPolicy
+from vopf_runtime.sensing import Sensor
+from vopf_runtime.table import EscapeSpec
+from vopf_study.engine.rollout import (
+    STATUS_NAMES,
+    BatchResult,
+    PackedScenes,
+    evaluate_batch,
+    simulate,
+)
+from vopf_study.scenes.format import Scene
+
+PAPER_FIXED = (0.6, 5.15)  # section 3.3's optimum for the 0.7 m robot
+
+
+@dataclass(frozen=True)
+class Planner:
+    """A planner to validate: a table of (step, lam, eta) levels, the virtual obstacle, escape."""
+
+    name: str
+    levels: np.ndarray  # (L, 3): step [m], lam, eta
+    virtual: bool = True
+    escape: Escape | None = None
+    description: str = ""
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            "levels": self.levels.tolist(),
+            "virtual": self.virtual,
+            "escape": None if self.escape is None else escape_to_json(self.escape),
+            "description": self.description,
+        }
+
+
+def escape_to_json(escape: Escape) -> dict[str, Any]:
+    """The table's ``escape`` object of ``escape`` (:meth:`Escape.to_spec`)."""
+    return escape.to_spec().to_json()
+
+
+def escape_from_options(kind: str, options: Mapping[str, Any]) -> Escape:
+    """The :class:`Escape` a table's ``escape`` object describes (:meth:`Escape.from_spec`).
+
+    Raises :class:`vopf_runtime.TableError` (a ``ValueError``) for another kind
+    or a bad option.
+    """
+    return Escape.from_spec(EscapeSpec(kind, tuple(sorted(options.items()))))
+
+
+def fixed_levels(lam: float, eta: float) -> np.ndarray:
+    """One level: the same (lam, eta) at every step size."""
+    return np.array([[1.0, float(lam), float(eta)]])
+
+
+def baselines(primary: Planner) -> list[Planner]:
+    """``classical`` (no virtual obstacle, the primary's eta, no escape) and ``paper-fixed``."""
+    classical = primary.levels.copy()
+    return [
+        Planner(
+            "classical", classical, virtual=False, description="APF without the virtual obstacle"
+        ),
+        Planner(
+            "paper-fixed",
+            fixed_levels(*PAPER_FIXED),
+            description="the paper's lam = 0.6, eta = 5.15 (section 3.3)",
+        ),
+    ]
+
+
+@dataclass(frozen=True, eq=False)
+class PlannerRun:
+    planner: Planner
+    result: BatchResult  # (1, k)
+
+
+@dataclass(frozen=True, eq=False)
+class Validation:
+    """Every planner's batch over the scenes, and the settings that made them."""
+
+    scenes: Sequence[Scene]
+    runs: Sequence[PlannerRun]
+    robot_diameter: float
+    sensor: Sensor
+    policy: StepPolicy
+    max_steps: int
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def run(self, name: str) -> PlannerRun:
+        return next(r for r in self.runs if r.planner.name == name)
+
+
+def validate(
+    scenes: Sequence[Scene],
+    primary: Planner,
+    *,
+    robot_diameter: float,
+    sensor: Sensor,
+    policy: StepPolicy,
+    max_steps: int = 4000,
+    margin: float | None = None,
+) -> Validation:
+    """Drive every scene with the primary planner and the baselines."""
+    radius = robot_diameter / 2.0
+    margin = radius if margin is None else margin
+    packed = PackedScenes.of(scenes)
+    runs = []
+    for planner in [primary, *baselines(primary)]:
+        result = evaluate_batch(
+            np.array([[0.5, 1.0, policy.fastest]]), packed, robot_radius=radius, margin=margin,
+            sensor=sensor, escape=planner.escape, index=True, levels=planner.levels,
+            policy=policy, virtual=planner.virtual, max_steps=max_steps,
+        )  # fmt: skip
+        runs.append(PlannerRun(planner, result))
+    return Validation(scenes, runs, robot_diameter, sensor, policy, max_steps)
+
+
+def planner_metrics(v: Validation, run: PlannerRun) -> dict[str, float | None]:
+    """The metrics of one planner over every scene (see :func:`metrics`)."""
+    r = run.result
+    status = r.status[0]
+    n = status.size
+    ok = status == 0
+    radius = v.robot_diameter / 2.0
+    margin = radius
+    clearance = r.min_safe[0] + margin  # min over the path of (rho - R): surface to robot disc
+    refs = np.array([s.reference_path_length or math.nan for s in v.scenes])
+    length = r.length[0]
+    has_ref = ok & np.isfinite(refs)
+    succeeded = ok & (length > 0)
+
+    def rate(code: int) -> float:
+        return float(np.count_nonzero(status == code) / n)
+
+    return {
+        "success_rate": float(np.count_nonzero(ok) / n),
+        "collision_rate": rate(1),
+        "max_steps_rate": rate(3),
+        "stalled_rate": rate(2),
+        "min_clearance": (
+            float(np.min(clearance)) if n and np.isfinite(np.min(clearance)) else None
+        ),  # None: no obstacle in any scene
+        "mean_path_ratio": float(np.mean(length[has_ref] / refs[has_ref]))
+        if has_ref.any()
+        else None,
+        "mean_turn_per_metre": (
+            float(np.mean(r.turn[0][succeeded] / length[succeeded])) if succeeded.any() else None
+        ),
+        "mean_escapes": float(np.mean(r.escapes[0])),
+    }
+
+
+def metrics(v: Validation, *, scenes_file: str, primary: str = "primary") -> dict[str, Any]:
+    """The ``metrics.json`` document."""
+    return {
+        "scenes_file": scenes_file,
+        "n_scenes": len(v.scenes),
+        "robot_diameter": v.robot_diameter,
+        "sensor": v.sensor.kind,
+        "primary": primary,
+        "planners": {run.planner.name: planner_metrics(v, run) for run in v.runs},
+        "settings": {
+            "sensor": {
+                "kind": v.sensor.kind,
+                "range": v.sensor.range,
+                "beams": v.sensor.beams,
+                "resolution_deg": math.degrees(v.sensor.resolution),
+            },
+            "step_policy": {
+                "kind": v.policy.kind,
+                "slowest": v.policy.slowest,
+                "fastest": v.policy.fastest,
+                "slow_within": v.policy.slow_within,
+            },
+            "max_steps": v.max_steps,
+            "kinematic": True,
+            "planners": {run.planner.name: run.planner.describe() for run in v.runs},
+            **v.settings,
+        },
+    }
+
+
+def per_scene_rows(v: Validation) -> list[dict[str, Any]]:
+    """One row per (scene, planner), for the CSV."""
+    rows = []
+    radius = v.robot_diameter / 2.0
+    for run in v.runs:
+        r = run.result
+        for j, s in enumerate(v.scenes):
+            length = float(r.length[0, j])
+            ref = s.reference_path_length
+            rows.append(
+                {
+                    "scene": s.name,
+                    "planner": run.planner.name,
+                    "status": STATUS_NAMES[int(r.status[0, j])],
+                    "moves": int(r.moves[0, j]),
+                    "path_length_m": length,
+                    "path_ratio": length / ref if ref else "",
+                    "min_clearance_m": _finite_or_blank(float(r.min_safe[0, j] + radius)),
+                    "turn_per_metre": float(r.turn[0, j] / length) if length > 0 else "",
+                    "escapes": int(r.escapes[0, j]),
+                }
+            )
+    return rows
+
+
+def _finite_or_blank(x: float) -> float | str:
+    return x if math.isfinite(x) else ""
+
+
+def paths_for(v: Validation, run: PlannerRun, indices: Sequence[int]) -> list[Any]:
+    """The full rollouts of a few scenes, for the overlay figure (same settings as the batch)."""
+    out = []
+    radius = v.robot_diameter / 2.0
+    for j in indices:
+        s = v.scenes[j]
+        out.append(
+            simulate(
+                s.start,
+                s.goal,
+                s.obstacle_array(),
+                0.5,
+                1.0,
+                v.policy.fastest,
+                robot_radius=radius,
+                sensor=v.sensor,
+                escape=run.planner.escape,
+                index=True,
+                levels=run.planner.levels,
+                policy=v.policy,
+                virtual=run.planner.virtual,
+                max_steps=v.max_steps,
+            )
+        )
+    return out
