@@ -32,7 +32,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from vopf_study.runs.execute import reproducible_content
+from vopf_study.runs.directory import reproducible_content
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -206,8 +206,6 @@ def _resume(kind: str) -> Callable[[Path], list[str]]:
             (d / "photos").mkdir()
             _write(d / "photos" / "cat.jpg", b"\xff\xd8")
             return ["run", "--resume", str(d / "photos")]
-        if kind == "complete":
-            return ["run", "--resume", str(_run_dir(d, complete=True))]
         if kind == "not-set-up":
             (d / "run").mkdir()
             _write(d / "run" / ".vopf-output", '{"kind": "run"}\n')
@@ -384,7 +382,6 @@ CASES: list[Case] = [
          _resume("missing")),
     Case("resume-foreign", "arguments", "`--resume` of a folder vopf did not make",
          _resume("foreign")),
-    Case("resume-complete", "arguments", "`--resume` of a completed run", _resume("complete")),
     Case("resume-not-set-up", "arguments", "`--resume` of a run killed before it was set up",
          _resume("not-set-up")),
     Case("resume-edited", "arguments", "`--resume` after its study.toml was edited",
@@ -458,7 +455,6 @@ MESSAGES: dict[str, str] = {
     'run-no-study': 'run: give a study file (vopf run STUDY.toml) or --resume DIR',
     'resume-missing': '{D}/nowhere: no such run directory; nothing to resume',
     'resume-foreign': '{D}/photos: not a vopf run directory (no .vopf-output); refusing to resume it',
-    'resume-complete': '{D}/run: the run is complete; nothing to resume (to run it again: `vopf run {REPO}/studies/smoke.toml --out {D}/run --force`)',
     'resume-not-set-up': '{D}/run: the run stopped before it was set up (no run.json); start it again with `vopf run STUDY.toml --out {D}/run --force`',
     'resume-edited': "{D}/run/study.toml: its configuration hash 6e1c06730136... does not match run.json's config_sha256 d2f99384cdfa...; refusing to resume",
     'resume-running': '{D}/run: another vopf process is running this study (it holds checkpoint/lock); wait for it to finish or stop it first',

@@ -20,7 +20,7 @@ from typing import Any
 
 import pytest
 
-from vopf_study.runs.execute import reproducible_content
+from vopf_study.runs.directory import reproducible_content
 
 REPO = Path(__file__).resolve().parent.parent
 SMOKE = REPO / "studies" / "smoke.toml"
@@ -113,7 +113,8 @@ def test_sigkill_at_random_moments_then_resume_is_identical(
     if (out / "complete").exists() and (out / "checkpoint").exists():
         # killed between `complete` and removing the checkpoint: --resume tidies it up
         tidy = subprocess.run(vopf("run", "--resume", str(out)), env=ENV, capture_output=True)
-        assert b"the run is complete" in tidy.stderr
+        assert tidy.returncode == 0 and b"is complete; nothing to resume" in tidy.stdout
+        assert not (out / "checkpoint").exists()
     assert kills >= 3 and mid_run >= 2, (kills, mid_run)
     assert_identical(out, ref)
 
@@ -146,8 +147,13 @@ def test_sigint_stops_after_a_checkpoint_and_resumes(
     assert_identical(out, ref)
     again = subprocess.run(vopf("run", "--resume", str(out)), env=ENV, capture_output=True,
                            timeout=300)  # fmt: skip
-    assert again.returncode == 2
-    assert "the run is complete; nothing to resume" in again.stderr.decode()
+    # a supervisor that restarts a finished job with --resume is told it is done: exit 0
+    assert again.returncode == 0, again.stderr.decode()
+    assert again.stdout.decode().splitlines() == [
+        f"smoke: the run in {out} is complete; nothing to resume (its outputs are in {out})"
+    ]
+    assert again.stderr == b""
+    assert_identical(out, ref)
 
 
 def test_sweep_study_interrupted_in_process_resumes_identically(

@@ -131,7 +131,7 @@ def test_no_progress_lines_when_not_a_terminal(tmp_path: Path, capsys) -> None: 
 def test_progress_lines_on_a_terminal(tmp_path: Path) -> None:
     import io
 
-    from vopf_study.runs.execute import Progress
+    from vopf_study.runs.progress import Progress
 
     class Tty(io.StringIO):
         def isatty(self) -> bool:

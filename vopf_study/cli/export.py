@@ -1,20 +1,16 @@
 """``vopf export RUN_DIR --policy P --out TABLE.json``: a run's Pareto sets as a parameter table.
 
-A run directory of a Pareto study holds ``pareto.json`` (format ``vopf-pareto/1``:
-per robot, per step level, the non-dominated (lambda, eta, d, alphapath)) and
-``run.json`` (seed, study configuration hash, version). The table is built by
-:func:`vopf_study.deploy.export.export_table` and written atomically.
+The table is built by :func:`vopf_study.deploy.export.table_from_run` and
+written atomically.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-PARETO_FORMAT = "vopf-pareto/1"
+from vopf_study.deploy.export import table_from_run, write_table
 
 
 def register(sub: Any) -> None:
@@ -32,70 +28,7 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def read_pareto(run_dir: Path) -> tuple[dict[str, Any], dict[str, Any]]:
-    """``pareto.json`` and ``run.json`` of a completed run; ValueError naming what is wrong."""
-    if not run_dir.is_dir():
-        raise ValueError(f"{run_dir}: not a run directory (no such folder)")
-    if not (run_dir / "complete").exists():
-        raise ValueError(f"{run_dir}: the run did not complete (no `complete` marker)")
-    pareto_path = run_dir / "pareto.json"
-    if not pareto_path.exists():
-        raise ValueError(f"{run_dir}: holds no pareto.json; only Pareto studies can be exported")
-    docs = []
-    for path in (pareto_path, run_dir / "run.json"):
-        try:
-            docs.append(json.loads(path.read_text(encoding="utf-8")))
-        except OSError as exc:
-            raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{path}: invalid JSON at line {exc.lineno}: {exc.msg}") from None
-    pareto, meta = docs
-    if not isinstance(pareto, Mapping) or pareto.get("format") != PARETO_FORMAT:
-        found = pareto.get("format") if isinstance(pareto, Mapping) else type(pareto).__name__
-        raise ValueError(f"{pareto_path}: `format` must be {PARETO_FORMAT!r}; got {found!r}")
-    return dict(pareto), dict(meta)
-
-
-def pareto_sets_of(pareto: Mapping[str, Any]) -> list[dict[str, Any]]:
-    """The robots of a ``vopf-pareto/1`` document in :func:`export_table`'s form."""
-    out = []
-    for robot in pareto.get("robots", []):
-        entry: dict[str, Any] = {
-            "robot_diameter": robot["robot_diameter"],
-            "safety_margin": robot["safety_margin"],
-            "steps": [
-                {
-                    "step_size": level["step_size"],
-                    "pareto": [
-                        {k: p[k] for k in ("lambda", "eta", "d", "alphapath")}
-                        for p in level["points"]
-                    ],
-                }
-                for level in robot["steps"]
-            ],
-        }
-        if robot.get("escape"):
-            entry["escape"] = robot["escape"]
-        out.append(entry)
-    return out
-
-
-def table_from_run(run_dir: Path, policy: str) -> dict[str, Any]:
-    from vopf_study.deploy.export import export_table
-
-    pareto, meta = read_pareto(run_dir)
-    info = {
-        "config_sha256": meta.get("config_sha256", ""),
-        "seed": meta.get("seed"),
-        "description": f"vopf export {run_dir.name} --policy {policy}: study "
-        f"{pareto.get('study', '?')!r}, NSGA-II Pareto sets per robot and step size",
-    }
-    return export_table(pareto_sets_of(pareto), policy, info)
-
-
 def run(args: argparse.Namespace) -> int:
-    from vopf_study.deploy.export import write_table
-
     if args.out.exists() and not args.force:
         raise ValueError(f"--out {args.out}: exists; pass --force to replace it")
     table = table_from_run(args.run_dir, args.policy)

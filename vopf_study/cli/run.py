@@ -10,14 +10,9 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from vopf_runtime._atomic import atomic_write_bytes
-from vopf_study.runs.execute import (
-    CHECKPOINT_EVERY,
-    Progress,
-    RunDirError,
-    prepare_dir,
-    resume_study,
-    run_study,
-)
+from vopf_study.runs.directory import RunDirError, prepare_dir
+from vopf_study.runs.execute import CHECKPOINT_EVERY, resume_study, run_study
+from vopf_study.runs.progress import Progress
 from vopf_study.studies.config import load_study
 
 PAPER_STUDIES = ("paper_3_2", "paper_3_3", "paper_3_4")
@@ -59,6 +54,10 @@ def _run_command(args: argparse.Namespace) -> int:
                 "give it alone"
             )
         info = resume_study(resume, progress=Progress(), checkpoint_every=every)
+        if info.already_complete:
+            print(f"{info.study.name}: the run in {info.path} is complete; nothing to resume "
+                  f"(its outputs are in {info.path})")  # fmt: skip
+            return 0
         print(
             f"{info.study.name}: run directory {info.path} resumed and complete "
             f"({info.timings['total']:.1f} s this session, seed {info.seed})"

@@ -152,7 +152,7 @@ def run(args: argparse.Namespace) -> int:
     from vopf_runtime.policy import StepPolicy
     from vopf_runtime.sensing import Sensor
     from vopf_study.figures import validation as figs
-    from vopf_study.runs.execute import prepare_dir
+    from vopf_study.runs.directory import prepare_dir
     from vopf_study.scenes.format import load_scenes
     from vopf_study.validation.validate import metrics, per_scene_rows, validate
 

@@ -23,6 +23,7 @@ choice is deterministic.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from collections.abc import Callable, Mapping, Sequence
@@ -33,6 +34,7 @@ from typing import Any
 from vopf_runtime import __version__, dump_table, load_table
 from vopf_runtime._atomic import atomic_write_text
 from vopf_runtime.table import SCHEMA_VERSION, seal_table
+from vopf_study.studies.results import PARETO_FORMAT
 
 __all__ = ["POLICIES", "choose", "export_table", "group_by_step", "non_dominated", "write_table"]
 
@@ -283,3 +285,65 @@ def write_table(path: str | os.PathLike[str], table_dict: Mapping[str, Any]) -> 
     ``OSError`` when the file cannot be written (no partial file is left).
     """
     return atomic_write_text(path, dump_table(load_table(table_dict)))
+
+
+# --- run directories: pareto.json -------------------------------------------
+
+
+def read_pareto(run_dir: Path) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``pareto.json`` and ``run.json`` of a completed run; ValueError naming what is wrong."""
+    if not run_dir.is_dir():
+        raise ValueError(f"{run_dir}: not a run directory (no such folder)")
+    if not (run_dir / "complete").exists():
+        raise ValueError(f"{run_dir}: the run did not complete (no `complete` marker)")
+    pareto_path = run_dir / "pareto.json"
+    if not pareto_path.exists():
+        raise ValueError(f"{run_dir}: holds no pareto.json; only Pareto studies can be exported")
+    docs = []
+    for path in (pareto_path, run_dir / "run.json"):
+        try:
+            docs.append(json.loads(path.read_text(encoding="utf-8")))
+        except OSError as exc:
+            raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{path}: invalid JSON at line {exc.lineno}: {exc.msg}") from None
+    pareto, meta = docs
+    if not isinstance(pareto, Mapping) or pareto.get("format") != PARETO_FORMAT:
+        found = pareto.get("format") if isinstance(pareto, Mapping) else type(pareto).__name__
+        raise ValueError(f"{pareto_path}: `format` must be {PARETO_FORMAT!r}; got {found!r}")
+    return dict(pareto), dict(meta)
+
+
+def pareto_sets_of(pareto: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """The robots of a ``vopf-pareto/1`` document in :func:`export_table`'s form."""
+    out = []
+    for robot in pareto.get("robots", []):
+        entry: dict[str, Any] = {
+            "robot_diameter": robot["robot_diameter"],
+            "safety_margin": robot["safety_margin"],
+            "steps": [
+                {
+                    "step_size": level["step_size"],
+                    "pareto": [
+                        {k: p[k] for k in ("lambda", "eta", "d", "alphapath")}
+                        for p in level["points"]
+                    ],
+                }
+                for level in robot["steps"]
+            ],
+        }
+        if robot.get("escape"):
+            entry["escape"] = robot["escape"]
+        out.append(entry)
+    return out
+
+
+def table_from_run(run_dir: Path, policy: str) -> dict[str, Any]:
+    pareto, meta = read_pareto(run_dir)
+    info = {
+        "config_sha256": meta.get("config_sha256", ""),
+        "seed": meta.get("seed"),
+        "description": f"vopf export {run_dir.name} --policy {policy}: study "
+        f"{pareto.get('study', '?')!r}, NSGA-II Pareto sets per robot and step size",
+    }
+    return export_table(pareto_sets_of(pareto), policy, info)

@@ -1,4 +1,6 @@
-"""The paper's figures, drawn from results (no computation but re-running a few paths).
+"""The paper's figures, drawn from results alone.
+
+The paths they show come with the results (:func:`vopf_study.studies.compute.figure_paths`).
 
 Matplotlib's object API on the Agg canvas (no pyplot, no global state); every
 figure is rendered to PNG bytes in memory and written with
@@ -18,11 +20,11 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from vopf_study.engine.rollout import Rollout, simulate
+from vopf_study.engine.rollout import Rollout
 from vopf_study.figures.png import save_png
 from vopf_study.optimize.algorithms import non_dominated
 from vopf_study.scenes.format import Scene
-from vopf_study.studies.compute import CaseResult, Figure8Data, RobotResult
+from vopf_study.studies.compute import FIGURE_LAMBDAS, CaseResult, Figure8Data, RobotResult
 
 DPI = 100
 
@@ -34,26 +36,13 @@ def save(fig: Figure, path: str | os.PathLike[str]) -> Path:
 
 @dataclass(frozen=True)
 class PathPanel:
-    """One rollout to draw: scene, parameters, robot and margin [m]."""
+    """One rollout to draw: its scene, robot radius and margin [m]."""
 
     title: str
     scene: Scene
-    lam: float
-    eta: float
-    step: float
+    rollout: Rollout
     robot_radius: float
     margin: float
-
-    def rollout(self) -> Rollout:
-        return simulate(
-            self.scene.start,
-            self.scene.goal,
-            self.scene.obstacles,
-            self.lam,
-            self.eta,
-            self.step,
-            robot_radius=self.robot_radius,
-        )
 
 
 def _draw_scene(ax, scene: Scene, robot_radius: float, margin: float) -> None:  # type: ignore[no-untyped-def]
@@ -102,7 +91,7 @@ def path_figure(panels: Sequence[PathPanel], suptitle: str) -> Figure:
     for k, p in enumerate(panels):
         ax = fig.add_subplot(1, len(panels), k + 1)
         _draw_scene(ax, p.scene, p.robot_radius, p.margin)
-        ro = p.rollout()
+        ro = p.rollout
         _draw_path(ax, ro, p.robot_radius, label=f"{ro.status}", color="tab:blue", discs=True)
         ax.set_title(p.title, fontsize=9)
         ax.legend(loc="lower left", fontsize=7)
@@ -110,9 +99,7 @@ def path_figure(panels: Sequence[PathPanel], suptitle: str) -> Figure:
     return fig
 
 
-def figure_5(
-    results: Sequence[CaseResult], scene: Scene, *, show_lam: Sequence[float] = (0.3, 0.5)
-) -> Figure:
+def figure_5(results: Sequence[CaseResult], scene: Scene) -> Figure:
     """Figure 5: d and alphapath (top), F (middle) against lam, and paths (bottom), per robot."""
     fig = Figure(figsize=(5.5 * len(results), 10.5), layout="constrained")
     n = len(results)
@@ -146,18 +133,10 @@ def figure_5(
         mid.grid(True, lw=0.3)
         bot = fig.add_subplot(3, n, 2 * n + k + 1)
         _draw_scene(bot, scene, c.robot_radius, c.safety_margin)
-        lams = [*show_lam, *([float(s.lam[b])] if b is not None else [])]
+        lams = [*FIGURE_LAMBDAS, *([float(s.lam[b])] if b is not None else [])]
         colors = ["tab:gray", "tab:olive", "tab:blue"]
         for lam, color in zip(lams, colors, strict=False):
-            ro = simulate(
-                scene.start,
-                scene.goal,
-                scene.obstacles,
-                lam,
-                c.eta,
-                c.step_size,
-                robot_radius=c.robot_radius,
-            )
+            ro = cr.path(lam, c.eta)
             _draw_path(
                 bot, ro, c.robot_radius, label=f"lambda {lam:.2f} ({ro.status})", color=color
             )
@@ -189,15 +168,7 @@ def figure_3(cr: CaseResult, scene: Scene) -> Figure:
         ax.set_title("no value of lambda reaches the goal")
         return fig
     lam = float(s.lam[b])
-    ro = simulate(
-        scene.start,
-        scene.goal,
-        scene.obstacles,
-        lam,
-        c.eta,
-        c.step_size,
-        robot_radius=c.robot_radius,
-    )
+    ro = cr.path(lam, c.eta)
     _draw_path(ax, ro, c.robot_radius, label=f"lambda* = {lam:.2f}", color="tab:blue", discs=True)
     ia, ib = a_to_b(ro, c.robot_radius, c.safety_margin)
     if ia is None:

@@ -16,7 +16,7 @@ from typing import Any
 
 from vopf_runtime import __version__
 from vopf_runtime._atomic import atomic_write_text
-from vopf_study.runs.execute import RunInfo, environment, write_json
+from vopf_study.runs.directory import RunInfo, environment, write_json
 
 FORMAT = "vopf-reproduction/1"
 LAMBDA_TOL = 0.02  # |ours - paper| within the sweep's resolution (0.01) and one more step

@@ -1,0 +1,1 @@
+"""Run directories: a study parsed, computed and written, resumable after a kill."""

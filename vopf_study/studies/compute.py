@@ -2,7 +2,8 @@
 
 :func:`run_sweep_study` and :func:`run_pareto_study` take a parsed
 :class:`~vopf_study.studies.config.Study` and return plain results; they write no file
-(that is :mod:`vopf_study.runs.execute`) and draw nothing (:mod:`vopf_study.figures.study`).
+(that is :mod:`vopf_study.runs.write`) and draw nothing (:mod:`vopf_study.figures.study`);
+the rollouts that the figures draw are computed here, with the rest.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numpy as np
 from vopf_runtime.escape import Escape
 from vopf_runtime.sensing import Sensor
 from vopf_study.engine.objectives import SEC_3_2, SEC_3_4, ObjectiveSpec
+from vopf_study.engine.rollout import Rollout, simulate
 from vopf_study.optimize.algorithms import (
     NSGASettings,
     ParetoRun,
@@ -158,11 +160,46 @@ def sweep(setting: Setting, lam: np.ndarray, eta: np.ndarray, step: float) -> Sw
     return Sweep(lam, eta, float(step), s.d, s.alphapath, F, s.min_safe, s.feasible)
 
 
+FIGURE_LAMBDAS = (0.3, 0.5)  # figure 5's paths beside the optimum: values of lambda
+
+
 @dataclass(frozen=True, eq=False)
 class CaseResult:
+    """A case's sweeps and, if it has figures, the rollouts they draw, keyed by (lam, eta)."""
+
     case: Case
     lambda_only: Sweep
     lambda_eta: Sweep | None
+    paths: dict[tuple[float, float], Rollout] = field(default_factory=dict)
+
+    def path(self, lam: float, eta: float) -> Rollout:
+        return self.paths[(float(lam), float(eta))]
+
+
+def optima(case: Case, alone: Sweep, both: Sweep | None) -> list[tuple[float, float]]:
+    """(lam, eta) of the lambda-only optimum and of the lambda x eta optimum, where found."""
+    out = []
+    if alone.best is not None:
+        out.append((float(alone.lam[alone.best]), float(case.eta)))
+    if both is not None and both.best is not None:
+        out.append((float(both.lam[both.best]), float(both.eta[both.best])))
+    return out
+
+
+def figure_paths(
+    case: Case, scene: Scene, alone: Sweep, both: Sweep | None
+) -> dict[tuple[float, float], Rollout]:
+    """The rollouts a case's figures draw: its optima and figure 5's values of lambda."""
+    if not case.figures:
+        return {}
+    wanted = [(lam, float(case.eta)) for lam in FIGURE_LAMBDAS] + optima(case, alone, both)
+    return {
+        (lam, eta): simulate(
+            scene.start, scene.goal, scene.obstacles, lam, eta, case.step_size,
+            robot_radius=case.robot_radius,
+        )
+        for lam, eta in wanted
+    }  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -213,7 +250,7 @@ def run_sweep_study(
                 study, case, scenes=scenes, spec=spec, eta=case.eta, margin=case.safety_margin
             ),
         )
-        cases.append(CaseResult(case, alone, both))
+        cases.append(CaseResult(case, alone, both, figure_paths(case, scenes[0], alone, both)))
     t1 = time.perf_counter()
     by_label = {c.label: c for c in study.cases}
     variants = []

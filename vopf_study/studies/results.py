@@ -23,6 +23,8 @@ from vopf_study.studies.compute import (
     VariantResult,
 )
 
+PARETO_FORMAT = "vopf-pareto/1"  # pareto.json: per robot, per step level, the Pareto set
+
 
 def _f(x: Any) -> float | None:
     """A finite float, or None."""
@@ -213,7 +215,7 @@ def pareto_sets_json(res: ParetoStudyResult) -> dict[str, Any]:
     """``pareto.json``: Algorithm 1's Pareto set per robot and step size (for export)."""
     return _clean(
         {
-            "format": "vopf-pareto/1",
+            "format": PARETO_FORMAT,
             "study": res.study.name,
             "objectives": ["d", "alphapath"],
             "robots": [
