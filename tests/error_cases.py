@@ -130,7 +130,7 @@ def _table_doc() -> dict[str, Any]:
 
 def _sealed(change: Callable[[dict[str, Any]], None]) -> dict[str, Any]:
     """The shipped paper table, changed, with its hash recomputed over the change."""
-    from vopf_runtime.table import content_sha256
+    from vopf_runtime.codec import content_sha256
 
     doc = _table_doc()
     change(doc)
@@ -446,7 +446,7 @@ MESSAGES: dict[str, str] = {
     'table-eta-range': '{D}/table.json: robots[0].steps[0].eta: expected a number > 0; found 0.0 (a number)',
     'table-steps-order': '{D}/table.json: robots[0].steps[1].step_size: expected step sizes strictly increasing: a step size > 0.03 (that of steps[0]); found 0.015 (a number)',
     'table-major': "{D}/table.json: schema_version: expected major version 1 (1.x.y), the one this reader supports; found '2.0.0' (major 2)",
-    'table-hash': "{D}/table.json: content_sha256: expected {*} (the sha256 of the table's content; was the table edited? vopf_runtime.table.seal_table recomputes it); found '0000000000000000000000000000000000000000000000000000000000000000'",
+    'table-hash': "{D}/table.json: content_sha256: expected {*} (the sha256 of the table's content; was the table edited? vopf_runtime.seal_table recomputes it); found '0000000000000000000000000000000000000000000000000000000000000000'",
     'table-tampered': '{D}/table.json: robots[0].steps[0]: expected the chosen (lambda, eta, d, alphapath) to be one of the points of its `pareto` set; found {*} in none of its {*} points',
     'out-exists': '{D}/out: directory exists; use --force to replace it',
     'out-foreign': '{D}/out: not a vopf output directory (no .vopf-output); refusing to clear it even with --force',

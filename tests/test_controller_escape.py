@@ -30,7 +30,8 @@ from vopf_runtime import (
     shipped_table,
 )
 from vopf_runtime import escape as esc
-from vopf_runtime.escape import ESCAPE_KIND, ESCAPE_OPTIONS, Escape
+from vopf_runtime.codec import table_schema
+from vopf_runtime.escape import ESCAPE_KIND, ESCAPE_OPTIONS, Escape, EscapeSpec
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import (
     Sensor,
@@ -39,7 +40,7 @@ from vopf_runtime.sensing import (
     scan_start,
     scan_to_points,
 )
-from vopf_runtime.table import SCHEMA_VERSION, EscapeSpec, table_schema
+from vopf_runtime.table import SCHEMA_VERSION
 from vopf_study import simulate
 from vopf_study.validation.validate import escape_from_options, escape_to_json
 

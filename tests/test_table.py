@@ -25,7 +25,8 @@ from vopf_runtime import (
     parse_table,
     seal_table,
 )
-from vopf_runtime.table import DIAMETER_RTOL, content_sha256
+from vopf_runtime.codec import content_sha256
+from vopf_runtime.table import DIAMETER_RTOL
 from vopf_study.deploy.export import write_table
 
 DEFAULT = (

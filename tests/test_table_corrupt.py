@@ -25,7 +25,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from vopf_runtime import TableError, dump_table, load_table, seal_table
-from vopf_runtime.table import content_sha256
+from vopf_runtime.codec import content_sha256
 
 DEFAULT = (
     Path(__file__).resolve().parents[1] / "vopf_runtime" / "data" / "paper-table.json"

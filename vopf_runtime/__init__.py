@@ -2,8 +2,8 @@
 
 Standard library only. The force law (Shehata & Schlattmann, eqs. 1-4) lives in
 :mod:`vopf_runtime.law`; :func:`total_force` is its validating front door. The
-study's answer arrives as a parameter table (:mod:`vopf_runtime.table`:
-:func:`load_table`, :func:`default_table`), which a :class:`Controller`
+study's answer arrives as a parameter table (:mod:`vopf_runtime.table`, read by
+:mod:`vopf_runtime.codec`: :func:`load_table`, :func:`default_table`), which a :class:`Controller`
 (:mod:`vopf_runtime.controller`) consults at every step, with the local-minimum
 escape of :mod:`vopf_runtime.escape` (:class:`Escape`) when the table or the
 caller switches it on; :func:`scan_to_points` turns a lidar scan into the points
@@ -15,15 +15,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from . import _checks
-from .controller import Controller, StepResult
-from .escape import Escape
-from .law import RHO0_DEFAULT, RHO_FLOOR, ZETA_DEFAULT, net_force
-from .sensing import scan_to_points
-from .table import (
-    SCHEMA_VERSION,
-    ParameterTable,
-    Params,
-    TableError,
+from .codec import (
     default_table,
     dump_table,
     load_table,
@@ -33,6 +25,12 @@ from .table import (
     shipped_table,
     table_schema,
 )
+from .controller import Controller, StepResult
+from .errors import TableError
+from .escape import Escape
+from .law import RHO0_DEFAULT, RHO_FLOOR, ZETA_DEFAULT, net_force
+from .sensing import scan_to_points
+from .table import SCHEMA_VERSION, ParameterTable, Params
 
 __version__ = "0.1.0"
 

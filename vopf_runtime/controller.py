@@ -18,11 +18,12 @@ from collections.abc import Iterable, Sequence
 from typing import Literal, NamedTuple
 
 from . import _checks
+from .errors import TableError
 from .escape import ESCAPE_KIND, EVENTS, FOLLOWING, MODE, STATE_SIZE, Escape, land, reset, steer
 from .law import ARRIVED, MOVED, RHO0_DEFAULT, STALLED, ZETA_DEFAULT, advance, field
 from .policy import StepPolicy
 from .sensing import SENSING_RANGE_DEFAULT, surface_distance
-from .table import ParameterTable, Params, RobotEntry, TableError, _interpolate
+from .table import ParameterTable, Params, RobotEntry, _interpolate
 
 __all__ = ["SENSING_RANGE_DEFAULT", "Controller", "Mode", "Status", "StepResult"]
 

@@ -30,12 +30,9 @@ from __future__ import annotations
 import math
 from collections.abc import MutableSequence, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 from . import _checks
-
-if TYPE_CHECKING:
-    from .table import EscapeSpec
+from .errors import TableError, describe
 
 # Indices into the state.
 MODE, SIDE, BEST, SINCE, STUCK_DIST, FOLLOWED, TARGET, EVENTS = range(8)
@@ -213,6 +210,33 @@ def _along_boundary(
     return c * tx - s * nx, c * ty - s * ny
 
 
+JSONScalar = str | float | bool | None
+
+
+@dataclass(frozen=True)
+class EscapeSpec:
+    """The local-minimum escape a robot entry asks for (``robots[i].escape``).
+
+    ``kind`` is a non-empty string; the other members are JSON scalars kept as
+    sorted ``(name, value)`` pairs in ``options``. Schema 1.1 defines the kind
+    ``"boundary-following"`` (:data:`ESCAPE_KIND`): its
+    options are lengths > 0 [m] among ``window``, ``progress``, ``leave``,
+    ``give_up`` and ``gap`` (checked by :func:`vopf_runtime.codec.load_table`), and
+    :meth:`Escape.from_spec` turns it into the
+    :class:`Escape` a :class:`~vopf_runtime.Controller`
+    runs. Other kinds load (a later minor may define them) but a ``Controller``
+    refuses them with a :class:`~vopf_runtime.TableError` rather than silently ignoring them.
+    """
+
+    kind: str
+    options: tuple[tuple[str, JSONScalar], ...] = ()
+
+    def to_json(self) -> dict[str, JSONScalar]:
+        out: dict[str, JSONScalar] = {"kind": self.kind}
+        out.update(self.options)
+        return out
+
+
 @dataclass(frozen=True)
 class Escape:
     """Parameters of the escape, all lengths of travel [m] (see the module's docstring).
@@ -241,8 +265,6 @@ class Escape:
 
     def to_spec(self) -> EscapeSpec:
         """This escape as a table's ``escape`` object: :data:`ESCAPE_KIND`, every option."""
-        from .table import EscapeSpec
-
         return EscapeSpec(ESCAPE_KIND, tuple(sorted((k, getattr(self, k)) for k in ESCAPE_OPTIONS)))
 
     @classmethod
@@ -255,8 +277,6 @@ class Escape:
         naming ``field`` (the spec's path in its table, e.g.
         ``robots[2].escape``), what was expected and what was found.
         """
-        from .table import EscapeSpec, TableError
-
         where = f"{source}: " if source else ""
         if not isinstance(spec, EscapeSpec):
             raise TableError(
@@ -291,15 +311,13 @@ def option_problem(name: str, value: object) -> tuple[str, str] | None:
 
     Returns ``(expected, found)`` in the words of a :class:`~vopf_runtime.TableError`.
     """
-    from .table import _describe
-
     if name not in ESCAPE_OPTIONS:
         return (
             f"only the options {', '.join(ESCAPE_OPTIONS)} of the escape {ESCAPE_KIND!r}",
             "an unknown option",
         )
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return "a number > 0 [m]", _describe(value)
+        return "a number > 0 [m]", describe(value)
     if not (value > 0.0 and math.isfinite(value)):
-        return "a finite number > 0 [m]", _describe(value)
+        return "a finite number > 0 [m]", describe(value)
     return None

@@ -5,7 +5,7 @@ path planning using genetic algorithm", section 3.1, equations 1-4.
 
 Every function here is plain scalar Python using :mod:`math` alone, so that the
 runtime can call it directly and :mod:`vopf_study` can compile the very same
-functions with numba (see ``vopf_study.law``). The rules for the places where
+functions with numba (see ``vopf_study.engine.law``). The rules for the places where
 the paper is silent are stated in ``docs/model.md``:
 
 * ``rho_i`` is the distance from the robot's centre to the *surface* of disc

@@ -60,8 +60,9 @@ import numpy as np
 
 import vopf_runtime
 from vopf_runtime.controller import Controller, StepResult
+from vopf_runtime.errors import TableError
 from vopf_runtime.escape import Escape
-from vopf_runtime.table import ParameterTable, TableError
+from vopf_runtime.table import ParameterTable
 
 with contextlib.redirect_stdout(io.StringIO()):  # ir-sim prints its GUI-backend attempts
     import irsim

@@ -18,10 +18,9 @@ from typing import Any
 import numpy as np
 
 from vopf_runtime.escape import ESCAPE_KIND as ESCAPE_KIND  # re-exported: the runtime's name
-from vopf_runtime.escape import Escape
+from vopf_runtime.escape import Escape, EscapeSpec
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
-from vopf_runtime.table import EscapeSpec
 from vopf_study.engine.rollout import (
     STATUS_NAMES,
     BatchResult,
