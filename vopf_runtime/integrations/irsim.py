@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import math
 import os
 import shutil
@@ -148,8 +149,6 @@ def fixed_table(lam: float, eta: float, robot_diameter: float) -> ParameterTable
 
 
 def _json_dumps(doc: Mapping[str, Any]) -> str:
-    import json
-
     return json.dumps(doc)
 
 
@@ -463,7 +462,7 @@ def run_world(
         raise ValueError(f"{path}: expected an ir-sim world file (YAML); found no such file")
     if max_steps < 1:
         raise ValueError(f"max_steps must be an integer >= 1; got {max_steps!r}")
-    import matplotlib
+    import matplotlib  # ir-sim's renderer; its backend is chosen before ir-sim draws
 
     if gif is not None or headless:
         matplotlib.use("Agg")
@@ -505,7 +504,7 @@ def _drive(
     tmp: str | None,
     gif: str | os.PathLike[str] | None,
 ) -> RunResult:
-    import shapely
+    import shapely  # comes with ir-sim; loaded with the simulation, not with the behaviour
 
     robots = env.robot_list
     if not robots:

@@ -56,7 +56,7 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    try:
+    try:  # ir-sim (an optional extra, with matplotlib and shapely) loads only here
         from vopf_runtime.integrations import irsim
     except ImportError as exc:
         raise ValueError(

@@ -15,10 +15,15 @@ from collections.abc import Sequence
 
 from vopf_runtime import __version__
 from vopf_study.cli.argtypes import int_at_least, non_negative_float, positive_float
+from vopf_study.cli.export import register as register_export
+from vopf_study.cli.irsim import register as register_irsim
+from vopf_study.cli.scenes import register as register_scenes
+from vopf_study.cli.validate import register as register_validate
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     """Section 3.2: sweep lam on the figure 2 test case; print lam* and F per robot."""
+    # numba loads when a command runs, not for `vopf --help`: so in every _cmd_ below
     from vopf_study.engine.objectives import ObjectiveSpec
     from vopf_study.optimize.sweeps import lambda_grid, lambda_sweep
     from vopf_study.scenes.format import paper_figure2
@@ -48,14 +53,14 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     """Run one study file into a run directory."""
-    from vopf_study.cli.run import run_command
+    from vopf_study.cli.run import run_command  # numba and pymoo load here, not for --help
 
     return run_command(args)
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     """Run the three paper studies; write reproduction.json, REPORT.md and the figures."""
-    from vopf_study.cli.run import reproduce_command
+    from vopf_study.cli.run import reproduce_command  # numba and pymoo load here, not for --help
 
     return reproduce_command(args)
 
@@ -107,17 +112,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace an existing output directory")
     p.set_defaults(func=_cmd_reproduce)
 
-    from vopf_study.cli.scenes import register as register_scenes  # light; numpy loads on use
-
     register_scenes(sub)
-    from vopf_study.cli.validate import register as register_validate  # light; numpy loads on use
-
     register_validate(sub)
-    from vopf_study.cli.export import register as register_export  # light; numpy loads on use
-
     register_export(sub)
-    from vopf_study.cli.irsim import register as register_irsim  # light; ir-sim loads on use
-
     register_irsim(sub)
     return parser
 

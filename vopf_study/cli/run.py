@@ -10,6 +10,8 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from vopf_runtime._atomic import atomic_write_bytes
+from vopf_study.optimize.distributed import connect, using
+from vopf_study.reports.reproduction import summary, write_report
 from vopf_study.runs.directory import RunDirError, prepare_dir
 from vopf_study.runs.execute import CHECKPOINT_EVERY, resume_study, run_study
 from vopf_study.runs.progress import Progress
@@ -33,8 +35,6 @@ def cluster(spec: str | None) -> Iterator[None]:
     if spec is None:
         yield
         return
-    from vopf_study.optimize.distributed import connect, using
-
     with connect(spec) as client, using(client):
         yield
 
@@ -79,8 +79,6 @@ def _run_command(args: argparse.Namespace) -> int:
 
 
 def reproduce_command(args: argparse.Namespace) -> int:
-    from vopf_study.reports.reproduction import summary, write_report
-
     t0 = time.perf_counter()
     folder = Path(args.studies) if args.studies else default_studies_dir()
     files = [folder / f"{name}.toml" for name in PAPER_STUDIES]

@@ -11,6 +11,7 @@ import re
 from pathlib import Path
 from typing import Any
 
+from vopf_runtime import __version__
 from vopf_study.cli.argtypes import finite_float, int_at_least
 
 KINDS = ("disc-field", "u-trap", "narrow-gap", "gnron", "corridor")
@@ -61,7 +62,7 @@ def _option(name: str) -> str:
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
-    from vopf_runtime import __version__
+    # numpy loads when the command runs, not for `vopf --help`
     from vopf_study.scenes.format import save_scenes
     from vopf_study.scenes.generators import GENERATORS, reference_method
 

@@ -15,7 +15,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+import vopf_runtime
 from vopf_runtime._atomic import atomic_write_text
+from vopf_runtime.escape import Escape
+from vopf_runtime.policy import StepPolicy
+from vopf_runtime.sensing import Sensor
 from vopf_study.cli.argtypes import int_at_least, positive_float
 
 
@@ -105,9 +109,9 @@ def register(sub: Any) -> None:
 
 
 def _primary(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
+    # numpy and numba load when the command runs, not for `vopf --help`
     import numpy as np
 
-    from vopf_runtime.escape import Escape
     from vopf_study.validation.validate import Planner, escape_from_options, fixed_levels
 
     if args.params is not None:
@@ -138,8 +142,6 @@ def load_named_table(name: str, *, sensor: str = "disc") -> tuple[Any, str]:
     ``default`` with lidar sensing is the shipped ``default-lidar`` table, trained
     the same way with the lidar in the loop.
     """
-    import vopf_runtime
-
     if name == "default":
         shipped = "default-lidar" if sensor == "lidar" else "default"
         return vopf_runtime.shipped_table(shipped), shipped
@@ -149,12 +151,17 @@ def load_named_table(name: str, *, sensor: str = "disc") -> tuple[Any, str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from vopf_runtime.policy import StepPolicy
-    from vopf_runtime.sensing import Sensor
+    # numba and matplotlib load when the command runs, not for `vopf --help`
     from vopf_study.figures import validation as figs
     from vopf_study.runs.directory import prepare_dir
     from vopf_study.scenes.format import load_scenes
-    from vopf_study.validation.validate import metrics, per_scene_rows, validate
+    from vopf_study.validation.validate import (
+        metrics,
+        paths_for,
+        per_scene_rows,
+        sample_scenes,
+        validate,
+    )
 
     scenes = load_scenes(args.scenes)
     primary, source = _primary(args)
@@ -187,7 +194,9 @@ def run(args: argparse.Namespace) -> int:
     writer.writerows(rows)
     atomic_write_text(args.out / "scenes.csv", buf.getvalue())
     figs.success_by_planner(v, args.out / "success.png")
-    figs.path_overlays(v, args.out / "paths.png", figs.sample_scenes(v, max(1, args.overlays)))
+    shown = sample_scenes(v, max(1, args.overlays))
+    rollouts = {r.planner.name: paths_for(v, r, shown) for r in v.runs}
+    figs.path_overlays(v, args.out / "paths.png", shown, rollouts)
     figs.clearance_histogram(v, args.out / "clearance.png")
     for name, m in doc["planners"].items():
         print(f"{name:12s} success {m['success_rate']:6.1%}  "

@@ -1,0 +1,2 @@
+"""Deployment: Pareto sets exported as the parameter table the runtime loads.
+"""

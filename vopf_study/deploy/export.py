@@ -35,7 +35,7 @@ from vopf_runtime import __version__, dump_table, load_table
 from vopf_runtime._atomic import atomic_write_text
 from vopf_runtime.codec import seal_table
 from vopf_runtime.table import SCHEMA_VERSION
-from vopf_study.studies.results import PARETO_FORMAT
+from vopf_study.studies.formats import PARETO_FORMAT
 
 __all__ = ["POLICIES", "choose", "export_table", "group_by_step", "non_dominated", "write_table"]
 

@@ -1,0 +1,2 @@
+"""Figures: drawn from results alone (they compute nothing) and written as PNG atomically.
+"""

@@ -12,10 +12,12 @@ from vopf_runtime._atomic import atomic_write_bytes
 
 def pyplot() -> Any:
     """``matplotlib.pyplot`` on the Agg backend (no display needed)."""
+    # pyplot, and the choice of its backend, only for the callers that use it: the
+    # study figures are drawn with matplotlib's object API and never load it
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # after use(): the backend is chosen first
 
     return plt
 

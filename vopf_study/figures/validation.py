@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
-from vopf_study.engine.rollout import STATUS_NAMES
+from vopf_study.engine.rollout import STATUS_NAMES, Rollout
 from vopf_study.figures.png import pyplot, save_png
-from vopf_study.validation.validate import Validation, paths_for
+from vopf_study.validation.validate import Validation
 
 COLOURS = {"primary": "tab:blue", "classical": "tab:red", "paper-fixed": "tab:orange"}
 OUTCOME_COLOURS = {
@@ -49,22 +49,15 @@ def success_by_planner(v: Validation, path: Path) -> Path:
     return _save(fig, path)
 
 
-def sample_scenes(v: Validation, k: int = 6, seed: int = 0) -> list[int]:
-    """Up to ``k`` scenes: the primary's failures first, then a seeded random sample."""
-    primary = v.runs[0].result.status[0]
-    failed = [int(j) for j in np.flatnonzero(primary != 0)]
-    rng = np.random.default_rng(seed)
-    rest = [int(j) for j in rng.permutation(len(v.scenes)) if int(j) not in failed]
-    return (failed[: k // 2] + rest)[:k]
-
-
-def path_overlays(v: Validation, path: Path, indices: Sequence[int]) -> Path:
+def path_overlays(
+    v: Validation, path: Path, indices: Sequence[int], rollouts: Mapping[str, Sequence[Rollout]]
+) -> Path:
+    """Each planner's path through the scenes ``indices``; ``rollouts[name][k]`` is scene k's."""
     plt = _plt()
     n = len(indices)
     cols = min(3, max(1, n))
     rows = int(np.ceil(n / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 4.6 * rows), squeeze=False)
-    rollouts = {r.planner.name: paths_for(v, r, indices) for r in v.runs}
     for ax, (slot, j) in zip(axes.ravel(), enumerate(indices), strict=False):
         s = v.scenes[j]
         for x, y, r in s.obstacles:

@@ -29,7 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from vopf_study.engine.rollout import BatchResult
+from vopf_study.engine.rollout import BatchResult, evaluate_batch, simulate
+from vopf_study.scenes.format import paper_figure2
 
 CHUNK_ROLLOUTS = 16384  # most rollouts per task: seconds of work on BARN-like scenes
 
@@ -46,7 +47,7 @@ def active() -> DaskEvaluator | None:
 @contextlib.contextmanager
 def connect(spec: str) -> Iterator[Any]:
     """A :class:`distributed.Client` for ``local:N`` or a ``tcp://`` scheduler address."""
-    try:
+    try:  # Dask (the optional extra `dask`) loads only for `vopf run --dask`
         from distributed import Client, LocalCluster
     except ImportError:
         raise ValueError(
@@ -129,9 +130,6 @@ def warm(client: Any) -> None:
 
 
 def _warm_worker() -> bool:
-    from vopf_study.engine.rollout import evaluate_batch, simulate
-    from vopf_study.scenes.format import paper_figure2
-
     s = paper_figure2()
     simulate(s.start, s.goal, s.obstacles, 0.5, 1.0, 0.1, robot_radius=0.2)
     evaluate_batch([[0.5, 1.0, 0.1]], s, robot_radius=0.2, margin=0.2)

@@ -41,6 +41,7 @@ from vopf_runtime.escape import Escape
 from vopf_runtime.sensing import Sensor
 from vopf_study.engine.objectives import SEC_3_4, ObjectiveSpec
 from vopf_study.engine.rollout import MAX_STEPS_DEFAULT, BatchResult, PackedScenes, evaluate_batch
+from vopf_study.optimize.distributed import active
 from vopf_study.scenes.format import Scene
 
 SERIAL_BELOW = 2048  # rollouts: smaller batches run on one numba thread
@@ -84,8 +85,6 @@ class Setting:
         costs more than that saves (milliseconds when the cores are busy). The
         results do not depend on the number of threads.
         """
-        from vopf_study.optimize.distributed import active
-
         cluster = active()
         if cluster is not None:  # `vopf run --dask`: the same numbers, computed on a cluster
             return cluster.evaluate(self, params)

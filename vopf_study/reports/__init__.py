@@ -1,0 +1,2 @@
+"""Reports: the reproduction report of ``vopf reproduce`` (REPORT.md, reproduction.json).
+"""

@@ -14,9 +14,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from vopf_runtime import __version__
 from vopf_runtime._atomic import atomic_write_text
+from vopf_study.optimize.algorithms import non_dominated
 from vopf_study.runs.directory import RunInfo, environment, write_json
+from vopf_study.studies.compute import scenes_of
 
 FORMAT = "vopf-reproduction/1"
 LAMBDA_TOL = 0.02  # |ours - paper| within the sweep's resolution (0.01) and one more step
@@ -123,10 +127,6 @@ def reproduction(infos: Sequence[RunInfo], *, seconds: float) -> dict[str, Any]:
         pts = [p for p in f8["points"] if p["reached"]]
         front = []
         if pts:
-            import numpy as np
-
-            from vopf_study.optimize.algorithms import non_dominated
-
             F = np.array([[p["d"], p["alphapath"]] for p in pts])
             front = [pts[i] for i in non_dominated(F)]
             front.sort(key=lambda p: p["alphapath"])
@@ -588,8 +588,6 @@ def _not_reproduced(rep: dict[str, Any]) -> list[str]:
 
 def write_report(out: Path, infos: Sequence[RunInfo], *, seconds: float) -> list[Path]:
     """Write ``reproduction.json`` and ``REPORT.md`` into ``out``; return their paths."""
-    from vopf_study.studies.compute import scenes_of
-
     rep = reproduction(infos, seconds=seconds)
     scene = scenes_of(infos[0].study)[0]
     ox, oy, orad = scene.obstacles[0]

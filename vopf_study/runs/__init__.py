@@ -1,1 +1,2 @@
-"""Run directories: a study parsed, computed and written, resumable after a kill."""
+"""Run directories: a study parsed, computed and written, in that order; resumable after a kill.
+"""

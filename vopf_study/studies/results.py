@@ -22,8 +22,7 @@ from vopf_study.studies.compute import (
     SweepStudyResult,
     VariantResult,
 )
-
-PARETO_FORMAT = "vopf-pareto/1"  # pareto.json: per robot, per step level, the Pareto set
+from vopf_study.studies.formats import PARETO_FORMAT
 
 
 def _f(x: Any) -> float | None:

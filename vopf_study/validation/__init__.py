@@ -1,0 +1,2 @@
+"""Validation: the planners (ours and the baselines) over many scenes, and their metrics.
+"""

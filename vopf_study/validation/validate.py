@@ -252,3 +252,12 @@ def paths_for(v: Validation, run: PlannerRun, indices: Sequence[int]) -> list[An
             )
         )
     return out
+
+
+def sample_scenes(v: Validation, k: int = 6, seed: int = 0) -> list[int]:
+    """Up to ``k`` scenes: the primary's failures first, then a seeded random sample."""
+    primary = v.runs[0].result.status[0]
+    failed = [int(j) for j in np.flatnonzero(primary != 0)]
+    rng = np.random.default_rng(seed)
+    rest = [int(j) for j in rng.permutation(len(v.scenes)) if int(j) not in failed]
+    return (failed[: k // 2] + rest)[:k]
