@@ -1,2 +1,1 @@
-"""Deployment: Pareto sets exported as the parameter table the runtime loads.
-"""
+"""Deployment: Pareto sets exported as the parameter table the runtime loads."""

@@ -1,2 +1,1 @@
-"""Figures: drawn from results alone (they compute nothing) and written as PNG atomically.
-"""
+"""Figures: drawn from results alone (they compute nothing) and written as PNG atomically."""

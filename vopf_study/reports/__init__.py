@@ -1,2 +1,1 @@
-"""Reports: the reproduction report of ``vopf reproduce`` (REPORT.md, reproduction.json).
-"""
+"""Reports: the reproduction report of ``vopf reproduce`` (REPORT.md, reproduction.json)."""

@@ -1,2 +1,1 @@
-"""Run directories: a study parsed, computed and written, in that order; resumable after a kill.
-"""
+"""Run directories: a study parsed, computed and written, in that order; resumable after a kill."""

@@ -1,2 +1,1 @@
-"""Validation: the planners (ours and the baselines) over many scenes, and their metrics.
-"""
+"""Validation: the planners (ours and the baselines) over many scenes, and their metrics."""
