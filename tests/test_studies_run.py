@@ -141,7 +141,8 @@ def test_progress_lines_on_a_terminal(tmp_path: Path) -> None:
     study = load_study(write(tmp_path, "p.toml", PARETO.replace("n_gen = 8", "n_gen = 3")))
     run_study(study, tmp_path / "p", progress=Progress(stream))
     text = stream.getvalue()
-    assert "generation 3" in text and "evaluations" in text and "min d" in text
+    assert "tiny_pareto r035 algorithm-1: " in text and "/3 [" in text and "gen/s" in text  # tqdm
+    assert "feasible" in text and "min d" in text and "tiny_pareto: figures\n" in text
 
 
 def test_reproduce_small(tmp_path: Path) -> None:

@@ -60,11 +60,18 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return reproduce_command(args)
 
 
+QUIET_HELP = (
+    "draw no progress bars (the long commands draw them on stderr when it is a terminal: "
+    "a bar, the rate and an ETA; never in logs or pipes)"
+)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="vopf", description="Tune and deploy virtual-obstacle potential-field planners."
     )
     parser.add_argument("--version", action="version", version=f"vopf {__version__}")
+    parser.add_argument("--quiet", action="store_true", help=QUIET_HELP)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("sweep", help="section 3.2: the lam sweep on the figure 2 test case")
@@ -119,6 +126,9 @@ def build_parser() -> argparse.ArgumentParser:
     from vopf_study.cli.irsim import register as register_irsim  # light; ir-sim loads on use
 
     register_irsim(sub)
+    for command in dict.fromkeys(sub.choices.values()):  # --quiet after the command as well
+        command.add_argument("--quiet", action="store_true", default=argparse.SUPPRESS,
+                             help=QUIET_HELP)  # fmt: skip
     return parser
 
 

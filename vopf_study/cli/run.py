@@ -39,6 +39,11 @@ def cluster(spec: str | None) -> Iterator[None]:
         yield
 
 
+def _progress(args: argparse.Namespace) -> Progress:
+    """Bars on stderr when it is a terminal, unless ``--quiet``."""
+    return Progress(quiet=bool(getattr(args, "quiet", False)))
+
+
 def run_command(args: argparse.Namespace) -> int:
     with cluster(getattr(args, "dask", None)):
         return _run_command(args)
@@ -53,7 +58,7 @@ def _run_command(args: argparse.Namespace) -> int:
                 "run: --resume DIR takes the study file, seed and output directory from DIR; "
                 "give it alone"
             )
-        info = resume_study(resume, progress=Progress(), checkpoint_every=every)
+        info = resume_study(resume, progress=_progress(args), checkpoint_every=every)
         if info.already_complete:
             print(f"{info.study.name}: the run in {info.path} is complete; nothing to resume "
                   f"(its outputs are in {info.path})")  # fmt: skip
@@ -69,7 +74,7 @@ def _run_command(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / study.name
     text = Path(args.study).read_text(encoding="utf-8")
     info = run_study(
-        study, out, seed=args.seed, force=args.force, study_text=text, progress=Progress(),
+        study, out, seed=args.seed, force=args.force, study_text=text, progress=_progress(args),
         checkpoint_every=every,
     )  # fmt: skip
     print(
@@ -89,9 +94,10 @@ def reproduce_command(args: argparse.Namespace) -> int:
         raise RunDirError(f"{missing[0]}: study file not found (use --studies DIR)")
     studies = [load_study(f) for f in files]  # every file checked before any work
     out = prepare_dir(args.out, force=args.force, kind="reproduction")
-    progress = Progress()
+    progress = _progress(args)
     infos = []
-    for f, study in zip(files, studies, strict=True):
+    pairs = list(zip(files, studies, strict=True))
+    for f, study in progress.track(pairs, "reproduce", unit="study"):
         progress.phase(f"running {f}")
         infos.append(
             run_study(

@@ -153,6 +153,7 @@ def run(args: argparse.Namespace) -> int:
     from vopf_runtime.sensing import Sensor
     from vopf_study.figures import validation as figs
     from vopf_study.runs.directory import prepare_dir
+    from vopf_study.runs.progress import Progress
     from vopf_study.scenes.format import load_scenes
     from vopf_study.validation.validate import metrics, per_scene_rows, validate
 
@@ -172,9 +173,14 @@ def run(args: argparse.Namespace) -> int:
     else:
         policy = StepPolicy.constant(args.step or 0.05)
     prepare_dir(args.out, force=args.force, kind="validation")
+    progress = Progress(quiet=bool(getattr(args, "quiet", False)))
+
+    def track(planners: Any) -> Any:  # a bar over planners x scenes, a step per batch
+        return progress.track(planners, "validate", unit="scene", size=len(scenes))
+
     t0 = time.perf_counter()
     v = validate(scenes, primary, robot_diameter=args.robot_diameter, sensor=sensor,
-                 policy=policy, max_steps=args.max_steps)  # fmt: skip
+                 policy=policy, max_steps=args.max_steps, progress=track)  # fmt: skip
     elapsed = time.perf_counter() - t0
     v.settings.update(source)
     v.settings["seconds"] = round(elapsed, 3)

@@ -1,52 +1,94 @@
-"""Progress on a terminal for the long commands; silent in logs and pipes."""
+"""Progress bars (tqdm) on a terminal for the long commands; silent in logs and pipes.
+
+One :class:`Progress` is made by a command and passed down explicitly. On a
+terminal (its stream's ``isatty()``, stderr by default) it draws tqdm bars with
+the rate and an ETA and prints phase lines above them; when the stream is not a
+terminal, or with ``quiet``, it writes nothing at all. It never writes to stdout.
+
+- :meth:`Progress.generations` gives pymoo a per-generation callback: one bar
+  per NSGA-II run, out of the generations its termination allows.
+- :meth:`Progress.track` wraps a loop (the studies of ``vopf reproduce``, the
+  planners of ``vopf validate``, the worlds of a loop over ir-sim worlds): one
+  step per item, or ``size`` units per item.
+"""
 
 from __future__ import annotations
 
 import sys
-import time
-from collections.abc import Callable
-from typing import Any, TextIO
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any, TextIO, TypeVar
+
+from tqdm import tqdm
+
+T = TypeVar("T")
 
 
 class Progress:
-    """Progress lines on a terminal (``stream.isatty()``); silent in logs and pipes."""
+    """Bars on a terminal (``stream.isatty()``); nothing in logs and pipes or with ``quiet``."""
 
-    def __init__(self, stream: TextIO | None = None) -> None:
+    def __init__(self, stream: TextIO | None = None, *, quiet: bool = False) -> None:
         self.stream = stream if stream is not None else sys.stderr
-        self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
-        self._last = 0.0
+        self.quiet = quiet
+        self.enabled = not quiet and bool(getattr(self.stream, "isatty", lambda: False)())
+        self._generation_bars: list[tqdm[Any]] = []
+
+    def bar(self, total: float | None, desc: str, unit: str, *, initial: float = 0,
+            leave: bool = False, postfix: str | None = None) -> tqdm[Any]:  # fmt: skip
+        """A tqdm bar on the stream (a disabled one, which writes nothing, when off)."""
+        return tqdm(
+            total=total, desc=desc, unit=unit, initial=initial, leave=leave, postfix=postfix,
+            file=self.stream, disable=not self.enabled, dynamic_ncols=True,
+        )  # fmt: skip
 
     def phase(self, text: str) -> None:
+        """A line above the bars."""
         if self.enabled:
-            print(f"\r\033[K{text}", file=self.stream, flush=True)
+            tqdm.write(text, file=self.stream)
+
+    def track(self, items: Sequence[T], desc: str, *, unit: str = "it",
+              size: int = 1) -> Iterator[T]:  # fmt: skip
+        """The ``items``, advancing a bar by ``size`` units after each one is done."""
+        with self.bar(len(items) * size, desc, unit) as bar:
+            for item in items:
+                yield item
+                bar.update(size)
 
     def generations(self, name: str) -> Callable[[Any], None] | None:
+        """A pymoo callback (after each generation) drawing a bar per algorithm; None when off.
+
+        A new algorithm object (the next level of a per-level run) starts a new bar;
+        a resumed algorithm starts at the generation it was saved at.
+        """
         if not self.enabled:
             return None
+        current: list[Any] = [None, None]  # the algorithm, its bar
 
         def show(algo: Any) -> None:
-            now = time.monotonic()
-            last_gen = algo.termination.n_max_gen if hasattr(algo.termination, "n_max_gen") else 0
-            if now - self._last < 0.2 and algo.n_gen != last_gen:
-                return
-            self._last = now
             F = algo.pop.get("F")
             feas = algo.pop.get("CV")[:, 0] <= 0
             best = (
                 f"min d {F[feas, 0].min():.4g}, min alphapath {F[feas, 1].min():.4g}"
-                if (feas.any())
+                if feas.any()
                 else "no feasible member yet"
             )
-            print(
-                f"\r\033[K  {name}: generation {algo.n_gen}, {algo.evaluator.n_eval} "
-                f"evaluations, {int(feas.sum())}/{len(feas)} feasible, {best}",
-                end="",
-                file=self.stream,
-                flush=True,
-            )
+            postfix = f"{int(feas.sum())}/{len(feas)} feasible, {best}"
+            if algo is not current[0]:
+                if current[1] is not None:
+                    current[1].close()
+                total = getattr(algo.termination, "n_max_gen", None)
+                bar = self.bar(total, name, "gen", initial=int(algo.n_gen) - 1, postfix=postfix)
+                current[:] = [algo, bar]
+                self._generation_bars.append(bar)
+            bar = current[1]
+            bar.set_postfix_str(postfix, refresh=False)
+            bar.update(int(algo.n_gen) - bar.n)
+            if bar.total is not None and bar.n >= bar.total:
+                bar.close()
 
         return show
 
     def done(self) -> None:
-        if self.enabled:
-            print("\r\033[K", end="", file=self.stream, flush=True)
+        """Close the generation bars still open (after a run, or when it stops early)."""
+        for bar in self._generation_bars:
+            bar.close()
+        self._generation_bars.clear()

@@ -11,7 +11,7 @@ The figures are kinematic: no robot dynamics.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -118,13 +118,19 @@ def validate(
     policy: StepPolicy,
     max_steps: int = 4000,
     margin: float | None = None,
+    progress: Callable[[Sequence[Planner]], Iterable[Planner]] | None = None,
 ) -> Validation:
-    """Drive every scene with the primary planner and the baselines."""
+    """Drive every scene with the primary planner and the baselines.
+
+    ``progress`` wraps the loop over the planners (e.g. ``Progress.track``); it
+    sees each planner's whole batch as one step, never a single rollout.
+    """
     radius = robot_diameter / 2.0
     margin = radius if margin is None else margin
     packed = PackedScenes.of(scenes)
     runs = []
-    for planner in [primary, *baselines(primary)]:
+    planners = [primary, *baselines(primary)]
+    for planner in progress(planners) if progress is not None else planners:
         result = evaluate_batch(
             np.array([[0.5, 1.0, policy.fastest]]), packed, robot_radius=radius, margin=margin,
             sensor=sensor, escape=planner.escape, index=True, levels=planner.levels,
