@@ -11,8 +11,10 @@ import subprocess
 import sys
 import termios
 import time
+from collections.abc import Callable
 from pathlib import Path
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 
@@ -53,6 +55,11 @@ def _algorithm(n_max_gen: int) -> SimpleNamespace:
 def _generations(progress: Progress, algo: SimpleNamespace, start: int, stop: int) -> None:
     show = progress.generations("study d030 algorithm-1")
     assert show is not None
+    _generations_with(show, algo, start, stop)
+
+
+def _generations_with(show: Callable[[Any], None], algo: SimpleNamespace, start: int,
+                      stop: int) -> None:  # fmt: skip
     for gen in range(start, stop + 1):
         time.sleep(0.12)  # past tqdm's least time between two draws (0.1 s)
         algo.n_gen = gen
@@ -101,6 +108,26 @@ def test_track_draws_a_bar_in_units_of_size() -> None:
     assert bars and {m.group(2) for m in bars} == {"60"}
     assert {int(m.group(1)) for m in bars} <= {20, 40, 60}  # a step per batch of 20 scenes
     assert text.endswith("after the bar\n")
+
+
+def test_leaving_the_with_block_on_an_error_clears_the_open_bars() -> None:
+    stream = Stream(tty=True)
+    drawn = ""
+    try:
+        with Progress(stream) as progress:
+            show = progress.generations("inner")
+            assert show is not None
+            for study in progress.track(["a", "b"], "reproduce", unit="study"):
+                algo = _algorithm(10)
+                _generations_with(show, algo, 1, 3)
+                drawn = stream.getvalue()
+                raise KeyboardInterrupt(study)
+    except KeyboardInterrupt:
+        pass
+    cleared = stream.getvalue()[len(drawn) :]
+    # both bars (inner, then outer) blanked out: the error line that follows starts clean
+    assert "reproduce:" in drawn and "inner:" in drawn
+    assert cleared.count("\r") >= 2 and cleared.replace("\x1b[A", "").strip() == ""  # [A: line up
 
 
 def test_validate_steps_the_progress_once_per_planner_batch() -> None:

@@ -94,21 +94,21 @@ def reproduce_command(args: argparse.Namespace) -> int:
         raise RunDirError(f"{missing[0]}: study file not found (use --studies DIR)")
     studies = [load_study(f) for f in files]  # every file checked before any work
     out = prepare_dir(args.out, force=args.force, kind="reproduction")
-    progress = _progress(args)
     infos = []
     pairs = list(zip(files, studies, strict=True))
-    for f, study in progress.track(pairs, "reproduce", unit="study"):
-        progress.phase(f"running {f}")
-        infos.append(
-            run_study(
-                study,
-                out / "runs" / study.name,
-                seed=args.seed,
-                study_text=f.read_text(encoding="utf-8"),
-                progress=progress,
-                command=list(sys.argv),
+    with _progress(args) as progress:  # its bars closed before an error message
+        for f, study in progress.track(pairs, "reproduce", unit="study"):
+            progress.phase(f"running {f}")
+            infos.append(
+                run_study(
+                    study,
+                    out / "runs" / study.name,
+                    seed=args.seed,
+                    study_text=f.read_text(encoding="utf-8"),
+                    progress=progress,
+                    command=list(sys.argv),
+                )
             )
-        )
     (out / "figures").mkdir(exist_ok=True)
     for info in infos:
         for fig in info.figures:

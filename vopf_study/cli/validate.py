@@ -173,14 +173,14 @@ def run(args: argparse.Namespace) -> int:
     else:
         policy = StepPolicy.constant(args.step or 0.05)
     prepare_dir(args.out, force=args.force, kind="validation")
-    progress = Progress(quiet=bool(getattr(args, "quiet", False)))
-
-    def track(planners: Any) -> Any:  # a bar over planners x scenes, a step per batch
-        return progress.track(planners, "validate", unit="scene", size=len(scenes))
-
     t0 = time.perf_counter()
-    v = validate(scenes, primary, robot_diameter=args.robot_diameter, sensor=sensor,
-                 policy=policy, max_steps=args.max_steps, progress=track)  # fmt: skip
+    with Progress(quiet=bool(getattr(args, "quiet", False))) as progress:
+
+        def track(planners: Any) -> Any:  # a bar over planners x scenes, a step per batch
+            return progress.track(planners, "validate", unit="scene", size=len(scenes))
+
+        v = validate(scenes, primary, robot_diameter=args.robot_diameter, sensor=sensor,
+                     policy=policy, max_steps=args.max_steps, progress=track)  # fmt: skip
     elapsed = time.perf_counter() - t0
     v.settings.update(source)
     v.settings["seconds"] = round(elapsed, 3)

@@ -31,14 +31,27 @@ class Progress:
         self.quiet = quiet
         self.enabled = not quiet and bool(getattr(self.stream, "isatty", lambda: False)())
         self._generation_bars: list[tqdm[Any]] = []
+        self._bars: list[tqdm[Any]] = []
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     def bar(self, total: float | None, desc: str, unit: str, *, initial: float = 0,
             leave: bool = False, postfix: str | None = None) -> tqdm[Any]:  # fmt: skip
-        """A tqdm bar on the stream (a disabled one, which writes nothing, when off)."""
-        return tqdm(
+        """A tqdm bar on the stream (a disabled one, which writes nothing, when off).
+
+        :meth:`close` closes it if it is still open (an error, Ctrl-C).
+        """
+        bar = tqdm(
             total=total, desc=desc, unit=unit, initial=initial, leave=leave, postfix=postfix,
             file=self.stream, disable=not self.enabled, dynamic_ncols=True,
         )  # fmt: skip
+        self._bars = [b for b in self._bars if not b.disable]  # the closed ones let go
+        self._bars.append(bar)
+        return bar
 
     def phase(self, text: str) -> None:
         """A line above the bars."""
@@ -67,7 +80,7 @@ class Progress:
             F = algo.pop.get("F")
             feas = algo.pop.get("CV")[:, 0] <= 0
             best = (
-                f"min d {F[feas, 0].min():.4g}, min alphapath {F[feas, 1].min():.4g}"
+                f"min d {F[feas, 0].min():.3g}, min alphapath {F[feas, 1].min():.3g}"
                 if feas.any()
                 else "no feasible member yet"
             )
@@ -92,3 +105,11 @@ class Progress:
         for bar in self._generation_bars:
             bar.close()
         self._generation_bars.clear()
+
+    def close(self) -> None:
+        """Close every bar still open, innermost first, so that a message after it starts
+        on a clean line (``with Progress() as progress:`` does this on the way out)."""
+        self.done()
+        for bar in reversed(self._bars):
+            bar.close()
+        self._bars.clear()
