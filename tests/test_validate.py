@@ -111,3 +111,40 @@ def test_bad_arguments_are_one_line(tmp_path, barn_path, args, message):
     )  # fmt: skip
     assert proc.returncode == 2
     assert message in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_a_run_closer_than_the_margin_is_unsafe_not_a_success():
+    """The only way out of a ring of discs is a gap that leaves a 0.4 m robot 0.08 m."""
+    from helpers import ring_with_gap
+
+    from vopf_study.validation.validate import least_clearance, outcomes
+    from vopf_study.validation.widest import widest_clearances
+
+    scene = ring_with_gap(0.56)  # surfaces 0.56 m apart: (0.56 - 0.4) / 2 = 0.08 m each side
+    widest = widest_clearances([scene], 0.2)
+    assert widest[0] == pytest.approx(0.08, abs=0.01 / 2**0.5)
+    runs = {}
+    for margin in (0.10, 0.05):
+        v = validate([scene], Planner("primary", fixed_levels(0.6, 0.01)), robot_diameter=0.4,
+                     sensor=Sensor.disc(2.0), policy=StepPolicy.constant(0.05), max_steps=1500,
+                     margin=margin, widest=widest)  # fmt: skip
+        runs[margin] = v, metrics(v, scenes_file="hand-made")["planners"]["primary"]
+    v, at_10 = runs[0.10]
+    primary = v.run("primary")
+    assert least_clearance(v, primary)[0] == pytest.approx(0.08, abs=0.002)  # through the middle
+    assert outcomes(v, primary) == ["unsafe"]
+    assert at_10["reached_rate"] == 1.0 and at_10["unsafe_rate"] == 1.0
+    assert at_10["success_rate"] == 0.0 and at_10["n_scenes_with_room"] == 0.0
+    assert at_10["success_rate_with_room"] is None  # no scene admits 0.10 m
+    _, at_05 = runs[0.05]
+    assert at_05["success_rate"] == 1.0 and at_05["unsafe_rate"] == 0.0
+    assert at_05["success_rate_with_room"] == 1.0
+    assert at_05["mean_clearance_ratio"] == pytest.approx(0.08 / widest[0], rel=0.03)
+    assert at_05["clearance_p10"] == pytest.approx(least_clearance(v, primary)[0])
+
+
+def test_a_negative_margin_is_refused():
+    free = Scene("free", (0.0, 0.0), (0.0, 2.0), (), reference_path_length=2.0)
+    with pytest.raises(ValueError, match=r"validate\(\): `margin` must be"):
+        validate([free], Planner("primary", fixed_levels(0.6, 0.1)), robot_diameter=0.4,
+                 sensor=Sensor.disc(2.0), policy=StepPolicy.constant(0.05), margin=-0.1)  # fmt: skip

@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 import pytest
+from helpers import ring_with_gap
 
 from vopf_study import Scene
 from vopf_study.validation.widest import (
@@ -15,16 +16,6 @@ from vopf_study.validation.widest import (
 )
 
 GRID_ERROR = RESOLUTION_DEFAULT / math.sqrt(2.0)  # a grid path's worst case [m]
-
-
-def ring_with_gap(gap: float, *, ring: float = 2.0, r: float = 0.15) -> Scene:
-    """Start at the centre of a closed ring of overlapping discs; one gap of ``gap`` [m]
-    between the surfaces of the two discs at angles +-phi; the goal outside, beyond it."""
-    phi = math.asin((gap + 2.0 * r) / (2.0 * ring))  # their centres are gap + 2r apart
-    n = int((2.0 * math.pi - 2.0 * phi) / 0.1) + 1  # 0.2 m apart on the ring: they overlap
-    angles = [phi + k * (2.0 * math.pi - 2.0 * phi) / n for k in range(n + 1)]
-    discs = tuple((ring * math.cos(a), ring * math.sin(a), r) for a in angles)
-    return Scene("ring-gap", (0.0, 0.0), (ring + 2.0, 0.0), discs)
 
 
 @pytest.mark.parametrize(("gap", "radius"), [(0.5, 0.1), (0.5, 0.2), (0.8, 0.3), (0.46, 0.15)])

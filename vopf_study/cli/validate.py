@@ -20,7 +20,7 @@ from vopf_runtime._atomic import atomic_write_text
 from vopf_runtime.escape import Escape
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
-from vopf_study.cli.argtypes import int_at_least, positive_float
+from vopf_study.cli.argtypes import int_at_least, non_negative_float, positive_float
 
 
 def _params(text: str) -> tuple[float, float]:
@@ -101,6 +101,13 @@ def register(sub: Any) -> None:
                           "(default: as the table says)")  # fmt: skip
     esc.add_argument("--no-escape", dest="escape", action="store_false",
                      help="switch the escape off")  # fmt: skip
+    p.add_argument("--margin", type=non_negative_float, default=0.10, metavar="M",
+                   help="surface clearance [m] a success keeps at every position; a run that "
+                        "reaches the goal closer is `unsafe` (0.10; 0: any collision-free "
+                        "arrival)")  # fmt: skip
+    p.add_argument("--no-widest", dest="widest", action="store_false",
+                   help="skip the scenes' widest clearances (computed once per scene and "
+                        "robot, then cached)")  # fmt: skip
     p.add_argument("--max-steps", type=int_at_least(1), default=4000, help="moves per scene (4000)")
     p.add_argument("--overlays", type=int, default=6, help="scenes in the path figure (6)")
     p.add_argument("--out", required=True, type=Path, help="output directory")
@@ -163,6 +170,7 @@ def run(args: argparse.Namespace) -> int:
         sample_scenes,
         validate,
     )
+    from vopf_study.validation.widest import default_cache, widest_clearances
 
     scenes = load_scenes(args.scenes)
     primary, source = _primary(args)
@@ -186,8 +194,16 @@ def run(args: argparse.Namespace) -> int:
         def track(planners: Any) -> Any:  # a bar over planners x scenes, a step per batch
             return progress.track(planners, "validate", unit="scene", size=len(scenes))
 
+        widest = None
+        if getattr(args, "widest", True):
+            widest = widest_clearances(
+                progress.track(scenes, "widest paths", unit="scene"),
+                args.robot_diameter / 2.0,
+                cache=default_cache(),
+            )
         v = validate(scenes, primary, robot_diameter=args.robot_diameter, sensor=sensor,
-                     policy=policy, max_steps=args.max_steps, progress=track)  # fmt: skip
+                     policy=policy, max_steps=args.max_steps, margin=args.margin,
+                     widest=widest, progress=track)  # fmt: skip
     elapsed = time.perf_counter() - t0
     v.settings.update(source)
     v.settings["seconds"] = round(elapsed, 3)
@@ -205,7 +221,7 @@ def run(args: argparse.Namespace) -> int:
     figs.path_overlays(v, args.out / "paths.png", shown, rollouts)
     figs.clearance_histogram(v, args.out / "clearance.png")
     for name, m in doc["planners"].items():
-        print(f"{name:12s} success {m['success_rate']:6.1%}  "
+        print(f"{name:12s} success {m['success_rate']:6.1%}  unsafe {m['unsafe_rate']:6.1%}  "
               f"collisions {m['collision_rate']:6.1%}  stalled {m['stalled_rate']:6.1%}  "
               f"max_steps {m['max_steps_rate']:6.1%}  "
               f"min clearance {_metres(m['min_clearance'])}")  # fmt: skip

@@ -7,13 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
-from vopf_study.engine.rollout import STATUS_NAMES, Rollout
+from vopf_study.engine.rollout import Rollout
 from vopf_study.figures.png import pyplot, save_png
-from vopf_study.validation.validate import Validation
+from vopf_study.validation.validate import Validation, least_clearance, outcomes
 
 COLOURS = {"primary": "tab:blue", "classical": "tab:red", "paper-fixed": "tab:orange"}
 OUTCOME_COLOURS = {
     "reached": "tab:green",
+    "unsafe": "gold",
     "collision": "tab:red",
     "stalled": "tab:purple",
     "max_steps": "tab:gray",
@@ -34,15 +35,16 @@ def success_by_planner(v: Validation, path: Path) -> Path:
     names = [r.planner.name for r in v.runs]
     fig, ax = plt.subplots(figsize=(5.5, 3.2))
     left = np.zeros(len(names))
-    for code, outcome in enumerate(STATUS_NAMES):
-        share = np.array([np.mean(r.result.status[0] == code) for r in v.runs]) * 100
+    each = [np.array(outcomes(v, r)) for r in v.runs]
+    for outcome in OUTCOME_COLOURS:
+        share = np.array([np.mean(o == outcome) for o in each]) * 100
         ax.barh(names, share, left=left, color=OUTCOME_COLOURS[outcome], label=outcome)
         for y, (x0, w) in enumerate(zip(left, share, strict=True)):
             if w >= 6:
                 ax.text(x0 + w / 2, y, f"{w:.1f}", ha="center", va="center", fontsize=8)
         left += share
     ax.set_xlim(0, 100)
-    ax.set_xlabel(f"% of {len(v.scenes)} scenes")
+    ax.set_xlabel(f"% of {len(v.scenes)} scenes (unsafe: reached closer than {v.margin:g} m)")
     ax.invert_yaxis()
     ax.legend(fontsize=7, ncol=4, loc="lower center", bbox_to_anchor=(0.5, 1.0))
     fig.tight_layout()
@@ -83,18 +85,26 @@ def path_overlays(
 
 
 def clearance_histogram(v: Validation, path: Path) -> Path:
+    """The distribution (CDF) of each planner's least clearance per run, with the margin and,
+    if known, the distribution of the scenes' widest clearances (the best paths')."""
     plt = _plt()
-    radius = v.robot_diameter / 2.0
-    fig, ax = plt.subplots(figsize=(5.5, 3.2))
-    data = [r.result.min_safe[0] + radius for r in v.runs]
-    hi = max(0.05, float(np.nanmax([np.max(d[np.isfinite(d)], initial=0.0) for d in data])))
-    bins = np.linspace(min(0.0, float(np.min([d.min() for d in data]))), hi, 30)
+    fig, ax = plt.subplots(figsize=(6.0, 3.6))
+    data = [least_clearance(v, r) for r in v.runs]
     for r, d in zip(v.runs, data, strict=True):
-        ax.hist(d[np.isfinite(d)], bins=bins, histtype="step", lw=1.4,
-                color=COLOURS.get(r.planner.name, "k"), label=r.planner.name)  # fmt: skip
-    ax.axvline(0.0, color="k", lw=0.8, ls=":")
-    ax.set_xlabel("smallest clearance along the path, surface to robot disc [m]")
-    ax.set_ylabel("scenes")
-    ax.legend(fontsize=8)
+        d = np.sort(d[np.isfinite(d)])
+        if d.size:
+            ax.step(d, np.arange(1, d.size + 1) / d.size, where="post", lw=1.4,
+                    color=COLOURS.get(r.planner.name, "k"), label=r.planner.name)  # fmt: skip
+    if v.widest is not None:
+        w = np.sort(v.widest[np.isfinite(v.widest)])
+        ax.step(w, np.arange(1, w.size + 1) / w.size, where="post", lw=1.2, ls="--",
+                color="k", label="widest path (best possible)")  # fmt: skip
+    ax.axvline(0.0, color="tab:red", lw=0.8, ls=":")
+    ax.axvline(v.margin, color="gold", lw=1.2, label=f"margin {v.margin:g} m")
+    ax.set_xlabel("least clearance along the path, surface to robot disc [m]")
+    ax.set_ylabel("share of runs at or below")
+    ax.set_ylim(0, 1.02)
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     return _save(fig, path)

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from vopf_runtime import _checks
 from vopf_runtime.escape import ESCAPE_KIND as ESCAPE_KIND  # re-exported: the runtime's name
 from vopf_runtime.escape import Escape, EscapeSpec
 from vopf_runtime.policy import StepPolicy
@@ -31,6 +32,9 @@ from vopf_study.engine.rollout import (
 from vopf_study.scenes.format import Scene
 
 PAPER_FIXED = (0.6, 5.15)  # section 3.3's optimum for the 0.7 m robot
+
+
+MARGIN_DEFAULT = 0.10  # [m] surface clearance a successful run keeps at every position
 
 
 @dataclass(frozen=True)
@@ -103,6 +107,8 @@ class Validation:
     policy: StepPolicy
     max_steps: int
     settings: dict[str, Any] = field(default_factory=dict)
+    margin: float = MARGIN_DEFAULT  # [m] clearance a success keeps at every position
+    widest: np.ndarray | None = None  # [m] per scene: the best path's clearance, if known
 
     def run(self, name: str) -> PlannerRun:
         return next(r for r in self.runs if r.planner.name == name)
@@ -116,27 +122,50 @@ def validate(
     sensor: Sensor,
     policy: StepPolicy,
     max_steps: int = 4000,
-    margin: float | None = None,
+    margin: float = MARGIN_DEFAULT,
+    widest: np.ndarray | None = None,
     progress: Callable[[Sequence[Planner]], Iterable[Planner]] | None = None,
 ) -> Validation:
     """Drive every scene with the primary planner and the baselines.
 
+    ``margin`` [m] is the surface clearance a run must keep at every position to
+    count as a success (a run that reaches the goal closer than that is
+    ``unsafe``); ``widest`` [m], per scene, the clearance of the best path
+    (:mod:`vopf_study.validation.widest`), reported beside each run's.
     ``progress`` wraps the loop over the planners (e.g. ``Progress.track``); it
     sees each planner's whole batch as one step, never a single rollout.
     """
+    margin = _checks.non_negative("validate()", "margin", margin)
     radius = robot_diameter / 2.0
-    margin = radius if margin is None else margin
     packed = PackedScenes.of(scenes)
     runs = []
     planners = [primary, *baselines(primary)]
     for planner in progress(planners) if progress is not None else planners:
         result = evaluate_batch(
-            np.array([[0.5, 1.0, policy.fastest]]), packed, robot_radius=radius, margin=margin,
+            np.array([[0.5, 1.0, policy.fastest]]), packed, robot_radius=radius, margin=radius,
             sensor=sensor, escape=planner.escape, index=True, levels=planner.levels,
             policy=policy, virtual=planner.virtual, max_steps=max_steps,
         )  # fmt: skip
         runs.append(PlannerRun(planner, result))
-    return Validation(scenes, runs, robot_diameter, sensor, policy, max_steps)
+    return Validation(
+        scenes, runs, robot_diameter, sensor, policy, max_steps, margin=margin, widest=widest
+    )
+
+
+def least_clearance(v: Validation, run: PlannerRun) -> np.ndarray:
+    """Per scene, the least surface clearance over the run's path [m]; < 0: overlap."""
+    # the batch's min_safe is min(rho - R) - margin with the objectives' margin = R
+    return run.result.min_safe[0] + v.robot_diameter / 2.0
+
+
+def outcomes(v: Validation, run: PlannerRun) -> list[str]:
+    """Per scene: ``reached`` (safe), ``unsafe`` (reached, closer than the margin), or
+    the kernel's ``collision``, ``stalled``, ``max_steps``."""
+    clearance = least_clearance(v, run)
+    return [
+        ("unsafe" if clearance[j] < v.margin else "reached") if code == 0 else STATUS_NAMES[code]
+        for j, code in enumerate(int(c) for c in run.result.status[0])
+    ]
 
 
 def planner_metrics(v: Validation, run: PlannerRun) -> dict[str, float | None]:
@@ -144,10 +173,10 @@ def planner_metrics(v: Validation, run: PlannerRun) -> dict[str, float | None]:
     r = run.result
     status = r.status[0]
     n = status.size
-    ok = status == 0
-    radius = v.robot_diameter / 2.0
-    margin = radius
-    clearance = r.min_safe[0] + margin  # min over the path of (rho - R): surface to robot disc
+    clearance = least_clearance(v, run)
+    reached = status == 0
+    ok = reached & (clearance >= v.margin)  # a success: reached, and safe all the way
+    finite = clearance[np.isfinite(clearance)]  # inf: no obstacle in the scene
     refs = np.array([s.reference_path_length or math.nan for s in v.scenes])
     length = r.length[0]
     has_ref = ok & np.isfinite(refs)
@@ -156,14 +185,20 @@ def planner_metrics(v: Validation, run: PlannerRun) -> dict[str, float | None]:
     def rate(code: int) -> float:
         return float(np.count_nonzero(status == code) / n)
 
-    return {
+    out: dict[str, float | None] = {
         "success_rate": float(np.count_nonzero(ok) / n),
+        "reached_rate": float(np.count_nonzero(reached) / n),
+        "unsafe_rate": float(np.count_nonzero(reached & ~ok) / n),
         "collision_rate": rate(1),
         "max_steps_rate": rate(3),
         "stalled_rate": rate(2),
         "min_clearance": (
             float(np.min(clearance)) if n and np.isfinite(np.min(clearance)) else None
         ),  # None: no obstacle in any scene
+        **{
+            f"clearance_p{q}": float(np.percentile(finite, q)) if finite.size else None
+            for q in (1, 10, 50)
+        },
         "mean_path_ratio": float(np.mean(length[has_ref] / refs[has_ref]))
         if has_ref.any()
         else None,
@@ -172,6 +207,17 @@ def planner_metrics(v: Validation, run: PlannerRun) -> dict[str, float | None]:
         ),
         "mean_escapes": float(np.mean(r.escapes[0])),
     }
+    if v.widest is not None:  # success over the scenes where a safe path exists at all
+        room = v.widest >= v.margin
+        out["n_scenes_with_room"] = float(np.count_nonzero(room))
+        out["success_rate_with_room"] = (
+            float(np.count_nonzero(ok & room) / np.count_nonzero(room)) if room.any() else None
+        )
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = clearance / v.widest
+        use = ok & np.isfinite(ratio) & (v.widest > 0)
+        out["mean_clearance_ratio"] = float(np.mean(ratio[use])) if use.any() else None
+    return out
 
 
 def metrics(v: Validation, *, scenes_file: str, primary: str = "primary") -> dict[str, Any]:
@@ -182,6 +228,7 @@ def metrics(v: Validation, *, scenes_file: str, primary: str = "primary") -> dic
         "robot_diameter": v.robot_diameter,
         "sensor": v.sensor.kind,
         "primary": primary,
+        "margin": v.margin,
         "planners": {run.planner.name: planner_metrics(v, run) for run in v.runs},
         "settings": {
             "sensor": {
@@ -207,9 +254,10 @@ def metrics(v: Validation, *, scenes_file: str, primary: str = "primary") -> dic
 def per_scene_rows(v: Validation) -> list[dict[str, Any]]:
     """One row per (scene, planner), for the CSV."""
     rows = []
-    radius = v.robot_diameter / 2.0
     for run in v.runs:
         r = run.result
+        clearance = least_clearance(v, run)
+        status = outcomes(v, run)
         for j, s in enumerate(v.scenes):
             length = float(r.length[0, j])
             ref = s.reference_path_length
@@ -217,16 +265,25 @@ def per_scene_rows(v: Validation) -> list[dict[str, Any]]:
                 {
                     "scene": s.name,
                     "planner": run.planner.name,
-                    "status": STATUS_NAMES[int(r.status[0, j])],
+                    "status": status[j],
                     "moves": int(r.moves[0, j]),
                     "path_length_m": length,
                     "path_ratio": length / ref if ref else "",
-                    "min_clearance_m": _finite_or_blank(float(r.min_safe[0, j] + radius)),
+                    "min_clearance_m": _finite_or_blank(float(clearance[j])),
+                    **_widest_columns(v, j, float(clearance[j])),
                     "turn_per_metre": float(r.turn[0, j] / length) if length > 0 else "",
                     "escapes": int(r.escapes[0, j]),
                 }
             )
     return rows
+
+
+def _widest_columns(v: Validation, j: int, clearance: float) -> dict[str, float | str]:
+    if v.widest is None:
+        return {}
+    widest = float(v.widest[j])
+    ratio = clearance / widest if widest > 0 and math.isfinite(clearance) else ""
+    return {"widest_clearance_m": widest, "clearance_ratio": ratio}
 
 
 def _finite_or_blank(x: float) -> float | str:

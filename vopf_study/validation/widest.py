@@ -29,7 +29,7 @@ import hashlib
 import json
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Iterable
 from pathlib import Path
 
 import numba
@@ -166,7 +166,7 @@ def _key(scene: Scene, robot_radius: float, resolution: float) -> str:
 
 
 def widest_clearances(
-    scenes: Sequence[Scene],
+    scenes: Iterable[Scene],
     robot_radius: float,
     *,
     resolution: float = RESOLUTION_DEFAULT,
@@ -174,11 +174,13 @@ def widest_clearances(
 ) -> np.ndarray:
     """:func:`widest_clearance` of every scene [m], answered from ``cache`` where it can be.
 
+    ``scenes`` may be any iterable (a progress bar's, say).
+
     ``cache`` is a folder (made if missing) of one JSON file per answer; None:
     no cache. A damaged cache file is recomputed and rewritten.
     """
-    out = np.empty(len(scenes))
-    for k, scene in enumerate(scenes):
+    out = []
+    for scene in scenes:
         path = None if cache is None else cache / f"{_key(scene, robot_radius, resolution)}.json"
         value = None
         if path is not None:
@@ -196,5 +198,5 @@ def widest_clearances(
                     atomic_write_text(path, json.dumps(doc) + "\n")
                 except OSError:
                     pass  # a read-only cache: the answer stands, uncached
-        out[k] = value
-    return out
+        out.append(value)
+    return np.array(out, dtype=np.float64)
