@@ -15,7 +15,7 @@ from pathlib import Path
 import vopf_runtime
 from vopf_runtime._atomic import atomic_write_text
 
-_SOURCES = ("law.py", "sensing.py", "escape.py", "policy.py")
+_SOURCES = ("law.py", "sensing.py", "escape.py", "policy.py", "noise.py")
 _STAMP = "vopf-runtime-sources.sha256"
 
 

@@ -1,4 +1,4 @@
-"""The runtime's force law, sensing and escape, compiled with numba: one law, two speeds.
+"""The runtime's force law, sensing, escape and noise, compiled with numba: one law, two speeds.
 
 Nothing here restates an equation. Each function is the very function of
 :mod:`vopf_runtime.law`, compiled with ``numba.njit(cache=True)``; the
@@ -16,6 +16,7 @@ from numba import njit
 
 from vopf_runtime import escape as _escape
 from vopf_runtime import law as _law
+from vopf_runtime import noise as _noise
 from vopf_runtime import policy as _policy
 from vopf_runtime import sensing as _sensing
 
@@ -30,6 +31,11 @@ __all__ = [
     "land",
     "lidar_ranges",
     "net_force",
+    "noise_gaussian",
+    "noise_uniform",
+    "noisy_centre",
+    "noisy_pose",
+    "noisy_range",
     "ray_disc",
     "repulsion",
     "scan_start",
@@ -72,3 +78,11 @@ steer = _compile_with(_escape.steer, _along_boundary=steer_along, _guard=escape_
 escape_reset = njit(cache=True)(_escape.reset)
 clearance_step = njit(cache=True)(_policy.clearance_step)
 interpolate = njit(cache=True)(_policy.interpolate)
+_noise_mul32 = njit(cache=True)(_noise._mul32)
+_noise_hash32 = _compile_with(_noise.hash32, _mul32=_noise_mul32)
+noise_uniform = _compile_with(_noise.uniform, hash32=_noise_hash32)
+noise_gaussian = _compile_with(_noise.gaussian, uniform=noise_uniform)
+noisy_range = _compile_with(_noise.noisy_range, uniform=noise_uniform, gaussian=noise_gaussian)
+disc_missed = _compile_with(_noise.disc_missed, uniform=noise_uniform)
+noisy_centre = _compile_with(_noise.noisy_centre, gaussian=noise_gaussian)
+noisy_pose = _compile_with(_noise.noisy_pose, gaussian=noise_gaussian)
