@@ -148,3 +148,32 @@ def test_a_negative_margin_is_refused():
     with pytest.raises(ValueError, match=r"validate\(\): `margin` must be"):
         validate([free], Planner("primary", fixed_levels(0.6, 0.1)), robot_diameter=0.4,
                  sensor=Sensor.disc(2.0), policy=StepPolicy.constant(0.05), margin=-0.1)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("success", "length", "time", "expected"),
+    [
+        (True, 10.0, 4.0, 0.5),  # AT below 2 OT (OT = 5 s): clipped up to 10 s, 5 / 10
+        (True, 10.0, 10.0, 0.5),  # AT = 2 OT
+        (True, 10.0, 25.0, 0.2),  # between: 5 / 25
+        (True, 10.0, 40.0, 0.125),  # AT = 8 OT
+        (True, 10.0, 80.0, 0.125),  # above 8 OT: clipped down to 40 s
+        (False, 10.0, 25.0, 0.0),  # a failure scores nothing
+        (True, 40.0, 100.0, 0.0),  # the challenge's 100 s limit: a failure
+        (True, 40.0, 99.0, 20.0 / 99.0),
+    ],
+)
+def test_the_barn_navigation_metric_by_hand(success, length, time, expected):
+    from vopf_study.validation.validate import nav_metric
+
+    assert nav_metric(success, length, time) == pytest.approx(expected, rel=1e-12)
+
+
+def test_mean_nav_metric_counts_moves_at_the_control_period():
+    free = Scene("free", (0.0, 0.0), (0.0, 5.0), ((10.0, 2.0, 0.2),), reference_path_length=5.0)
+    v = validate([free], Planner("primary", fixed_levels(0.6, 0.1)), robot_diameter=0.4,
+                 sensor=Sensor.disc(2.0), policy=StepPolicy.constant(0.05), max_steps=1500,
+                 control_period=0.1)  # fmt: skip
+    p = metrics(v, scenes_file="hand-made")["planners"]["primary"]
+    # 100 moves of 0.05 m at 0.1 s: AT = 10 s, OT = 2.5 s, 8 OT = 20 s: 2.5 / 10
+    assert p["mean_nav_metric"] == pytest.approx(0.25, rel=1e-12)

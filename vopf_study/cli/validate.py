@@ -105,6 +105,9 @@ def register(sub: Any) -> None:
                    help="surface clearance [m] a success keeps at every position; a run that "
                         "reaches the goal closer is `unsafe` (0.10; 0: any collision-free "
                         "arrival)")  # fmt: skip
+    p.add_argument("--control-period", type=positive_float, default=0.1, metavar="SECONDS",
+                   help="time per move [s], for the BARN navigation metric (0.1: 0.05 m moves "
+                        "are 0.5 m/s)")  # fmt: skip
     p.add_argument("--no-widest", dest="widest", action="store_false",
                    help="skip the scenes' widest clearances (computed once per scene and "
                         "robot, then cached)")  # fmt: skip
@@ -203,7 +206,8 @@ def run(args: argparse.Namespace) -> int:
             )
         v = validate(scenes, primary, robot_diameter=args.robot_diameter, sensor=sensor,
                      policy=policy, max_steps=args.max_steps, margin=args.margin,
-                     widest=widest, progress=track)  # fmt: skip
+                     widest=widest, control_period=args.control_period,
+                     progress=track)  # fmt: skip
     elapsed = time.perf_counter() - t0
     v.settings.update(source)
     v.settings["seconds"] = round(elapsed, 3)

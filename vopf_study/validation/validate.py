@@ -35,6 +35,23 @@ PAPER_FIXED = (0.6, 5.15)  # section 3.3's optimum for the 0.7 m robot
 
 
 MARGIN_DEFAULT = 0.10  # [m] surface clearance a successful run keeps at every position
+CONTROL_PERIOD_DEFAULT = 0.1  # [s] time per move: 0.05 m moves are 0.5 m/s
+BARN_SPEED = 2.0  # [m/s] the BARN challenge's optimal time is the reference path at this speed
+BARN_TIME_LIMIT = 100.0  # [s] the challenge counts a run this long as a failure
+
+
+def nav_metric(success: bool, reference_length: float, actual_time: float) -> float:
+    """The BARN challenge's navigation metric of one run (its ``run.py``).
+
+    ``success * OT / clip(AT, 2 OT, 8 OT)`` with the optimal time OT =
+    ``reference_length`` [m] / 2 m/s and AT = ``actual_time`` [s]: 0 for a
+    failure or a run of :data:`BARN_TIME_LIMIT` s or more, at most 0.5 (a run at
+    least twice as fast as the reference path at 2 m/s does not score more).
+    """
+    if not success or not actual_time < BARN_TIME_LIMIT:
+        return 0.0
+    optimal = reference_length / BARN_SPEED
+    return optimal / min(max(actual_time, 2.0 * optimal), 8.0 * optimal)
 
 
 @dataclass(frozen=True)
@@ -109,6 +126,7 @@ class Validation:
     settings: dict[str, Any] = field(default_factory=dict)
     margin: float = MARGIN_DEFAULT  # [m] clearance a success keeps at every position
     widest: np.ndarray | None = None  # [m] per scene: the best path's clearance, if known
+    control_period: float = CONTROL_PERIOD_DEFAULT  # [s] time per move
 
     def run(self, name: str) -> PlannerRun:
         return next(r for r in self.runs if r.planner.name == name)
@@ -124,6 +142,7 @@ def validate(
     max_steps: int = 4000,
     margin: float = MARGIN_DEFAULT,
     widest: np.ndarray | None = None,
+    control_period: float = CONTROL_PERIOD_DEFAULT,
     progress: Callable[[Sequence[Planner]], Iterable[Planner]] | None = None,
 ) -> Validation:
     """Drive every scene with the primary planner and the baselines.
@@ -132,10 +151,13 @@ def validate(
     count as a success (a run that reaches the goal closer than that is
     ``unsafe``); ``widest`` [m], per scene, the clearance of the best path
     (:mod:`vopf_study.validation.widest`), reported beside each run's.
+    ``control_period`` [s] is the time each move takes, for the BARN challenge's
+    navigation metric (:func:`nav_metric`).
     ``progress`` wraps the loop over the planners (e.g. ``Progress.track``); it
     sees each planner's whole batch as one step, never a single rollout.
     """
     margin = _checks.non_negative("validate()", "margin", margin)
+    control_period = _checks.positive("validate()", "control_period", control_period)
     radius = robot_diameter / 2.0
     packed = PackedScenes.of(scenes)
     runs = []
@@ -148,14 +170,28 @@ def validate(
         )  # fmt: skip
         runs.append(PlannerRun(planner, result))
     return Validation(
-        scenes, runs, robot_diameter, sensor, policy, max_steps, margin=margin, widest=widest
-    )
+        scenes, runs, robot_diameter, sensor, policy, max_steps, margin=margin, widest=widest,
+        control_period=control_period,
+    )  # fmt: skip
 
 
 def least_clearance(v: Validation, run: PlannerRun) -> np.ndarray:
     """Per scene, the least surface clearance over the run's path [m]; < 0: overlap."""
     # the batch's min_safe is min(rho - R) - margin with the objectives' margin = R
     return run.result.min_safe[0] + v.robot_diameter / 2.0
+
+
+def nav_metrics(v: Validation, run: PlannerRun) -> np.ndarray:
+    """Per scene, the BARN navigation metric (:func:`nav_metric`); NaN without a reference."""
+    clearance = least_clearance(v, run)
+    status = run.result.status[0]
+    out = np.full(status.size, math.nan)
+    for j, s in enumerate(v.scenes):
+        if s.reference_path_length:
+            success = bool(status[j] == 0 and clearance[j] >= v.margin)
+            at = float(run.result.moves[0, j]) * v.control_period
+            out[j] = nav_metric(success, s.reference_path_length, at)
+    return out
 
 
 def outcomes(v: Validation, run: PlannerRun) -> list[str]:
@@ -207,6 +243,10 @@ def planner_metrics(v: Validation, run: PlannerRun) -> dict[str, float | None]:
         ),
         "mean_escapes": float(np.mean(r.escapes[0])),
     }
+    nav = nav_metrics(v, run)
+    out["mean_nav_metric"] = (
+        float(np.mean(nav[np.isfinite(nav)])) if np.isfinite(nav).any() else None
+    )
     if v.widest is not None:  # success over the scenes where a safe path exists at all
         room = v.widest >= v.margin
         out["n_scenes_with_room"] = float(np.count_nonzero(room))
@@ -229,6 +269,7 @@ def metrics(v: Validation, *, scenes_file: str, primary: str = "primary") -> dic
         "sensor": v.sensor.kind,
         "primary": primary,
         "margin": v.margin,
+        "control_period": v.control_period,
         "planners": {run.planner.name: planner_metrics(v, run) for run in v.runs},
         "settings": {
             "sensor": {
@@ -258,6 +299,7 @@ def per_scene_rows(v: Validation) -> list[dict[str, Any]]:
         r = run.result
         clearance = least_clearance(v, run)
         status = outcomes(v, run)
+        nav = nav_metrics(v, run)
         for j, s in enumerate(v.scenes):
             length = float(r.length[0, j])
             ref = s.reference_path_length
@@ -273,6 +315,7 @@ def per_scene_rows(v: Validation) -> list[dict[str, Any]]:
                     **_widest_columns(v, j, float(clearance[j])),
                     "turn_per_metre": float(r.turn[0, j] / length) if length > 0 else "",
                     "escapes": int(r.escapes[0, j]),
+                    "nav_metric": _finite_or_blank(float(nav[j])),
                 }
             )
     return rows
