@@ -68,6 +68,7 @@ def time_numba(obs: np.ndarray, goal: tuple[float, float], repeat: int) -> tuple
         g.items,
         g.near_start,
         g.near_items,
+        np.zeros(4),  # no noise
         path,
         clearance,
     )  # fmt: skip: the kernel's arguments, plain loop, paper's law

@@ -138,3 +138,8 @@ def noisy_pose(x: float, y: float, sigma: float, seed: int, step: int) -> tuple[
     if sigma == 0.0:
         return x, y
     return x + sigma * gaussian(seed, POSE_X, step, 0), y + sigma * gaussian(seed, POSE_Y, step, 0)
+
+
+def scene_seed(seed: int, scene: int) -> int:
+    """The seed of scene ``scene`` in a batch over many scenes seeded by ``seed``."""
+    return hash32((seed & _M32) ^ hash32(scene & _M32))

@@ -18,6 +18,7 @@ from typing import Any
 import vopf_runtime
 from vopf_runtime._atomic import atomic_write_text
 from vopf_runtime.escape import Escape
+from vopf_runtime.noise import Noise
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
 from vopf_study.cli.argtypes import int_at_least, non_negative_float, positive_float
@@ -58,6 +59,17 @@ def _step_policy(text: str) -> tuple[str, tuple[float, ...]]:
     if values[0] > values[1]:
         raise argparse.ArgumentTypeError(f"SLOWEST must be <= FASTEST; got {text!r}")
     return kind, values
+
+
+def _probability(text: str) -> float:
+    """A probability in [0, 1): the argument type of ``--dropout``."""
+    try:
+        p = float(text)
+    except ValueError:
+        p = math.nan
+    if not 0.0 <= p < 1.0:
+        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1); got {text!r}")
+    return p
 
 
 def _metres(x: float | None) -> str:
@@ -105,6 +117,17 @@ def register(sub: Any) -> None:
                    help="surface clearance [m] a success keeps at every position; a run that "
                         "reaches the goal closer is `unsafe` (0.10; 0: any collision-free "
                         "arrival)")  # fmt: skip
+    p.add_argument("--range-noise", type=non_negative_float, default=0.0, metavar="SIGMA",
+                   help="Gaussian noise [m] on each lidar range, or on each sensed disc's "
+                        "centre (0)")  # fmt: skip
+    p.add_argument("--dropout", type=_probability, default=0.0, metavar="P",
+                   help="probability that a lidar beam returns nothing, or that a sensed disc "
+                        "is missed, at a step (0)")  # fmt: skip
+    p.add_argument("--pose-noise", type=non_negative_float, default=0.0, metavar="SIGMA",
+                   help="Gaussian noise [m] on each coordinate of the position the controller "
+                        "believes it is at (0)")  # fmt: skip
+    p.add_argument("--seed", type=int_at_least(0), default=0,
+                   help="seed of the noise (0); the same seed, the same runs")  # fmt: skip
     p.add_argument("--control-period", type=positive_float, default=0.1, metavar="SECONDS",
                    help="time per move [s], for the BARN navigation metric (0.1: 0.05 m moves "
                         "are 0.5 m/s)")  # fmt: skip
@@ -190,6 +213,11 @@ def run(args: argparse.Namespace) -> int:
         policy = StepPolicy.by_clearance(*values)
     else:
         policy = StepPolicy.constant(args.step or 0.05)
+    if args.seed >= 2**32:
+        raise ValueError(f"--seed {args.seed}: expected an integer in [0, 2**32)")
+    noise: Noise | None = Noise(args.range_noise, args.dropout, args.pose_noise, args.seed)
+    if noise is not None and noise.silent:
+        noise = None
     prepare_dir(args.out, force=args.force, kind="validation")
     t0 = time.perf_counter()
     with Progress(quiet=bool(getattr(args, "quiet", False))) as progress:
@@ -207,7 +235,7 @@ def run(args: argparse.Namespace) -> int:
         v = validate(scenes, primary, robot_diameter=args.robot_diameter, sensor=sensor,
                      policy=policy, max_steps=args.max_steps, margin=args.margin,
                      widest=widest, control_period=args.control_period,
-                     progress=track)  # fmt: skip
+                     noise=noise, progress=track)  # fmt: skip
     elapsed = time.perf_counter() - t0
     v.settings.update(source)
     v.settings["seconds"] = round(elapsed, 3)

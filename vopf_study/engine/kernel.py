@@ -27,11 +27,15 @@ from vopf_study.engine.law import (
     advance,
     beam_directions,
     clearance_step,
+    disc_missed,
     escape_reset,
     field,
     interpolate,
     land,
     lidar_ranges,
+    noisy_centre,
+    noisy_pose,
+    noisy_range,
     scan_start,
     steer,
     surface_distance,
@@ -114,8 +118,9 @@ def nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items):
 
 
 @njit(cache=True)
-def _gather(qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, out):
-    """Copy into ``out`` the obstacles whose surface may lie within ``reach``, in order.
+def _gather(qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, out, ids):
+    """Copy into ``out`` the obstacles whose surface may lie within ``reach``, in order,
+    and their indices into ``ids``.
 
     Returns ``(k, nearest)``: how many, and the exact smallest surface distance
     among them (inf if none). Without the index every obstacle is a candidate.
@@ -143,6 +148,7 @@ def _gather(qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, 
         out[k, 0] = obstacles[i, 0]
         out[k, 1] = obstacles[i, 1]
         out[k, 2] = r
+        ids[k] = i
         k += 1
     return k, nearest
 
@@ -151,7 +157,7 @@ def _gather(qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, 
 def rollout(
     sx, sy, gx, gy, obstacles, lam, eta, step, robot_radius, zeta, rho0, virtual, max_steps,
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
-    use_index, grid_meta, nb_start, nb_items, near_start, near_items, path, clearance,
+    use_index, grid_meta, nb_start, nb_items, near_start, near_items, noise, path, clearance,
 ):  # fmt: skip
     """Fill ``path[:n]`` and ``clearance[:n]``; return ``(n, status, escapes)``.
 
@@ -164,12 +170,24 @@ def rollout(
     (``inf`` without obstacles), whatever the robot senses. ``sensor`` is FULL,
     DISC or LIDAR (:mod:`vopf_runtime.sensing`); ``escape`` switches on the
     boundary-following escape of :mod:`vopf_runtime.escape`.
+
+    ``noise`` = (range_sigma, dropout, pose_sigma, seed) (:mod:`vopf_runtime.noise`,
+    drawn by the move counter): the robot believes it is at a noisy pose, and
+    senses (from its true pose) noisy ranges or disc centres, placed in the world
+    from the pose it believes; it moves by the displacement it computes there.
+    ``path`` and ``clearance`` are the true ones. All zero: the exact rollout.
     """
     n_obs = obstacles.shape[0]
+    sigma = noise[0]
+    dropout = noise[1]
+    pose_sigma = noise[2]
+    seed = int(noise[3])
+    noisy = sigma > 0.0 or dropout > 0.0 or pose_sigma > 0.0
     reach = rho0 if rho0 > robot_radius else robot_radius  # nothing farther acts or collides
     plain = sensor == FULL and not use_index
     cap = n_obs if n_obs > beams else beams
     near = np.empty((n_obs if n_obs > 0 else 1, 3))
+    near_ids = np.empty(n_obs if n_obs > 0 else 1, dtype=np.int64)
     sensed = np.empty((cap if cap > 0 else 1, 3))
     ranges = np.empty(beams if sensor == LIDAR else 1)
     ux = np.empty(ranges.size)
@@ -190,6 +208,8 @@ def rollout(
         lam_k = lam
         eta_k = eta
         step_k = step
+        bx = qx
+        by = qy
         if plain:
             if by_clearance or n_levels > 0:
                 true_clear = nearest_surface(qx, qy, obstacles)
@@ -205,8 +225,10 @@ def rollout(
             src = obstacles
             m = n_obs
         else:
+            if pose_sigma > 0.0:  # the pose the robot believes it is at
+                bx, by = noisy_pose(qx, qy, pose_sigma, seed, moves)
             k, true_clear = _gather(
-                qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, near
+                qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, near, near_ids
             )
             if not true_clear <= reach and n_obs > 0:
                 if use_index:
@@ -225,8 +247,19 @@ def rollout(
                 for i in range(k):
                     c = surface_distance(qx, qy, near[i, 0], near[i, 1], near[i, 2])
                     if c <= sensor_range:
-                        sensed[m, 0] = near[i, 0]
-                        sensed[m, 1] = near[i, 1]
+                        if not noisy:
+                            sensed[m, 0] = near[i, 0]
+                            sensed[m, 1] = near[i, 1]
+                        else:
+                            if disc_missed(dropout, seed, moves, near_ids[i]):
+                                continue
+                            ox, oy = noisy_centre(
+                                near[i, 0], near[i, 1], sigma, seed, moves, near_ids[i]
+                            )
+                            # relative to the robot, placed from the pose it believes
+                            sensed[m, 0] = ox + (bx - qx)
+                            sensed[m, 1] = oy + (by - qy)
+                            c = surface_distance(bx, by, sensed[m, 0], sensed[m, 1], near[i, 2])
                         sensed[m, 2] = near[i, 2]
                         m += 1
                         if c < sensed_clear:
@@ -243,11 +276,13 @@ def rollout(
                 sensed_clear = math.inf
                 for b in range(beams):
                     t = ranges[b]
+                    if noisy:
+                        t = noisy_range(t, cast, sigma, dropout, seed, moves, b)
                     if t <= cast:
-                        sensed[m, 0] = qx + t * ux[b]
-                        sensed[m, 1] = qy + t * uy[b]
+                        sensed[m, 0] = bx + t * ux[b]
+                        sensed[m, 1] = by + t * uy[b]
                         sensed[m, 2] = 0.0
-                        c = surface_distance(qx, qy, sensed[m, 0], sensed[m, 1], 0.0)
+                        c = surface_distance(bx, by, sensed[m, 0], sensed[m, 1], 0.0)
                         m += 1
                         if c < sensed_clear:
                             sensed_clear = c
@@ -255,7 +290,7 @@ def rollout(
             step_k, lam_k, eta_k = _schedule(
                 sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels
             )
-            fx, fy, rx, ry, _ = field(qx, qy, gx, gy, src[:m], lam_k, eta_k, zeta, rho0, virtual)
+            fx, fy, rx, ry, _ = field(bx, by, gx, gy, src[:m], lam_k, eta_k, zeta, rho0, virtual)
         path[n, 0] = qx
         path[n, 1] = qy
         clearance[n] = true_clear
@@ -268,15 +303,21 @@ def rollout(
             return n, MAX_STEPS, int(state[EVENTS])
         if escape:
             fx, fy = steer(
-                state, escape_params, qx, qy, gx, gy, fx, fy, rx, ry, sensed_clear, step_k
+                state, escape_params, bx, by, gx, gy, fx, fy, rx, ry, sensed_clear, step_k
             )
         px = qx
         py = qy
-        qx, qy, outcome = advance(qx, qy, gx, gy, fx, fy, step_k)
+        tx, ty, outcome = advance(bx, by, gx, gy, fx, fy, step_k)
         if outcome == STALLED_MOVE:
             return n, STALLED, int(state[EVENTS])
         if escape and outcome == MOVED:
-            qx, qy = land(px, py, qx, qy, src, m, robot_radius)
+            tx, ty = land(bx, by, tx, ty, src, m, robot_radius)
+        if pose_sigma > 0.0:  # the move it computed where it believes it is, made where it is
+            qx = qx + (tx - bx)
+            qy = qy + (ty - by)
+        else:
+            qx = tx
+            qy = ty
         arrived = outcome == ARRIVED
         if qx != px or qy != py:
             hx = qx - px
@@ -370,7 +411,7 @@ def evaluate_batch(
     penalty, scale, window, turn, sharp_factor, inside_tolerance, inside_gain,
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
     use_index, grid_meta, nb_start, start_offsets, nb_items, nb_offsets, near_start,
-    near_items, near_offsets,
+    near_items, near_offsets, noise,
     out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes, out_turn,
 ):  # fmt: skip
     """Roll out every (candidate, scene) pair in parallel; fill the ``out_*`` arrays.
@@ -381,7 +422,8 @@ def evaluate_batch(
     used where ``n_levels`` > 0 (see :func:`rollout`). Scene j's obstacles are
     ``obstacles[offsets[j]:offsets[j + 1]]``; its index (:mod:`vopf_study.engine.index`) is
     ``grid_meta[j]``, ``nb_start[start_offsets[j]:start_offsets[j + 1]]`` and
-    ``nb_items[nb_offsets[j]:nb_offsets[j + 1]]``. Outputs are (m, k).
+    ``nb_items[nb_offsets[j]:nb_offsets[j + 1]]``; ``noise[j]`` its noise (see
+    :func:`rollout`). Outputs are (m, k).
     """
     m = params.shape[0]
     k = starts.shape[0]
@@ -403,7 +445,7 @@ def evaluate_batch(
             policy, use_index, grid_meta[j], nb_start[start_offsets[j]:start_offsets[j + 1]],
             nb_items[nb_offsets[j]:nb_offsets[j + 1]],
             near_start[start_offsets[j]:start_offsets[j + 1]],
-            near_items[near_offsets[j]:near_offsets[j + 1]], path, clearance,
+            near_items[near_offsets[j]:near_offsets[j + 1]], noise[j], path, clearance,
         )  # fmt: skip
         d, alpha, min_safe = objectives(
             path, clearance, n, robot_radius, margin, rho0, penalty, scale, window, turn,

@@ -16,6 +16,7 @@ import numpy as np
 from vopf_runtime import _checks
 from vopf_runtime.escape import Escape
 from vopf_runtime.law import RHO0_DEFAULT, ZETA_DEFAULT
+from vopf_runtime.noise import Noise, scene_seed
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
 from vopf_study.engine import kernel
@@ -194,6 +195,20 @@ def check_levels(where: str, levels: Any) -> np.ndarray:
     return arr
 
 
+def noise_array(where: str, noise: Noise | None, sensor: Sensor | None) -> np.ndarray:
+    """(range_sigma, dropout, pose_sigma, seed) for the kernel; None is no noise."""
+    if noise is None:
+        return np.zeros(4)
+    if not isinstance(noise, Noise):
+        raise ValueError(f"{where}: `noise` must be a vopf_runtime.noise.Noise; got {noise!r}")
+    if not noise.silent and (sensor is None or sensor.kind == "full"):
+        raise ValueError(
+            f"{where}: `noise` needs disc or lidar sensing (`sensor`); got "
+            f"{'no sensor' if sensor is None else 'full knowledge'}, which senses nothing"
+        )
+    return np.array([noise.range_sigma, noise.dropout, noise.pose_sigma, float(noise.seed)])
+
+
 def policy_array(where: str, policy: StepPolicy | None, step: float) -> np.ndarray:
     """(kind, slowest, fastest, slow_within) for the kernel; None is a constant ``step``."""
     if policy is None:
@@ -223,6 +238,7 @@ def simulate(
     index: bool = False,
     levels: Any = None,
     policy: StepPolicy | None = None,
+    noise: Noise | None = None,
 ) -> Rollout:
     """Roll the robot from ``start`` toward ``goal`` under the virtual-obstacle field.
 
@@ -240,7 +256,10 @@ def simulate(
     bit-for-bit that of the plain loop. ``policy`` chooses the step size at
     each move (default: ``step`` throughout); ``levels``, rows (step, lam, eta)
     with strictly increasing steps, replace ``lam`` and ``eta`` by the values
-    interpolated at each move's step, as a parameter table does.
+    interpolated at each move's step, as a parameter table does. ``noise``
+    (:class:`vopf_runtime.noise.Noise`, with disc or lidar sensing) perturbs what
+    the robot senses and where it believes it is, seeded by ``noise.seed`` and
+    the move counter; the path and its clearances stay the true ones.
     """
     where = "simulate()"
     sx, sy = _checks.point(where, "start", start)
@@ -261,6 +280,7 @@ def simulate(
     options = _options(where, sensor, escape, robot_radius)
     table = check_levels(where, levels)
     pol = policy_array(where, policy, step)
+    noise_row = noise_array(where, noise, sensor)
     grid = build_index(obs, max(rho0, robot_radius)) if index else _PLAIN
     path = np.empty((max_steps + 1, 2))
     clearance = np.empty(max_steps + 1)
@@ -268,7 +288,7 @@ def simulate(
         sx, sy, gx, gy, obs, lam, eta, step, robot_radius, zeta, rho0, bool(virtual), max_steps,
         *options, table, table.shape[0], pol, bool(index), grid.meta, grid.start, grid.items,
         grid.near_start,
-        grid.near_items, path, clearance,
+        grid.near_items, noise_row, path, clearance,
     )  # fmt: skip
     return Rollout(path[:n].copy(), clearance[:n].copy(), STATUS_NAMES[status], int(escapes))
 
@@ -395,6 +415,7 @@ def evaluate_batch(
     levels: Any = None,
     policy: StepPolicy | None = None,
     max_travel: float | None = None,
+    noise: Noise | None = None,
 ) -> BatchResult:
     """Roll out every row (lam, eta, step) of ``params`` on every scene, in parallel.
 
@@ -404,6 +425,9 @@ def evaluate_batch(
     (a policy's steps replace the ``step`` column); ``levels`` is one table
     (L, 3) for every candidate, or one per candidate (m, L, 3). ``max_travel``
     [m] caps each candidate's moves at ``ceil(max_travel / step)`` as well.
+    ``noise`` is as in :func:`simulate`, scene j's seed being
+    :func:`vopf_runtime.noise.scene_seed` of ``noise.seed`` and j: every
+    candidate meets the same noise in a scene (common random numbers).
     """
     where = "evaluate_batch()"
     p = _writeable(np.asarray(params, dtype=np.float64))
@@ -443,6 +467,10 @@ def evaluate_batch(
     tables = _batch_levels(where, levels, p.shape[0])
     pol = policy_array(where, policy, 0.0)
     travel = 0.0 if max_travel is None else _checks.positive(where, "max_travel", max_travel)
+    row = noise_array(where, noise, sensor)
+    noise_rows = np.repeat(row.reshape(1, 4), packed.n_scenes, axis=0)
+    if noise is not None:
+        noise_rows[:, 3] = [scene_seed(noise.seed, j) for j in range(packed.n_scenes)]
     if index:
         grids = packed.indexes(max(rho0, robot_radius))
     else:
@@ -450,7 +478,7 @@ def evaluate_batch(
     kernel.evaluate_batch(
         p, packed.obstacles, packed.offsets, packed.starts, packed.goals, robot_radius, margin,
         zeta, rho0, bool(virtual), max_steps, travel, *spec.kernel_args(), *options, tables,
-        tables.shape[1], pol, bool(index), *grids,
+        tables.shape[1], pol, bool(index), *grids, noise_rows,
         out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
         out_turn,
     )  # fmt: skip

@@ -38,6 +38,7 @@ from pymoo.core.sampling import Sampling
 
 from vopf_runtime import _checks
 from vopf_runtime.escape import Escape
+from vopf_runtime.noise import Noise
 from vopf_runtime.sensing import Sensor
 from vopf_study.engine.objectives import SEC_3_4, ObjectiveSpec
 from vopf_study.engine.rollout import MAX_STEPS_DEFAULT, BatchResult, PackedScenes, evaluate_batch
@@ -72,6 +73,7 @@ class Setting:
     index: bool = False  # visit nearby obstacles only (same results, faster on big scenes)
     failure_tolerance: float = 0.0  # share of scenes a feasible candidate may fail on
     max_travel: float | None = None  # [m] travel budget per rollout (moves <= max_travel / step)
+    noise: Noise | None = None  # sensing and pose noise; the same draws for every candidate
     packed: PackedScenes = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -117,6 +119,7 @@ class Setting:
             escape=self.escape,
             index=self.index,
             max_travel=self.max_travel,
+            noise=self.noise,
         )
 
     def score(self, result: BatchResult) -> Scored:

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from vopf_runtime.escape import Escape
+from vopf_runtime.noise import Noise
 from vopf_runtime.sensing import Sensor
 from vopf_study.engine.objectives import SEC_3_2, SEC_3_4, ObjectiveSpec
 from vopf_study.engine.rollout import Rollout, simulate
@@ -339,6 +340,7 @@ def setting_of(
         scenes, radius, margin, spec, max_steps=r.max_steps, sensor=sensor_of(study),
         escape=Escape() if r.escape else None, index=r.index,
         failure_tolerance=r.failure_tolerance, max_travel=r.max_travel,
+        noise=Noise(r.range_noise, r.dropout, r.pose_noise, r.noise_seed) if r.noisy else None,
     )  # fmt: skip
 
 

@@ -131,6 +131,9 @@ class ParetoConfig:
     eta_bounds: tuple[float, float] = (0.0, 6.0)
 
 
+NOISE_KEYS = ("range_noise", "dropout", "pose_noise", "noise_seed")
+
+
 @dataclass(frozen=True)
 class RolloutConfig:
     """How the rollouts of a Pareto study sense and move (defaults: the paper's setting)."""
@@ -144,6 +147,14 @@ class RolloutConfig:
     failure_tolerance: float = 0.0  # share of scenes a feasible candidate may fail on
     max_steps: int = 2000
     max_travel: float | None = None  # [m] travel budget: at most max_travel / step moves
+    range_noise: float = 0.0  # [m] sigma of lidar ranges, or of disc centres (vopf_runtime.noise)
+    dropout: float = 0.0  # probability that a beam or a sensed disc is lost at a step
+    pose_noise: float = 0.0  # [m] sigma of the believed position's coordinates
+    noise_seed: int = 0  # seed of the noise, in [0, 2**32)
+
+    @property
+    def noisy(self) -> bool:
+        return self.range_noise > 0.0 or self.dropout > 0.0 or self.pose_noise > 0.0
 
 
 @dataclass(frozen=True)
@@ -244,6 +255,9 @@ class Study:
         else:
             for key in ("sweep", "cases", "sensitivity"):
                 data.pop(key)
+            if not self.rollout.noisy:  # study files without noise keep their hashes
+                for key in NOISE_KEYS:
+                    data["rollout"].pop(key)
         return {"schema": SCHEMA, **data}
 
     def sha256(self) -> str:
@@ -630,7 +644,18 @@ def _parse_pareto(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str
         failure_tolerance=r.number("failure_tolerance", 0.0, low=0.0, strict=False, high=1.0),
         max_steps=r.integer("max_steps", 2000),
         max_travel=r.number("max_travel", low=0.0),
+        range_noise=r.number("range_noise", 0.0, low=0.0, strict=False),
+        dropout=r.number("dropout", 0.0, low=0.0, strict=False, high=1.0),
+        pose_noise=r.number("pose_noise", 0.0, low=0.0, strict=False),
+        noise_seed=r.integer("noise_seed", 0, low=0),
     )
+    if rollout.dropout >= 1.0:
+        raise r.fail("dropout", "a probability in [0, 1)", rollout.dropout)
+    if not 0 <= rollout.noise_seed < 2**32:
+        raise r.fail("noise_seed", "an integer in [0, 2**32)", rollout.noise_seed)
+    if rollout.noisy and rollout.sensor == "full":
+        raise r.fail("sensor", "disc or lidar sensing with noise (full knowledge senses nothing)",
+                     rollout.sensor)  # fmt: skip
     r.done()
     r = _Reader(where, "table", top.raw("table", {}))
     table = TableConfig(policy=r.string("policy", None, choices=("min-F", "knee", "safest")))

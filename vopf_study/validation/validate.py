@@ -10,6 +10,7 @@ The figures are kinematic: no robot dynamics.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -20,6 +21,7 @@ import numpy as np
 from vopf_runtime import _checks
 from vopf_runtime.escape import ESCAPE_KIND as ESCAPE_KIND  # re-exported: the runtime's name
 from vopf_runtime.escape import Escape, EscapeSpec
+from vopf_runtime.noise import Noise, scene_seed
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
 from vopf_study.engine.rollout import (
@@ -127,6 +129,7 @@ class Validation:
     margin: float = MARGIN_DEFAULT  # [m] clearance a success keeps at every position
     widest: np.ndarray | None = None  # [m] per scene: the best path's clearance, if known
     control_period: float = CONTROL_PERIOD_DEFAULT  # [s] time per move
+    noise: Noise | None = None  # sensing and pose noise; scene j's seed is scene_seed(seed, j)
 
     def run(self, name: str) -> PlannerRun:
         return next(r for r in self.runs if r.planner.name == name)
@@ -143,6 +146,7 @@ def validate(
     margin: float = MARGIN_DEFAULT,
     widest: np.ndarray | None = None,
     control_period: float = CONTROL_PERIOD_DEFAULT,
+    noise: Noise | None = None,
     progress: Callable[[Sequence[Planner]], Iterable[Planner]] | None = None,
 ) -> Validation:
     """Drive every scene with the primary planner and the baselines.
@@ -152,7 +156,9 @@ def validate(
     ``unsafe``); ``widest`` [m], per scene, the clearance of the best path
     (:mod:`vopf_study.validation.widest`), reported beside each run's.
     ``control_period`` [s] is the time each move takes, for the BARN challenge's
-    navigation metric (:func:`nav_metric`).
+    navigation metric (:func:`nav_metric`). ``noise`` (:class:`vopf_runtime.noise.Noise`)
+    perturbs every planner's sensing and pose alike; clearances and collisions are
+    measured against the true world.
     ``progress`` wraps the loop over the planners (e.g. ``Progress.track``); it
     sees each planner's whole batch as one step, never a single rollout.
     """
@@ -166,12 +172,12 @@ def validate(
         result = evaluate_batch(
             np.array([[0.5, 1.0, policy.fastest]]), packed, robot_radius=radius, margin=radius,
             sensor=sensor, escape=planner.escape, index=True, levels=planner.levels,
-            policy=policy, virtual=planner.virtual, max_steps=max_steps,
+            policy=policy, virtual=planner.virtual, max_steps=max_steps, noise=noise,
         )  # fmt: skip
         runs.append(PlannerRun(planner, result))
     return Validation(
         scenes, runs, robot_diameter, sensor, policy, max_steps, margin=margin, widest=widest,
-        control_period=control_period,
+        control_period=control_period, noise=noise,
     )  # fmt: skip
 
 
@@ -286,6 +292,12 @@ def metrics(v: Validation, *, scenes_file: str, primary: str = "primary") -> dic
             },
             "max_steps": v.max_steps,
             "kinematic": True,
+            "noise": {
+                "range_sigma": v.noise.range_sigma if v.noise else 0.0,
+                "dropout": v.noise.dropout if v.noise else 0.0,
+                "pose_sigma": v.noise.pose_sigma if v.noise else 0.0,
+                "seed": v.noise.seed if v.noise else None,
+            },
             "planners": {run.planner.name: run.planner.describe() for run in v.runs},
             **v.settings,
         },
@@ -355,6 +367,9 @@ def paths_for(v: Validation, run: PlannerRun, indices: Sequence[int]) -> list[An
                 policy=v.policy,
                 virtual=run.planner.virtual,
                 max_steps=v.max_steps,
+                noise=None
+                if v.noise is None
+                else dataclasses.replace(v.noise, seed=scene_seed(v.noise.seed, j)),
             )
         )
     return out
