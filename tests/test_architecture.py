@@ -9,6 +9,7 @@ docs/architecture.md draws them. The figures come from
 
 from __future__ import annotations
 
+import ast
 import importlib.util
 import shutil
 import subprocess
@@ -45,21 +46,44 @@ def test_no_import_cycle_in_either_package() -> None:
     assert cycles == []
 
 
+def _import_groups(tree: ast.AST) -> list[tuple[int, int]]:
+    """(first line, last line) of each run of consecutive import statements in a function
+    body (a ``try:`` whose body starts with imports counts as part of the run)."""
+    groups = []
+    for fn in ast.walk(tree):
+        if not isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef):
+            continue
+        for block in ast.walk(fn):
+            body = getattr(block, "body", None)
+            if not isinstance(body, list):
+                continue
+            run: list[ast.stmt] = []
+            for stmt in [*body, None]:
+                if isinstance(stmt, ast.Import | ast.ImportFrom):
+                    run.append(stmt)
+                    continue
+                if run:
+                    groups.append((run[0].lineno, run[-1].end_lineno or run[-1].lineno))
+                run = []
+    return groups
+
+
 def test_every_import_inside_a_function_says_why() -> None:
-    """An import inside a function only keeps a heavy dependency off a light path, and says so."""
-    arch = _architecture()
+    """An import inside a function only keeps a heavy dependency off a light path, and says so:
+    a comment on the line above the run of imports (or the ``try:`` before it), or on one of
+    its lines."""
     silent = []
-    for rel, line, name in arch.imports_in_functions():
-        lines = (REPO / rel).read_text(encoding="utf-8").splitlines()
-        # the import's line and the block of imports and comments right above it
-        k = line - 1
-        while k > 0 and (
-            not lines[k - 1].strip()
-            or lines[k - 1].strip().startswith(("#", "from ", "import ", ")", "try:"))
-        ):
-            k -= 1
-        if not any("#" in text for text in lines[k:line]):
-            silent.append(f"{rel}:{line} {name}")
+    for package in ("vopf_study", "vopf_runtime"):
+        for path in sorted((REPO / package).rglob("*.py")):
+            text = path.read_text(encoding="utf-8")
+            lines = text.splitlines()
+            for first, last in _import_groups(ast.parse(text)):
+                above = first - 2
+                while above >= 0 and lines[above].strip() in ("try:", ""):
+                    above -= 1
+                window = lines[max(0, above) : last]
+                if not any("#" in line for line in window):
+                    silent.append(f"{path.relative_to(REPO)}:{first}")
     assert silent == []
 
 
