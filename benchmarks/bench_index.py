@@ -21,9 +21,10 @@ import numpy as np
 from vopf_study import PackedScenes, evaluate_batch, load_scenes
 from vopf_study.engine.index import build_index
 from vopf_study.engine.kernel import rollout
+from vopf_study.scenes.bundled import bundled_path
 
 REPO = Path(__file__).resolve().parents[1]
-BARN = REPO.parent / "shared" / "data" / "barn" / "barn-200.json"
+BARN = bundled_path("barn")
 DENSITY = 0.5  # obstacles per m^2
 STEPS = 2000
 STEP = 0.05  # [m]

@@ -24,8 +24,9 @@ from vopf_runtime.sensing import Sensor
 from vopf_study import load_scenes
 from vopf_study.optimize.algorithms import NSGASettings, run_algorithm1
 from vopf_study.optimize.problem import Setting, step_levels
+from vopf_study.scenes.bundled import bundled_path
 
-BARN = Path(__file__).resolve().parents[2] / "shared" / "data" / "barn" / "barn-200.json"
+BARN = bundled_path("barn")
 
 
 def timed(fn, repeat: int = 3) -> float:

@@ -1,4 +1,4 @@
-"""Shared fixtures. The BARN data lives beside the checkout, in ../shared/."""
+"""Shared fixtures. The BARN worlds ship with the package (vopf_study/scenes/data/)."""
 
 from __future__ import annotations
 
@@ -6,12 +6,14 @@ from pathlib import Path
 
 import pytest
 
+from vopf_study.scenes.bundled import bundled_path
+
 REPO = Path(__file__).resolve().parents[1]
-BARN = REPO.parent / "shared" / "data" / "barn" / "barn-200.json"
+BARN = bundled_path("barn")
 
 
 @pytest.fixture(scope="session")
 def barn_path() -> Path:
-    if not BARN.exists():
-        pytest.fail(f"the BARN scenes are expected at {BARN} (../shared/ beside the checkout)")
+    if not BARN.is_file():
+        pytest.fail(f"the bundled BARN scenes are missing: expected the file {BARN}")
     return BARN

@@ -14,7 +14,12 @@ STUDIES = Path(__file__).resolve().parents[1] / "studies"
 
 
 @pytest.mark.parametrize(
-    ("name", "study"), [("paper", "paper_table.toml"), ("default", "barn_train.toml")]
+    ("name", "study"),
+    [
+        ("paper", "paper_table.toml"),
+        ("default", "barn_train.toml"),
+        ("default-lidar", "barn_train_lidar.toml"),
+    ],
 )
 def test_shipped_table_comes_from_its_study_file(name, study):
     table = vopf_runtime.shipped_table(name)

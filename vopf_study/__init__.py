@@ -23,6 +23,7 @@ from vopf_study.engine.rollout import (
     evaluate_batch,
     simulate,
 )
+from vopf_study.scenes.bundled import load_barn, load_bundled
 from vopf_study.scenes.format import (
     Scene,
     SceneError,
@@ -45,6 +46,8 @@ __all__ = [
     "SceneError",
     "__version__",
     "evaluate_batch",
+    "load_barn",
+    "load_bundled",
     "load_scenes",
     "paper_figure1",
     "paper_figure2",

@@ -6,8 +6,8 @@ it sees (a ``vopf_runtime.policy.StepPolicy``) and looks up (lambda, eta) for
 that step in the table.
 The figure shows the path coloured by the lambda in use.
 
-Run from the repository root (the BARN data lives beside the repository, in
-``../shared/data/barn/``)::
+Run from the repository root (the BARN worlds ship with the package, in
+``vopf_study/scenes/data/barn-200.json``)::
 
     python docs/examples/drive_barn.py
     python docs/examples/drive_barn.py --scene barn-047 --diameter 0.3 --out /tmp/p.png
@@ -44,7 +44,7 @@ def repo_root() -> Path:
     return here.parents[2]
 
 
-DEFAULT_SCENES = Path("..") / "shared" / "data" / "barn" / "barn-200.json"  # from the repo root
+DEFAULT_SCENES = Path("vopf_study") / "scenes" / "data" / "barn-200.json"  # from the repo root
 DEFAULT_OUT = Path("docs") / "figures" / "drive-barn.png"
 
 

@@ -16,7 +16,6 @@ import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-BARN = REPO.parent / "shared" / "data" / "barn" / "barn-200.json"
 FAMILIES = ("disc-field", "u-trap", "narrow-gap", "gnron", "corridor")
 
 
@@ -50,9 +49,10 @@ def table(rows: list[tuple[str, str, dict]]) -> str:
 
 def write_held_out(path: Path) -> None:
     """The 60 BARN worlds the training split leaves out (index % 10 >= 7)."""
-    from vopf_study.scenes.format import load_scenes, save_scenes
+    from vopf_study.scenes.bundled import load_barn
+    from vopf_study.scenes.format import save_scenes
 
-    scenes = [s for i, s in enumerate(load_scenes(BARN)) if i % 10 >= 7]
+    scenes = [s for i, s in enumerate(load_barn()) if i % 10 >= 7]
     save_scenes(path, scenes, source="BARN worlds held out of studies/barn_train.toml",
                 note="index % 10 >= 7 of barn-200.json")  # fmt: skip
 
@@ -72,7 +72,7 @@ def main() -> None:
     for sensor in ("disc", "lidar"):
         for escape in ("--escape", "--no-escape"):
             d = out / f"barn-{sensor}{'' if escape == '--escape' else '-no-escape'}"
-            vopf("validate", "--scenes", str(BARN), "--table", "default", "--sensor", sensor,
+            vopf("validate", "--scenes", "barn", "--table", "default", "--sensor", sensor,
                  escape, "--robot-diameter", str(args.diameter), "--out", str(d),
                  "--force")  # fmt: skip
             state = "on" if escape == "--escape" else "off"

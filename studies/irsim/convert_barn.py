@@ -8,7 +8,7 @@ scene's goal, driven by the ``vopf`` behaviour of
 The robot's top speed times the step time is the step size the behaviour runs
 at (0.5 m/s x 0.1 s = 0.05 m, ``vopf validate``'s default step).
 
-    python studies/irsim/convert_barn.py --scenes ../shared/data/barn/barn-200.json \
+    python studies/irsim/convert_barn.py --scenes barn \
         --every 20 --out studies/irsim/barn
 
 writes ``barn-000.yaml``, ``barn-020.yaml``, ... (every 20th scene of the file).
@@ -100,7 +100,9 @@ def world_yaml(
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--scenes", required=True, type=Path, help="a vopf-scenes/1 file")
+    p.add_argument(
+        "--scenes", required=True, help="a bundled scene set (barn) or a vopf-scenes/1 file"
+    )
     which = p.add_mutually_exclusive_group()
     which.add_argument("--every", type=int, default=20, help="every Nth scene of the file (20)")
     which.add_argument("--names", nargs="+", help="these scenes by name")
@@ -111,10 +113,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--lidar-range", type=float, default=LIDAR_RANGE, help="lidar range [m] (2.05)")
     p.add_argument("--out", required=True, type=Path, help="output directory")
     args = p.parse_args(argv)
-    from vopf_study.scenes.format import load_scenes
+    from vopf_study.scenes.bundled import load_scene_ref
 
     try:
-        scenes = load_scenes(args.scenes)
+        scenes = load_scene_ref(args.scenes)
         if args.names:
             by_name = {s.name: s for s in scenes}
             missing = [n for n in args.names if n not in by_name]

@@ -29,11 +29,12 @@ from vopf_runtime.integrations import irsim as vi
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
 from vopf_study.engine.rollout import STATUS_NAMES
+from vopf_study.scenes.bundled import bundled_path
 from vopf_study.scenes.format import Scene, load_scenes
 from vopf_study.validation.validate import Planner, escape_from_options, fixed_levels, validate
 
 HERE = Path(__file__).resolve().parent
-BARN = HERE.parents[1].parent / "shared" / "data" / "barn" / "barn-200.json"
+BARN = bundled_path("barn")
 PAPER = (0.6, 5.15)
 # name: (run_world keywords, escape for the kernel: "table", None or "on")
 CONTROLLERS: dict[str, tuple[dict[str, Any], str | None]] = {

@@ -69,7 +69,9 @@ def register(sub: Any) -> None:
         "(primary) and, always, the baselines classical and paper-fixed; write metrics.json, "
         "scenes.csv and figures into --out. Kinematic: no robot dynamics.",
     )
-    p.add_argument("--scenes", required=True, type=Path, help="a vopf-scenes/1 file")
+    p.add_argument("--scenes", required=True, metavar="NAME|FILE",
+                   help="a bundled scene set (barn: the 200 BARN worlds) or a "
+                        "vopf-scenes/1 file")  # fmt: skip
     which = p.add_mutually_exclusive_group()
     which.add_argument("--table", default="default",
                        help="a table file, or 'default' (shipped, BARN-trained; with "
@@ -153,10 +155,12 @@ def run(args: argparse.Namespace) -> int:
     from vopf_runtime.sensing import Sensor
     from vopf_study.figures import validation as figs
     from vopf_study.runs.execute import prepare_dir
+    from vopf_study.scenes.bundled import file_sha256, resolve_scenes
     from vopf_study.scenes.format import load_scenes
     from vopf_study.validation.validate import metrics, per_scene_rows, validate
 
-    scenes = load_scenes(args.scenes)
+    scenes_path, _ = resolve_scenes(args.scenes)
+    scenes = load_scenes(scenes_path)
     primary, source = _primary(args)
     if args.sensor == "disc":
         sensor = Sensor.disc(args.sensing_range or 2.0)
@@ -177,6 +181,7 @@ def run(args: argparse.Namespace) -> int:
                  policy=policy, max_steps=args.max_steps)  # fmt: skip
     elapsed = time.perf_counter() - t0
     v.settings.update(source)
+    v.settings["scenes_sha256"] = file_sha256(scenes_path)
     v.settings["seconds"] = round(elapsed, 3)
     doc = metrics(v, scenes_file=str(args.scenes))
     atomic_write_text(args.out / "metrics.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")

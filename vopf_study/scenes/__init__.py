@@ -1,0 +1,9 @@
+"""Scenes: the ``vopf-scenes/1`` format, the procedural families, the bundled sets.
+
+``load_barn()`` gives the 200 bundled BARN worlds; ``load_bundled(name)`` any
+bundled set by name (``bundled_names()``).
+"""
+
+from vopf_study.scenes.bundled import bundled_names, bundled_path, load_barn, load_bundled
+
+__all__ = ["bundled_names", "bundled_path", "load_barn", "load_bundled"]

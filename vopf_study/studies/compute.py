@@ -31,6 +31,7 @@ from vopf_study.optimize.checkpoint import Checkpoint
 from vopf_study.optimize.grid import LevelScore, axis, compare_to_grid, grid_fronts
 from vopf_study.optimize.problem import Setting, step_levels
 from vopf_study.optimize.sweeps import lambda_grid
+from vopf_study.scenes.bundled import bundled_path
 from vopf_study.scenes.format import Scene, load_scenes, paper_figure1, paper_figure2
 from vopf_study.studies.config import Case, Robot, Study, StudyError, Variant
 
@@ -41,15 +42,24 @@ Progress = Callable[[Any], None]
 # --- shared ------------------------------------------------------------------
 
 
+def scene_file(study: Study) -> Path | None:
+    """The scene file of a study: its bundled set's, or its ``file`` (relative to the study)."""
+    cfg = study.scene
+    if cfg.bundled is not None:
+        return bundled_path(cfg.bundled)
+    if cfg.file is None:
+        return None
+    path = Path(cfg.file)
+    return path if path.is_absolute() else Path(study.base_dir) / path
+
+
 def scenes_of(
     study: Study, *, offset: float | None = None, goal: tuple[float, float] | None = None
 ) -> list[Scene]:
     """The study's test case(s), with optional figure 2 ``offset`` and ``goal`` overrides."""
     cfg = study.scene
-    if cfg.file is not None:
-        path = Path(cfg.file)
-        if not path.is_absolute():
-            path = Path(study.base_dir) / path
+    path = scene_file(study)
+    if path is not None:
         scenes = load_scenes(path)
         if cfg.names:
             by_name = {s.name: s for s in scenes}
@@ -272,11 +282,9 @@ class ParetoStudyResult:
 def held_out(study: Study) -> list[Scene]:
     """The scenes a train split leaves out (``scene.every`` > ``scene.keep``), for validation."""
     cfg = study.scene
-    if cfg.file is None or cfg.every == 1:
+    path = scene_file(study)
+    if path is None or cfg.every == 1:
         return []
-    path = Path(cfg.file)
-    if not path.is_absolute():
-        path = Path(study.base_dir) / path
     return [s for i, s in enumerate(load_scenes(path)) if i % cfg.every >= cfg.keep]
 
 

@@ -29,6 +29,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from vopf_study.scenes.bundled import bundled_name_of, bundled_names, bundled_sha256
+
 SCHEMA = "vopf-study/1"
 KINDS = ("sweep", "pareto")
 BUILTIN_SCENES = ("paper-figure-1", "paper-figure-2")
@@ -58,7 +60,11 @@ class StudyMeta:
 
 @dataclass(frozen=True)
 class SceneConfig:
-    """The test case: a built-in scene (with the figure 2 ``offset``) or a scene file."""
+    """The test case: a built-in scene (with the figure 2 ``offset``), a bundled set or a file.
+
+    A ``file`` with the very bytes of a bundled set is read as that set (``bundled``),
+    so that the configuration, and its hash, name the scenes and not a path to them.
+    """
 
     builtin: str | None = "paper-figure-2"
     offset: float = 0.1  # [m] figure 2's obstacle offset
@@ -68,6 +74,7 @@ class SceneConfig:
     goal: tuple[float, float] | None = None
     every: int = 1  # train split: of each `every` consecutive scenes, the first `keep` ...
     keep: int = 1  # ... are used; the others are held out for validation
+    bundled: str | None = None  # a scene set shipped with vopf ("barn"); excludes `file`
 
 
 @dataclass(frozen=True)
@@ -244,6 +251,13 @@ class Study:
         else:
             for key in ("sweep", "cases", "sensitivity"):
                 data.pop(key)
+        if self.scene.bundled is None:
+            del data["scene"]["bundled"]  # the hashes of studies without one stay as they were
+        else:
+            data["scene"]["bundled"] = {
+                "name": self.scene.bundled,
+                "sha256": bundled_sha256(self.scene.bundled),
+            }
         return {"schema": SCHEMA, **data}
 
     def sha256(self) -> str:
@@ -452,10 +466,9 @@ def parse_study(data: Mapping[str, Any], *, where: str = "study", base_dir: str 
     r.done()
 
     r = _Reader(where, "scene", top.raw("scene", {}))
+    sources = [k for k in ("builtin", "file", "bundled") if r.has(k)]
     scene = SceneConfig(
-        builtin=r.string(
-            "builtin", None if r.has("file") else "paper-figure-2", choices=BUILTIN_SCENES
-        ),
+        builtin=r.string("builtin", None if sources else "paper-figure-2", choices=BUILTIN_SCENES),
         offset=r.number("offset", 0.1, low=0.0, strict=False),
         file=r.string("file"),
         names=r.strings("names", ()),
@@ -463,13 +476,19 @@ def parse_study(data: Mapping[str, Any], *, where: str = "study", base_dir: str 
         goal=r.numbers("goal", None, length=2),
         every=r.integer("every", 1),
         keep=r.integer("keep", 1),
+        bundled=r.string("bundled", choices=bundled_names()),
     )
     if scene.keep > scene.every:
         raise r.fail("keep", f"an integer from 1 to `scene.every` ({scene.every})", scene.keep)
-    if scene.builtin is not None and scene.file is not None:
-        raise StudyError(f"{where}: `scene.builtin` and `scene.file` exclude each other; give one")
-    if scene.builtin is None and scene.file is None:
-        raise StudyError(f"{where}: `[scene]` needs `builtin` or `file`")
+    if len(sources) > 1:
+        raise StudyError(
+            f"{where}: `scene.{sources[0]}` and `scene.{sources[1]}` exclude each other; give one"
+        )
+    if scene.file is not None:
+        path = Path(scene.file)
+        name = bundled_name_of(path if path.is_absolute() else Path(base_dir) / path)
+        if name is not None:  # the bundled set by its path (or a copy of it): the same scenes
+            scene = dataclasses.replace(scene, file=None, bundled=name)
     r.done()
 
     r = _Reader(where, "objectives", top.raw("objectives", {}))
