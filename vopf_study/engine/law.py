@@ -18,6 +18,9 @@ from vopf_runtime import escape as _escape
 from vopf_runtime import law as _law
 from vopf_runtime import policy as _policy
 from vopf_runtime import sensing as _sensing
+from vopf_study.engine import _cache
+
+_cache.configure()  # numba's cache outside the install tree, before the first njit below
 
 __all__ = [
     "advance",

@@ -46,6 +46,7 @@ from pymoo.operators.selection.tournament import TournamentSelection
 from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 from pymoo.util.randomized_argsort import randomized_argsort
 
+from vopf_study.engine import _cache
 from vopf_study.optimize.checkpoint import Checkpoint
 from vopf_study.optimize.problem import Setting, StepIndexRepair, StratifiedSampling, VOPFProblem
 
@@ -53,6 +54,7 @@ Crowding = Literal["objectives+eta", "objectives"]
 Progress = Callable[[Algorithm], None]
 
 _NDS = NonDominatedSorting()
+_cache.configure()  # numba's cache outside the install tree, before the first njit below
 
 
 @njit(cache=True)
