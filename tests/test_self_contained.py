@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-# ../shared (any depth of ../), shared/data, or a path built as "shared" / "data"
+# a parent folder named shared (../, ../../, ...), its data/ folder, or such a path built
+# of the quoted parts shared and data with pathlib; this file spells none of them literally
 OUTSIDE = re.compile(r"\.\./+shared\b|\bshared/data\b|[\"']shared[\"']\s*/\s*[\"']data[\"']")
 
 
