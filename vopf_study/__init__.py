@@ -34,6 +34,7 @@ if TYPE_CHECKING:  # for type checkers and editors; at run time, __getattr__ bel
         evaluate_batch,
         simulate,
     )
+    from vopf_study.scenes.bundled import load_barn, load_bundled
     from vopf_study.scenes.format import (
         Scene,
         SceneError,
@@ -50,6 +51,7 @@ _HOMES = {
     "vopf_study.engine.rollout": (
         "STATUS_NAMES", "BatchResult", "PackedScenes", "Rollout", "evaluate_batch", "simulate",
     ),
+    "vopf_study.scenes.bundled": ("load_barn", "load_bundled"),
     "vopf_study.scenes.format": (
         "Scene", "SceneError", "load_scenes", "paper_figure1", "paper_figure2", "save_scenes",
     ),
@@ -69,6 +71,8 @@ __all__ = [
     "SceneError",
     "__version__",
     "evaluate_batch",
+    "load_barn",
+    "load_bundled",
     "load_scenes",
     "paper_figure1",
     "paper_figure2",

@@ -19,6 +19,9 @@ from vopf_runtime import law as _law
 from vopf_runtime import noise as _noise
 from vopf_runtime import policy as _policy
 from vopf_runtime import sensing as _sensing
+from vopf_study.engine import _cache
+
+_cache.configure()  # numba's cache outside the install tree, before the first njit below
 
 __all__ = [
     "advance",
