@@ -37,6 +37,9 @@ import tempfile
 import time
 from pathlib import Path
 
+import platformdirs
+from numba.core import config
+
 import vopf_runtime
 from vopf_runtime._atomic import atomic_write_text
 
@@ -63,8 +66,6 @@ def cache_root() -> Path:
     given = os.environ.get(ENV, "")
     if given:
         return Path(given).expanduser()
-    import platformdirs
-
     return Path(platformdirs.user_cache_dir("vopf", appauthor=False))
 
 
@@ -102,8 +103,6 @@ def configure() -> Path:
     decorated; whatever imported numba first, the setting holds from then on.
     Idempotent: only the first call for a folder touches the disk.
     """
-    from numba.core import config
-
     folder = kernel_cache_dir()
     if str(folder) not in _stamped and not _writable(folder):
         folder = _fallback_dir()

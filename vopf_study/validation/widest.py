@@ -154,7 +154,7 @@ def widest_clearance(
 
 def default_cache() -> Path:
     """``$VOPF_CACHE_DIR/widest``, else ``widest`` in platformdirs' user cache folder for vopf."""
-    root = os.environ.get("VOPF_CACHE_DIR") or platformdirs.user_cache_dir("vopf")
+    root = os.environ.get("VOPF_CACHE_DIR") or platformdirs.user_cache_dir("vopf", appauthor=False)
     return Path(root) / "widest"
 
 
