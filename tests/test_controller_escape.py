@@ -676,7 +676,10 @@ def test_steer_is_the_kernel_state_machine() -> None:
     c.step(START, GOAL, [], 0.1)
     state = [0.0] * esc.STATE_SIZE
     esc.reset(state, math.hypot(GOAL[0] - START[0], GOAL[1] - START[1]))
-    esc.steer(state, Escape().params(0.2), *START, *GOAL, 3.0, 0.0, 0.0, 0.0, math.inf, 0.1)
+    esc.steer(
+        state, Escape().params(0.2), *START, *GOAL, 3.0, 0.0, 0.0, 0.0, math.inf, 0.1, [], 0,
+        c.reach,
+    )  # fmt: skip
     assert c._state == state
 
 

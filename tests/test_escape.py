@@ -40,22 +40,29 @@ def test_escape_leaves_a_free_path_alone():
     np.testing.assert_array_equal(a.path, b.path)
 
 
+AHEAD = [(0.7, 0.0, 0.2)]  # the disc that repels along -x, its surface 0.5 m ahead
+
+
 def test_progress_monitor_counts_travel_without_progress():
     params = esc.Escape(window=0.95, progress=0.1).params(robot_radius=0.2)
     state = [0.0] * esc.STATE_SIZE
     esc.reset(state, 5.0)
     # 9 moves of 0.1 m that make no progress: still normal
     for _ in range(9):
-        d = esc.steer(state, params, 0.0, 0.0, 5.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.5, 0.1)
+        d = esc.steer(
+            state, params, 0.0, 0.0, 5.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.5, 0.1, AHEAD, 1, 2.0
+        )
         assert d == (1.0, 0.0) and state[esc.MODE] == esc.NORMAL
     # the 10th makes 1 m > 0.95 m of travel: stuck, follow the boundary, left first
-    dx, dy = esc.steer(state, params, 0.0, 0.0, 5.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.5, 0.1)
+    dx, dy = esc.steer(
+        state, params, 0.0, 0.0, 5.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.5, 0.1, AHEAD, 1, 2.0
+    )
     assert state[esc.MODE] == esc.FOLLOWING and state[esc.EVENTS] == 1.0
     assert state[esc.STUCK_DIST] == 5.0 and state[esc.TARGET] == 0.5
     # repulsion along -x: the left tangent is -y ... at the target clearance, no tilt
     assert (dx, dy) == pytest.approx((0.0, -1.0), abs=1e-15)
     # closer than the stuck point by more than `leave`: back to normal
-    d = esc.steer(state, params, 0.0, 0.0, 4.85, 0.0, 1.0, 0.0, -1.0, 0.0, 0.5, 0.1)
+    d = esc.steer(state, params, 0.0, 0.0, 4.85, 0.0, 1.0, 0.0, -1.0, 0.0, 0.5, 0.1, AHEAD, 1, 2.0)
     assert d == (1.0, 0.0) and state[esc.MODE] == esc.NORMAL and state[esc.BEST] == 4.85
 
 

@@ -18,7 +18,18 @@ from collections.abc import Iterable, Sequence
 from typing import Literal, NamedTuple
 
 from . import _checks
-from .escape import ESCAPE_KIND, EVENTS, FOLLOWING, MODE, STATE_SIZE, Escape, land, reset, steer
+from .escape import (
+    ESCAPE_KIND,
+    EVENTS,
+    FOLLOWING,
+    HOMING,
+    MODE,
+    STATE_SIZE,
+    Escape,
+    land,
+    reset,
+    steer,
+)
 from .law import ARRIVED, MOVED, RHO0_DEFAULT, STALLED, ZETA_DEFAULT, advance, field
 from .policy import StepPolicy
 from .sensing import SENSING_RANGE_DEFAULT, surface_distance
@@ -27,7 +38,7 @@ from .table import ParameterTable, Params, RobotEntry, TableError, _interpolate
 __all__ = ["SENSING_RANGE_DEFAULT", "Controller", "Mode", "Status", "StepResult"]
 
 Status = Literal["moving", "reached", "stalled"]
-Mode = Literal["normal", "following"]
+Mode = Literal["normal", "following", "homing"]
 _INF = math.inf
 
 
@@ -45,10 +56,12 @@ class StepResult(NamedTuple):
     ``clearance``: the smallest surface distance to a sensed obstacle from the
     current position [m] (``inf`` when none is sensed); ``extrapolated``: the
     step size lay outside the table's step levels; ``step_size``: the step size
-    used [m]; ``mode``: how this move was made, ``"normal"`` (along F/|F|) or
+    used [m]; ``mode``: how this move was made, ``"normal"`` (along F/|F|),
     ``"following"`` (along the obstacles' boundary: the escape from a local
-    minimum); ``escapes``: the escape's stuck events since the controller's
-    state was last reset (0 with the escape off).
+    minimum) or ``"homing"`` (straight for a goal within reach, the escape's
+    way out when the segment to the goal is free); ``escapes``: the escape's
+    stuck events since the controller's state was last reset (0 with the escape
+    off).
     """
 
     position: tuple[float, float]
@@ -64,6 +77,15 @@ class StepResult(NamedTuple):
 
 
 _new_result = tuple.__new__
+
+
+def _mode(code: float) -> Mode:
+    """The name of the escape's mode ``code`` (:data:`vopf_runtime.escape.MODE`)."""
+    if code == FOLLOWING:
+        return "following"
+    if code == HOMING:
+        return "homing"
+    return "normal"
 
 
 def _point(where: str, name: str, value: object) -> tuple[float, float]:
@@ -215,9 +237,9 @@ class Controller:
 
     @property
     def mode(self) -> Mode:
-        """The escape's mode after the last step: ``"normal"`` or ``"following"``."""
-        if self._escape is not None and self._state[MODE] == FOLLOWING:
-            return "following"
+        """The escape's mode after the last step: ``"normal"``, ``"following"`` or ``"homing"``."""
+        if self._escape is not None:
+            return _mode(self._state[MODE])
         return "normal"
 
     @property
@@ -417,12 +439,16 @@ class Controller:
         if last is None or last[0] != gx or last[1] != gy:
             reset(state, math.hypot(gx - qx, gy - qy))  # as a rollout starts
             self._goal = (gx, gy)
-        dx, dy = steer(state, self._params, qx, qy, gx, gy, fx, fy, rx, ry, rho_min, step)
+        reach = self._rho0 if self._rho0 > self._radius else self._radius
+        dx, dy = steer(
+            state, self._params, qx, qy, gx, gy, fx, fy, rx, ry, rho_min, step,
+            sensed, len(sensed), reach,
+        )  # fmt: skip
         x, y, outcome = advance(qx, qy, gx, gy, dx, dy, step)
         if outcome == MOVED:
             x, y = land(qx, qy, x, y, sensed, len(sensed), self._radius)
         if outcome == ARRIVED:
             self._goal = None  # the next step starts afresh, as a new rollout
-        mode: Mode = "following" if state[MODE] == FOLLOWING else "normal"
+        mode = _mode(state[MODE])
         out = ((x, y), lam, eta, (fx, fy), _STATUS[outcome], rho_min, p[4], step, mode)
         return _new_result(StepResult, (*out, int(state[EVENTS])))

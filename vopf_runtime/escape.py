@@ -13,7 +13,14 @@ repulsive field (eq. 2 summed over the obstacles) on one side, steering toward
 or away from the obstacles to hold its clearance at what it was when it got
 stuck. It leaves the boundary as soon as it is ``leave`` [m] closer to the goal
 than where it got stuck (the Bug2 leave rule), and the field of eqs. 1-4 takes
-over again. A boundary followed for more than ``give_up`` [m] without leaving is
+over again. When it gets stuck, and while it follows the boundary, a goal within
+``reach`` [m] (the distance of influence rho0: everything that can act on the
+robot there is sensed) that a straight segment reaches freely (:func:`free`)
+ends the escape the other way: the robot goes straight for the goal (homing)
+for as long as the segment stays free, and the field takes over again if it does
+not. This finishes where the Bug2 rule cannot fire: a robot stuck within
+``leave`` of the goal, or orbiting an obstacle whose orbit holds the goal
+inside. A boundary followed for more than ``give_up`` [m] without leaving is
 followed the other way round from then on; every new stuck event alternates the
 side too. In normal mode, within ``gap`` [m] of contact, the part of the field
 that points at the obstacles is dropped (a guard: the robot slides, it does not
@@ -44,7 +51,7 @@ STATE_SIZE = 8
 WINDOW, PROGRESS, LEAVE, GIVE_UP, RADIUS, GAP = range(6)
 PARAM_SIZE = 6
 
-NORMAL, FOLLOWING = 0.0, 1.0
+NORMAL, FOLLOWING, HOMING = 0.0, 1.0, 2.0
 
 # Defaults: lengths of travel [m].
 WINDOW_DEFAULT = 2.0  # [m] travel without progress before the robot counts as stuck
@@ -84,18 +91,34 @@ def steer(
     ry: float,
     clearance: float,
     step: float,
+    obstacles: Sequence[Sequence[float]],
+    n_obstacles: int,
+    reach: float,
 ) -> tuple[float, float]:
     """The direction to move in, given the field ``(fx, fy)`` of eqs. 1-4 at ``(qx, qy)``.
 
     ``(rx, ry)`` is the repulsive part of the field (eq. 2 summed over the sensed
-    obstacles) and ``clearance`` the nearest sensed surface distance [m]. In normal
-    mode this returns ``(fx, fy)`` unchanged; when following, a unit vector along
-    the boundary. Updates ``state`` for one move of length ``step`` [m].
+    obstacles ``obstacles[:n_obstacles]``) and ``clearance`` the nearest sensed
+    surface distance [m]; ``reach`` [m] is how near the goal must be for homing
+    (``max(rho0, robot radius)``, the distance within which the robot senses). In
+    normal mode this returns ``(fx, fy)`` unchanged; when following, a unit vector
+    along the boundary; when homing, the vector to the goal. Updates ``state`` for
+    one move of length ``step`` [m].
     """
     dx = gx - qx
     dy = gy - qy
     dist = math.sqrt(dx * dx + dy * dy)
     rnorm = math.sqrt(rx * rx + ry * ry)
+    least = params[RADIUS] + params[GAP]
+    if state[MODE] == HOMING:
+        if dist <= reach and free(
+            qx, qy, gx, gy, obstacles, n_obstacles, params[RADIUS], least, clearance
+        ):
+            return dx, dy
+        state[MODE] = NORMAL  # the segment is blocked after all: the field again
+        state[BEST] = dist
+        state[SINCE] = 0.0
+        return _guard(fx, fy, rx, ry, rnorm, clearance, least)
     if state[MODE] == FOLLOWING:
         state[FOLLOWED] += step
         if dist < state[STUCK_DIST] - params[LEAVE] or not rnorm > 0.0:
@@ -103,6 +126,11 @@ def steer(
             state[BEST] = dist
             state[SINCE] = 0.0
             return fx, fy
+        if dist <= reach and free(
+            qx, qy, gx, gy, obstacles, n_obstacles, params[RADIUS], least, clearance
+        ):
+            state[MODE] = HOMING  # the goal is within reach: go for it
+            return dx, dy
         if state[FOLLOWED] > params[GIVE_UP]:
             state[SIDE] = -state[SIDE]
             state[FOLLOWED] = 0.0
@@ -112,18 +140,22 @@ def steer(
     if dist < state[BEST] - params[PROGRESS]:
         state[BEST] = dist
         state[SINCE] = 0.0
-        return _guard(fx, fy, rx, ry, rnorm, clearance, params[RADIUS] + params[GAP])
+        return _guard(fx, fy, rx, ry, rnorm, clearance, least)
     state[SINCE] += step
     if state[SINCE] < params[WINDOW] or not rnorm > 0.0 or not math.isfinite(rnorm):
-        return _guard(fx, fy, rx, ry, rnorm, clearance, params[RADIUS] + params[GAP])
-    # stuck: follow the boundary, alternating the side with every event
-    state[MODE] = FOLLOWING
+        return _guard(fx, fy, rx, ry, rnorm, clearance, least)
+    # stuck: go for a goal within reach, else follow the boundary, alternating the side
     state[EVENTS] += 1.0
+    state[STUCK_DIST] = dist
+    if dist <= reach and free(
+        qx, qy, gx, gy, obstacles, n_obstacles, params[RADIUS], least, clearance
+    ):
+        state[MODE] = HOMING
+        return dx, dy
+    state[MODE] = FOLLOWING
     if state[EVENTS] > 1.0:
         state[SIDE] = -state[SIDE]
-    state[STUCK_DIST] = dist
     state[FOLLOWED] = 0.0
-    least = params[RADIUS] + params[GAP]
     state[TARGET] = clearance if clearance > least else least
     return _along_boundary(
         state[SIDE], rx / rnorm, ry / rnorm, clearance, state[TARGET], params[RADIUS]
@@ -156,6 +188,62 @@ def land(
             return tx, ty
         fraction *= 0.5
     return qx, qy
+
+
+def free(
+    qx: float,
+    qy: float,
+    gx: float,
+    gy: float,
+    obstacles: Sequence[Sequence[float]],
+    n_obstacles: int,
+    radius: float,
+    least: float,
+    clearance: float,
+) -> bool:
+    """True if the straight segment from ``(qx, qy)`` to the goal ``(gx, gy)`` is free.
+
+    ``obstacles[:n_obstacles]`` are the sensed discs ``(x, y, r)`` (lidar hits have
+    r = 0) and ``clearance`` the robot's nearest sensed surface distance [m]. Free:
+    the goal's nearest surface distance is at least ``radius`` [m], and along the
+    segment the surface distance (eq. 2's rho) to every obstacle stays at least
+    ``least`` [m] (the robot's radius plus its holding gap), or at least what it
+    is at the robot or at the goal, whichever of the three is least. The straight
+    path keeps the holding gap, or comes no closer to anything than the robot
+    already is or than the goal itself lies.
+    """
+    at_goal = math.inf
+    for i in range(n_obstacles):
+        row = obstacles[i]
+        ex = gx - row[0]
+        ey = gy - row[1]
+        rho = math.sqrt(ex * ex + ey * ey) - row[2]
+        if rho < at_goal:
+            at_goal = rho
+    if at_goal < radius:
+        return False
+    floor = least
+    if clearance < floor:
+        floor = clearance
+    if at_goal < floor:
+        floor = at_goal
+    sx = gx - qx
+    sy = gy - qy
+    length2 = sx * sx + sy * sy
+    if not length2 > 0.0:
+        return True
+    for i in range(n_obstacles):
+        row = obstacles[i]
+        cx = row[0] - qx
+        cy = row[1] - qy
+        t = (cx * sx + cy * sy) / length2
+        if t <= 0.0 or t >= 1.0:
+            continue  # nearest at an end: no nearer than the robot's or the goal's clearance
+        px = cx - t * sx
+        py = cy - t * sy
+        if math.sqrt(px * px + py * py) - row[2] < floor:
+            return False
+    return True
 
 
 def _clear(

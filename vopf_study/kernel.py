@@ -269,8 +269,9 @@ def rollout(
             return n, MAX_STEPS, int(state[EVENTS])
         if escape:
             fx, fy = steer(
-                state, escape_params, qx, qy, gx, gy, fx, fy, rx, ry, sensed_clear, step_k
-            )
+                state, escape_params, qx, qy, gx, gy, fx, fy, rx, ry, sensed_clear, step_k,
+                src, m, reach,
+            )  # fmt: skip
         px = qx
         py = qy
         qx, qy, outcome = advance(qx, qy, gx, gy, fx, fy, step_k)

@@ -68,7 +68,10 @@ steer_along = njit(cache=True)(_escape._along_boundary)
 escape_guard = njit(cache=True)(_escape._guard)
 escape_clear = njit(cache=True)(_escape._clear)
 land = _compile_with(_escape.land, _clear=escape_clear)
-steer = _compile_with(_escape.steer, _along_boundary=steer_along, _guard=escape_guard)
+escape_free = njit(cache=True)(_escape.free)
+steer = _compile_with(
+    _escape.steer, _along_boundary=steer_along, _guard=escape_guard, free=escape_free
+)
 escape_reset = njit(cache=True)(_escape.reset)
 clearance_step = njit(cache=True)(_policy.clearance_step)
 interpolate = njit(cache=True)(_policy.interpolate)
