@@ -378,6 +378,27 @@ def test_lidar_controller_with_the_escape_leaves_the_u_trap_like_simulate(which:
     assert_same_rollout(sim, path, results)
 
 
+@pytest.mark.parametrize("bearing", [0.0, 45.0])
+def test_lidar_controller_homes_onto_a_goal_by_a_disc_like_simulate(bearing: float) -> None:
+    """Issue 17: stuck by a goal 0.26 m from a disc, the escape goes for it, in both."""
+    from test_escape import goal_by_a_disc
+
+    start, goal, obs = goal_by_a_disc(0.35, 0.26, bearing)
+    sensor = Sensor.lidar()
+    lidar_table = shipped_table("default-lidar")
+    controller = Controller(lidar_table, 0.2, sensing_range=sensor.range)  # the table's escape
+    sim = simulate(
+        start, goal, obs, 0.5, 1.0, 0.05, robot_radius=0.2, max_steps=4000, sensor=sensor,
+        escape=controller.escape, levels=lidar_table.levels(0.4), index=True,
+    )  # fmt: skip
+    assert sim.status == "reached" and sim.escapes >= 1
+    sense = kernel_lidar(obs, sensor, controller.reach, via_scan=True)
+    path, results = drive(controller, start, goal, sense, 0.05, moves_of(sim))
+    assert_same_rollout(sim, path, results)
+    modes = [r.mode for r in results]
+    assert "homing" in modes and modes[-1] == "homing"  # the last move lands on the goal
+
+
 def test_reach_is_what_the_kernel_casts_to() -> None:
     assert Controller(TABLE, 0.2).reach == 2.0
     assert Controller(TABLE, 0.2, rho0=0.1).reach == 0.2

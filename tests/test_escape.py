@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
+from itertools import product
 
 import numpy as np
 import pytest
 
 from vopf_runtime import escape as esc
+from vopf_runtime import shipped_table
+from vopf_runtime.sensing import Sensor
 from vopf_study import paper_figure2, simulate
 
 
@@ -95,3 +98,64 @@ def test_landing_check_shortens_or_drops_a_move_into_a_sensed_disc():
     assert esc.land(0.0, 0.0, 0.6, 0.0, disc, 1, 0.2) == (0.3, 0.0)
     # already touching: no fraction is clear, no move
     assert esc.land(0.5, 0.0, 0.6, 0.0, disc, 1, 0.2) == (0.5, 0.0)
+
+
+# --- a goal next to an obstacle (GNRON, issue 17) ----------------------------------------------
+
+
+def goal_by_a_disc(radius: float, gap: float, bearing: float, distance: float = 5.0):
+    """Start (0, 0), goal (0, ``distance``), one disc whose surface lies ``gap`` from the goal.
+
+    The disc's centre is at ``bearing`` [deg] from the direction from the goal back
+    to the start, as in the ``gnron`` family: the robot comes from the disc's far side.
+    """
+    a = math.radians(-90.0 + bearing)
+    disc = ((radius + gap) * math.cos(a), distance + (radius + gap) * math.sin(a), radius)
+    return (0.0, 0.0), (0.0, distance), np.array([disc])
+
+
+@pytest.mark.parametrize("sensor", ["lidar", "disc"])
+def test_a_goal_next_to_a_disc_is_reached_not_orbited(sensor):
+    """Within 0.3 m of a disc's surface: stuck by the goal, the escape goes for it (homing).
+
+    Before, with the lidar, each of these orbited the disc until max_steps: stuck
+    within `leave` of the goal, the Bug2 leave rule could not fire.
+    """
+    table = shipped_table("default-lidar" if sensor == "lidar" else "default")
+    escape = esc.Escape.from_spec(table.robot(0.4).escape)
+    sensing = Sensor.lidar() if sensor == "lidar" else Sensor.disc(2.0)
+    for radius, gap, bearing in product((0.2, 0.5), (0.22, 0.3), (-60.0, 0.0, 45.0)):
+        start, goal, obs = goal_by_a_disc(radius, gap, bearing)
+        run = simulate(
+            start, goal, obs, 0.5, 1.0, 0.05, robot_radius=0.2, sensor=sensing, escape=escape,
+            levels=table.levels(0.4), index=True, max_steps=4000,
+        )  # fmt: skip
+        where = (radius, gap, bearing)
+        assert run.status == "reached", where
+        assert run.n_moves < 300, where  # about 7.5 m for 5 m, wait included: no lap of the disc
+        least = run.clearance.min() - 0.2  # robot disc to obstacle surface [m]
+        if sensor == "lidar":  # never closer to the disc than the goal itself lies (less 1 cm)
+            assert least >= gap - 0.2 - 0.01, where
+        else:  # the disc-sensed field comes 5 cm close head-on (as before the homing rule)
+            assert least >= min(gap - 0.2, 0.05) - 0.01, where
+
+
+def test_free_segment_keeps_the_gap_or_comes_no_closer_than_the_goal():
+    disc = [(0.0, 0.0, 0.5)]
+    # passes 0.45 m from the surface: beyond R + gap = 0.3
+    assert esc.free(-2.0, 0.95, 2.0, 0.95, disc, 1, 0.2, 0.3)
+    # passes 0.25 m from the surface, inside the segment: blocked
+    assert not esc.free(-2.0, 0.75, 2.0, 0.75, disc, 1, 0.2, 0.3)
+    # straight toward a goal 0.25 m from the surface: no nearer than the goal, free
+    assert esc.free(0.0, 2.0, 0.0, 0.75, disc, 1, 0.2, 0.3)
+    # straight away from a surface 0.22 m behind the robot: free
+    assert esc.free(0.0, 0.72, 0.0, 2.0, disc, 1, 0.2, 0.3)
+    # the goal overlaps the robot's disc with the obstacle: never free
+    assert not esc.free(0.0, 2.0, 0.0, 0.65, disc, 1, 0.2, 0.3)
+    # lidar hits on a wall y = 0: a descent toward a goal 0.25 m above the wall is
+    # free, though it passes 0.27 m from the hit at x = -0.1 (nearer than R + gap,
+    # not nearer than the goal's 0.25 m)
+    wall = [(0.1 * k, 0.0, 0.0) for k in range(-30, 31)]
+    assert esc.free(-1.0, 0.5, 0.0, 0.25, wall, len(wall), 0.2, 0.3)
+    # ... but not along the wall to a goal 0.4 m above it, past a hit at 0.2 m
+    assert not esc.free(-1.0, 0.4, 1.0, 0.4, [*wall, (0.0, 0.2, 0.0)], len(wall) + 1, 0.2, 0.3)

@@ -111,9 +111,7 @@ def steer(
     rnorm = math.sqrt(rx * rx + ry * ry)
     least = params[RADIUS] + params[GAP]
     if state[MODE] == HOMING:
-        if dist <= reach and free(
-            qx, qy, gx, gy, obstacles, n_obstacles, params[RADIUS], least, clearance
-        ):
+        if dist <= reach and free(qx, qy, gx, gy, obstacles, n_obstacles, params[RADIUS], least):
             return dx, dy
         state[MODE] = NORMAL  # the segment is blocked after all: the field again
         state[BEST] = dist
@@ -126,9 +124,7 @@ def steer(
             state[BEST] = dist
             state[SINCE] = 0.0
             return fx, fy
-        if dist <= reach and free(
-            qx, qy, gx, gy, obstacles, n_obstacles, params[RADIUS], least, clearance
-        ):
+        if dist <= reach and free(qx, qy, gx, gy, obstacles, n_obstacles, params[RADIUS], least):
             state[MODE] = HOMING  # the goal is within reach: go for it
             return dx, dy
         if state[FOLLOWED] > params[GIVE_UP]:
@@ -147,9 +143,7 @@ def steer(
     # stuck: go for a goal within reach, else follow the boundary, alternating the side
     state[EVENTS] += 1.0
     state[STUCK_DIST] = dist
-    if dist <= reach and free(
-        qx, qy, gx, gy, obstacles, n_obstacles, params[RADIUS], least, clearance
-    ):
+    if dist <= reach and free(qx, qy, gx, gy, obstacles, n_obstacles, params[RADIUS], least):
         state[MODE] = HOMING
         return dx, dy
     state[MODE] = FOLLOWING
@@ -199,18 +193,17 @@ def free(
     n_obstacles: int,
     radius: float,
     least: float,
-    clearance: float,
 ) -> bool:
     """True if the straight segment from ``(qx, qy)`` to the goal ``(gx, gy)`` is free.
 
     ``obstacles[:n_obstacles]`` are the sensed discs ``(x, y, r)`` (lidar hits have
-    r = 0) and ``clearance`` the robot's nearest sensed surface distance [m]. Free:
-    the goal's nearest surface distance is at least ``radius`` [m], and along the
-    segment the surface distance (eq. 2's rho) to every obstacle stays at least
-    ``least`` [m] (the robot's radius plus its holding gap), or at least what it
-    is at the robot or at the goal, whichever of the three is least. The straight
-    path keeps the holding gap, or comes no closer to anything than the robot
-    already is or than the goal itself lies.
+    r = 0). Free: the goal's nearest surface distance (eq. 2's rho) is at least
+    ``radius`` [m], and every obstacle whose nearest point on the segment lies
+    inside it (not at the robot: then the robot moves away from it; not at the
+    goal) is at least ``least`` [m] (the robot's radius plus its holding gap) from
+    it, or at least as far as the goal's nearest surface where that is less. The
+    straight path keeps the holding clearance, or comes no closer to anything than
+    the goal itself lies. The rest of a free segment is free.
     """
     at_goal = math.inf
     for i in range(n_obstacles):
@@ -222,11 +215,7 @@ def free(
             at_goal = rho
     if at_goal < radius:
         return False
-    floor = least
-    if clearance < floor:
-        floor = clearance
-    if at_goal < floor:
-        floor = at_goal
+    floor = least if least < at_goal else at_goal
     sx = gx - qx
     sy = gy - qy
     length2 = sx * sx + sy * sy
@@ -238,7 +227,7 @@ def free(
         cy = row[1] - qy
         t = (cx * sx + cy * sy) / length2
         if t <= 0.0 or t >= 1.0:
-            continue  # nearest at an end: no nearer than the robot's or the goal's clearance
+            continue  # nearest at the robot (moving away) or at the goal (at_goal covers it)
         px = cx - t * sx
         py = cy - t * sy
         if math.sqrt(px * px + py * py) - row[2] < floor:

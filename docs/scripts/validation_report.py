@@ -2,15 +2,19 @@
 
 Runs `vopf validate` (the same code, through its functions) on the BARN worlds
 with disc and with lidar sensing, and on seeded scene files of each procedural
-family, and prints the markdown tables. Each run's directory (metrics.json,
-scenes.csv, figures) is kept under --out.
+family at each of --seeds, with disc and with lidar sensing, and prints the
+markdown tables. Each run's directory (metrics.json, scenes.csv, figures) is kept
+under --out.
 
 Run: python docs/scripts/validation_report.py [--out runs/validation] [--n 40]
+     [--seeds 1,2,3]
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -18,6 +22,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 BARN = REPO.parent / "shared" / "data" / "barn" / "barn-200.json"
 FAMILIES = ("disc-field", "u-trap", "narrow-gap", "gnron", "corridor")
+PLANNERS = ("primary", "classical", "paper-fixed")
 
 
 def vopf(*args: str) -> None:
@@ -48,6 +53,49 @@ def table(rows: list[tuple[str, str, dict]]) -> str:
     return "\n".join(lines)
 
 
+def family_table(runs: dict[tuple[str, str, int], Path], seeds: list[int], n: int) -> str:
+    """One row per family, sensor and planner: success per seed, then pooled over the seeds.
+
+    Pooled from each run's scenes.csv: success and collisions over all the scenes,
+    the least clearance over every position of every scene [m], and the mean path
+    ratio and turn per metre over the successes.
+    """
+    cells = " | ".join(f"seed {s}" for s in seeds)
+    head = (
+        f"| family | sensor | planner | {cells} | all {n * len(seeds)} | collisions "
+        f"| min clearance [m] | path ratio | turn [rad/m] |\n"
+        f"|---|---|---|{'---:|' * len(seeds)}---:|---:|---:|---:|---:|"
+    )
+    lines = [head]
+    for kind in FAMILIES:
+        for sensor in ("disc", "lidar"):
+            for name in PLANNERS:
+                per_seed = []
+                rows: list[dict[str, str]] = []
+                for seed in seeds:
+                    with open(runs[(kind, sensor, seed)] / "scenes.csv", newline="") as f:
+                        mine = [r for r in csv.DictReader(f) if r["planner"] == name]
+                    ok = sum(r["status"] == "reached" for r in mine)
+                    per_seed.append(f"{100 * ok / len(mine):.1f} %")
+                    rows.extend(mine)
+                ok_rows = [r for r in rows if r["status"] == "reached"]
+                hits = sum(r["status"] == "collision" for r in rows)
+                clear = [float(r["min_clearance_m"]) for r in rows if r["min_clearance_m"]]
+                ratios = [float(r["path_ratio"]) for r in ok_rows if r["path_ratio"]]
+                turns = [float(r["turn_per_metre"]) for r in ok_rows if r["turn_per_metre"]]
+
+                def mean(xs: list[float], fmt: str) -> str:
+                    return "-" if not xs else format(math.fsum(xs) / len(xs), fmt)
+
+                lines.append(
+                    f"| {kind} | {sensor} | {name} | {' | '.join(per_seed)} | "
+                    f"{100 * len(ok_rows) / len(rows):.1f} % | {100 * hits / len(rows):.1f} % | "
+                    f"{'-' if not clear else format(min(clear), '.3f')} | {mean(ratios, '.3f')} | "
+                    f"{mean(turns, '.2f')} |"
+                )
+    return "\n".join(lines)
+
+
 def write_held_out(path: Path) -> None:
     """The 60 BARN worlds the training split leaves out (index % 10 >= 7)."""
     from vopf_study.scenes import load_scenes, save_scenes
@@ -63,7 +111,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=REPO / "runs" / "validation")
     parser.add_argument("--n", type=int, default=40, help="scenes per procedural family (40)")
-    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument(
+        "--seeds", default="1,2,3", help="procedural families' seeds, comma-separated (1,2,3)"
+    )
     parser.add_argument("--diameter", type=float, default=0.4)
     args = parser.parse_args()
     out = args.out
@@ -84,21 +134,27 @@ def main() -> None:
     vopf("validate", "--scenes", str(held), "--table", "default", "--sensor", "disc",
          "--robot-diameter", str(args.diameter), "--out", str(d), "--force")  # fmt: skip
     runs.append(("BARN held-out 60, disc", d))
+    seeds = [int(s) for s in args.seeds.split(",")]
+    families: dict[tuple[str, str, int], Path] = {}
     for kind in FAMILIES:
-        scenes = out / "scenes" / f"{kind}.json"
-        scenes.parent.mkdir(parents=True, exist_ok=True)
-        vopf("scenes", "generate", kind, "--n", str(args.n), "--seed", str(args.seed),
-             "--out", str(scenes), "--force")  # fmt: skip
-        d = out / kind
-        vopf("validate", "--scenes", str(scenes), "--table", "default", "--sensor", "disc",
-             "--robot-diameter", str(args.diameter), "--out", str(d), "--force")  # fmt: skip
-        runs.append((f"{kind} {args.n}, disc", d))
+        for seed in seeds:
+            scenes = out / "scenes" / f"{kind}-s{seed}.json"
+            vopf("scenes", "generate", kind, "--n", str(args.n), "--seed", str(seed),
+                 "--out", str(scenes), "--force")  # fmt: skip
+            for sensor in ("disc", "lidar"):
+                d = out / f"{kind}-s{seed}-{sensor}"
+                vopf("validate", "--scenes", str(scenes), "--table", "default", "--sensor",
+                     sensor, "--robot-diameter", str(args.diameter), "--out", str(d),
+                     "--force")  # fmt: skip
+                families[(kind, sensor, seed)] = d
     rows = []
     for label, d in runs:
         doc = json.loads((d / "metrics.json").read_text())
         for name, m in doc["planners"].items():
             rows.append((label, name, m))
     print(table(rows))
+    print()
+    print(family_table(families, seeds, args.n))
 
 
 if __name__ == "__main__":
