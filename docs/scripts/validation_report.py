@@ -151,6 +151,8 @@ def main() -> None:
     for label, d in runs:
         doc = json.loads((d / "metrics.json").read_text())
         for name, m in doc["planners"].items():
+            if label.endswith("escape off") and name != "primary":
+                continue  # the baselines run without the escape: as in the escape-on run
             rows.append((label, name, m))
     print(table(rows))
     print()
