@@ -140,8 +140,9 @@ def test_escape_controller_equals_simulate_on_the_u_trap(sensing: float, eta: fl
     path, results = drive(controller, START, GOAL, discs(obs), 0.05, moves_of(sim))
     assert_same_rollout(sim, path, results)
     modes = [r.mode for r in results]
-    assert "following" in modes and modes[-1] == "normal"
-    assert controller.escapes == sim.escapes and controller.mode == "normal"
+    # left the boundary: by the field, or straight for the goal once in reach (homing)
+    assert "following" in modes and modes[-1] in ("normal", "homing")
+    assert controller.escapes == sim.escapes and controller.mode == modes[-1]
 
 
 def test_the_plain_controller_is_held_by_the_u_trap_like_simulate() -> None:
@@ -380,7 +381,7 @@ def test_lidar_controller_with_the_escape_leaves_the_u_trap_like_simulate(which:
 
 @pytest.mark.parametrize("bearing", [0.0, 45.0])
 def test_lidar_controller_homes_onto_a_goal_by_a_disc_like_simulate(bearing: float) -> None:
-    """Issue 17: stuck by a goal 0.26 m from a disc, the escape goes for it, in both."""
+    """Issue 17: by a goal 0.26 m from a disc, the escape goes straight for it, in both."""
     from test_escape import goal_by_a_disc
 
     start, goal, obs = goal_by_a_disc(0.35, 0.26, bearing)
@@ -391,12 +392,14 @@ def test_lidar_controller_homes_onto_a_goal_by_a_disc_like_simulate(bearing: flo
         start, goal, obs, 0.5, 1.0, 0.05, robot_radius=0.2, max_steps=4000, sensor=sensor,
         escape=controller.escape, levels=lidar_table.levels(0.4), index=True,
     )  # fmt: skip
-    assert sim.status == "reached" and sim.escapes >= 1
+    assert sim.status == "reached"
     sense = kernel_lidar(obs, sensor, controller.reach, via_scan=True)
     path, results = drive(controller, start, goal, sense, 0.05, moves_of(sim))
     assert_same_rollout(sim, path, results)
     modes = [r.mode for r in results]
-    assert "homing" in modes and modes[-1] == "homing"  # the last move lands on the goal
+    assert modes[-1] == "homing"  # the last moves, onto the goal, went straight for it
+    # head-on, the disc stops the robot first: it follows the disc's boundary before
+    assert ("following" in modes) == (bearing == 0.0)
 
 
 def test_reach_is_what_the_kernel_casts_to() -> None:

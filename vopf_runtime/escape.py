@@ -133,6 +133,14 @@ def steer(
         return _along_boundary(
             state[SIDE], rx / rnorm, ry / rnorm, clearance, state[TARGET], params[RADIUS]
         )
+    if dist <= reach:
+        # a move along the field would bring the robot no closer to a goal within reach
+        # (|q + step F/|F| - g| >= |q - g|): go straight for it if the way is free
+        fnorm = math.sqrt(fx * fx + fy * fy)
+        if fnorm < math.inf and not fx * dx + fy * dy > 0.5 * step * fnorm:
+            if free(qx, qy, gx, gy, obstacles, n_obstacles, params[RADIUS], least):
+                state[MODE] = HOMING
+                return dx, dy
     if dist < state[BEST] - params[PROGRESS]:
         state[BEST] = dist
         state[SINCE] = 0.0
