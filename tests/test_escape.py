@@ -159,3 +159,29 @@ def test_free_segment_keeps_the_gap_or_comes_no_closer_than_the_goal():
     assert esc.free(-1.0, 0.5, 0.0, 0.25, wall, len(wall), 0.2, 0.3)
     # ... but not along the wall to a goal 0.4 m above it, past a hit at 0.2 m
     assert not esc.free(-1.0, 0.4, 1.0, 0.4, [*wall, (0.0, 0.2, 0.0)], len(wall) + 1, 0.2, 0.3)
+
+
+def test_homing_starts_where_the_field_leads_no_closer_and_ends_when_blocked():
+    params = esc.Escape().params(robot_radius=0.2)
+    state = [0.0] * esc.STATE_SIZE
+    esc.reset(state, 1.0)
+    disc = [(0.0, -1.0, 0.3)]  # beside the path: its surface 0.7 m below the goal's line
+    # within reach (1 m < 2 m): a field along +x leads closer, left alone
+    d = esc.steer(state, params, 0.0, 0.0, 1.0, 0.0, 1.0, 0.2, 0.0, 0.1, 0.7, 0.1, disc, 1, 2.0)
+    assert d == (1.0, 0.2)
+    assert state[esc.MODE] == esc.NORMAL
+    # a field across the goal's direction (a move of 0.1 m would not come closer): homing
+    d = esc.steer(state, params, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.1, 0.7, 0.1, disc, 1, 2.0)
+    assert d == (1.0, 0.0) and state[esc.MODE] == esc.HOMING and state[esc.EVENTS] == 0.0
+    # the goal farther than reach: the field, whatever it does
+    state = [0.0] * esc.STATE_SIZE
+    esc.reset(state, 3.0)
+    d = esc.steer(state, params, 0.0, 0.0, 3.0, 0.0, 0.0, 1.0, 0.0, 0.1, 0.7, 0.1, disc, 1, 2.0)
+    assert d == (0.0, 1.0) and state[esc.MODE] == esc.NORMAL
+    # homing, then a disc sensed on the segment: back to the field, a fresh progress window
+    state[esc.MODE] = esc.HOMING
+    state[esc.SINCE] = 1.5
+    wall = [(0.5, 0.1, 0.05)]
+    d = esc.steer(state, params, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.39, 0.1, wall, 1, 2.0)
+    assert state[esc.MODE] == esc.NORMAL and state[esc.BEST] == 1.0 and state[esc.SINCE] == 0.0
+    assert d == (1.0, 0.0)  # the field (its inward part is dropped only within R + gap)

@@ -13,19 +13,20 @@ repulsive field (eq. 2 summed over the obstacles) on one side, steering toward
 or away from the obstacles to hold its clearance at what it was when it got
 stuck. It leaves the boundary as soon as it is ``leave`` [m] closer to the goal
 than where it got stuck (the Bug2 leave rule), and the field of eqs. 1-4 takes
-over again. When it gets stuck, and while it follows the boundary, a goal
-within ``reach`` [m] (max(rho0, radius): where the robot senses everything that
-can act on it) that a straight segment reaches freely (:func:`free`) ends the
-escape the other way: the robot goes straight for the goal (homing) for as long
-as the segment stays free, and the field takes over again if it does not. This
-finishes where the Bug2 rule cannot fire: a robot stuck within ``leave`` of the
-goal, or orbiting an obstacle whose orbit holds the goal inside. A boundary
-followed for more than ``give_up`` [m] without leaving is followed the other
-way round from then on; every new stuck event alternates the side too. In
-normal mode, within ``gap`` [m] of contact, the part of the field that points
-at the obstacles is dropped (a guard: the robot slides, it does not close in),
-and every move is shortened, or dropped, where it would land the robot's disc
-inside a sensed obstacle (:func:`land`).
+over again. A goal within ``reach`` [m] (max(rho0, radius): where the robot
+senses everything that can act on it) that a straight segment reaches freely
+(:func:`free`) is gone for straight (homing) when the robot gets stuck, at
+every move while it follows the boundary, and at a normal move that would bring
+it no closer to the goal; it goes on while the segment stays free, and the
+field takes over again if it does not. This finishes where the Bug2 rule cannot
+fire: a robot held within ``leave`` of the goal by the obstacle beside it, or
+orbiting an obstacle whose orbit holds the goal inside. A boundary followed for
+more than ``give_up`` [m] without leaving is followed the other way round from
+then on; every new stuck event alternates the side too. In normal mode, within
+``gap`` [m] of contact, the part of the field that points at the obstacles is
+dropped (a guard: the robot slides, it does not close in), and every move is
+shortened, or dropped, where it would land the robot's disc inside a sensed
+obstacle (:func:`land`).
 
 Like :mod:`vopf_runtime.law`, everything here is scalar Python over ``math``;
 :mod:`vopf_study` compiles these very functions with numba. The mutable state
@@ -101,9 +102,9 @@ def steer(
     obstacles ``obstacles[:n_obstacles]``) and ``clearance`` the nearest sensed
     surface distance [m]; ``reach`` [m] is how near the goal must be for homing
     (``max(rho0, robot radius)``, the distance within which the robot senses). In
-    normal mode this returns ``(fx, fy)`` unchanged; when following, a unit vector
-    along the boundary; when homing, the vector to the goal. Updates ``state`` for
-    one move of length ``step`` [m].
+    normal mode this returns ``(fx, fy)`` (less its inward part near contact);
+    when following, a unit vector along the boundary; when homing, the vector to
+    the goal. Updates ``state`` for one move of length ``step`` [m].
     """
     dx = gx - qx
     dy = gy - qy
