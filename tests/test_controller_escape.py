@@ -141,8 +141,9 @@ def test_escape_controller_equals_simulate_on_the_u_trap(sensing: float, eta: fl
     path, results = drive(controller, START, GOAL, discs(obs), 0.05, moves_of(sim))
     assert_same_rollout(sim, path, results)
     modes = [r.mode for r in results]
-    assert "following" in modes and modes[-1] == "normal"
-    assert controller.escapes == sim.escapes and controller.mode == "normal"
+    # left the boundary: by the field, or straight for the goal once in reach (homing)
+    assert "following" in modes and modes[-1] in ("normal", "homing")
+    assert controller.escapes == sim.escapes and controller.mode == modes[-1]
 
 
 def test_the_plain_controller_is_held_by_the_u_trap_like_simulate() -> None:
@@ -377,6 +378,29 @@ def test_lidar_controller_with_the_escape_leaves_the_u_trap_like_simulate(which:
     sense = kernel_lidar(obs, sensor, controller.reach, via_scan=True)
     path, results = drive(controller, START, GOAL, sense, 0.05, moves_of(sim))
     assert_same_rollout(sim, path, results)
+
+
+@pytest.mark.parametrize("bearing", [0.0, 45.0])
+def test_lidar_controller_homes_onto_a_goal_by_a_disc_like_simulate(bearing: float) -> None:
+    """Issue 17: by a goal 0.26 m from a disc, the escape goes straight for it, in both."""
+    from test_escape import goal_by_a_disc
+
+    start, goal, obs = goal_by_a_disc(0.35, 0.26, bearing)
+    sensor = Sensor.lidar()
+    lidar_table = shipped_table("default-lidar")
+    controller = Controller(lidar_table, 0.2, sensing_range=sensor.range)  # the table's escape
+    sim = simulate(
+        start, goal, obs, 0.5, 1.0, 0.05, robot_radius=0.2, max_steps=4000, sensor=sensor,
+        escape=controller.escape, levels=lidar_table.levels(0.4), index=True,
+    )  # fmt: skip
+    assert sim.status == "reached"
+    sense = kernel_lidar(obs, sensor, controller.reach, via_scan=True)
+    path, results = drive(controller, start, goal, sense, 0.05, moves_of(sim))
+    assert_same_rollout(sim, path, results)
+    modes = [r.mode for r in results]
+    assert modes[-1] == "homing"  # the last moves, onto the goal, went straight for it
+    # head-on, the disc stops the robot first: it follows the disc's boundary before
+    assert ("following" in modes) == (bearing == 0.0)
 
 
 def test_reach_is_what_the_kernel_casts_to() -> None:
@@ -677,7 +701,10 @@ def test_steer_is_the_kernel_state_machine() -> None:
     c.step(START, GOAL, [], 0.1)
     state = [0.0] * esc.STATE_SIZE
     esc.reset(state, math.hypot(GOAL[0] - START[0], GOAL[1] - START[1]))
-    esc.steer(state, Escape().params(0.2), *START, *GOAL, 3.0, 0.0, 0.0, 0.0, math.inf, 0.1)
+    esc.steer(
+        state, Escape().params(0.2), *START, *GOAL, 3.0, 0.0, 0.0, 0.0, math.inf, 0.1, [], 0,
+        c.reach,
+    )  # fmt: skip
     assert c._state == state
 
 

@@ -303,8 +303,9 @@ def rollout(
             return n, MAX_STEPS, int(state[EVENTS])
         if escape:
             fx, fy = steer(
-                state, escape_params, bx, by, gx, gy, fx, fy, rx, ry, sensed_clear, step_k
-            )
+                state, escape_params, bx, by, gx, gy, fx, fy, rx, ry, sensed_clear, step_k,
+                src, m, reach,
+            )  # fmt: skip
         px = qx
         py = qy
         tx, ty, outcome = advance(bx, by, gx, gy, fx, fy, step_k)
