@@ -61,6 +61,7 @@ import numpy as np
 import vopf_runtime
 from vopf_runtime.controller import Controller, StepResult
 from vopf_runtime.escape import Escape
+from vopf_runtime.integrations._drive import ALIGN_DEFAULT, diff_command, omni_command
 from vopf_runtime.table import ParameterTable, TableError
 
 with contextlib.redirect_stdout(io.StringIO()):  # ir-sim prints its GUI-backend attempts
@@ -86,7 +87,6 @@ __all__ = [
 BEHAVIOR = "vopf"
 """The behaviour's name in a world file: ``behavior: {name: vopf}``."""
 KINEMATICS = ("omni", "diff")
-ALIGN_DEFAULT = 0.5  # [rad] heading error within which a diff robot moves forward
 
 # Keys of a behaviour's dictionary that ir-sim itself reads or passes through.
 _IRSIM_KEYS = frozenset(
@@ -351,31 +351,14 @@ class VopfBehavior:
 
 
 def _omni_velocity(dx: float, dy: float, heading: float, dt: float, vmax: np.ndarray) -> Any:
-    c = math.cos(heading)
-    s = math.sin(heading)
-    vx = (c * dx + s * dy) / dt  # ir-sim's omni velocity is in the body frame
-    vy = (c * dy - s * dx) / dt
-    scale = 1.0
-    if abs(vx) > vmax[0]:
-        scale = min(scale, float(vmax[0]) / abs(vx))
-    if abs(vy) > vmax[1]:
-        scale = min(scale, float(vmax[1]) / abs(vy))
-    return np.array([[vx * scale], [vy * scale]])
+    vx, vy = omni_command(dx, dy, heading, dt, float(vmax[0]), float(vmax[1]))
+    return np.array([[vx], [vy]])
 
 
 def _diff_velocity(
     dx: float, dy: float, heading: float, dt: float, vmax: np.ndarray, gain: float, align: float
 ) -> Any:
-    length = math.hypot(dx, dy)
-    if length == 0.0:
-        return np.zeros((2, 1))
-    e = math.atan2(dy, dx) - heading
-    e = math.atan2(math.sin(e), math.cos(e))  # wrapped to (-pi, pi]
-    w_max = float(vmax[1])
-    omega = max(-w_max, min(w_max, gain * e))
-    v = 0.0
-    if abs(e) <= align:
-        v = max(0.0, min(float(vmax[0]), length / dt * math.cos(e)))
+    v, omega = diff_command(dx, dy, heading, dt, float(vmax[0]), float(vmax[1]), gain, align)
     return np.array([[v], [omega]])
 
 

@@ -1,0 +1,217 @@
+"""A Python launcher: roscore, the simulated robot and the planner for one scene.
+
+:class:`RosMaster` starts ``roscore`` on loopback on a free port (its own
+``ROS_HOME`` and logs in a temporary folder); :func:`run_scene` sets the
+parameters of both nodes on it, starts ``python -m vopf_study.ros_sim`` and
+``python -m vopf_runtime.integrations.ros`` with ``/use_sim_time`` true, waits
+for the simulator's verdict and stops the planner. ``vopf ros-sim`` is its
+command line (docs/ros.md). Standard library only; it talks to the master
+through its XML-RPC API.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import xmlrpc.client
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from vopf_runtime.integrations.ros import NODE, ROS_PATH_DEFAULT
+
+SIM_NODE = "vopf_sim"
+CALLER = "/vopf_launch"
+
+
+def free_port() -> int:
+    """A TCP port free on loopback now (the kernel's pick)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def ros_python_path() -> str:
+    """``PYTHONPATH`` for the nodes: this checkout first, the system's ROS folders last."""
+    here = str(Path(__file__).resolve().parents[1])
+    extra = os.environ.get("VOPF_ROS_PYTHONPATH", ROS_PATH_DEFAULT)
+    parts = [here, *os.environ.get("PYTHONPATH", "").split(os.pathsep), *extra.split(os.pathsep)]
+    seen: list[str] = []
+    for p in parts:
+        if p and p not in seen:
+            seen.append(p)
+    return os.pathsep.join(seen)
+
+
+class RosMaster:
+    """``roscore -p PORT`` on 127.0.0.1, stopped (its process group) on :meth:`close`."""
+
+    def __init__(self, port: int | None = None, *, startup: float = 30.0) -> None:
+        roscore = shutil.which("roscore")
+        if roscore is None:
+            raise OSError(
+                "expected `roscore` on PATH (on Debian: apt-get install ros-core); found none"
+            )
+        self.port = port if port is not None else free_port()
+        self.uri = f"http://127.0.0.1:{self.port}"
+        self.home = tempfile.mkdtemp(prefix="vopf-ros-")
+        self.env = {
+            **os.environ,
+            "ROS_MASTER_URI": self.uri,
+            "ROS_IP": "127.0.0.1",
+            "ROS_HOSTNAME": "127.0.0.1",
+            "ROS_HOME": self.home,
+            "ROS_LOG_DIR": os.path.join(self.home, "log"),
+            "PYTHONPATH": ros_python_path(),
+            "PYTHONUNBUFFERED": "1",
+        }
+        self.env.pop("ROS_NAMESPACE", None)
+        self.log = open(os.path.join(self.home, "roscore.log"), "wb")
+        self.proc = subprocess.Popen(
+            [roscore, "-p", str(self.port)], env=self.env, stdout=self.log,
+            stderr=subprocess.STDOUT, start_new_session=True,
+        )  # fmt: skip
+        self.api = xmlrpc.client.ServerProxy(self.uri)
+        deadline = time.monotonic() + startup
+        while True:
+            try:
+                code, _, _ = self.api.getPid(CALLER)
+                if code == 1 and self._has_rosout():
+                    break
+            except OSError:
+                pass
+            if self.proc.poll() is not None or time.monotonic() > deadline:
+                self.close()
+                raise OSError(f"roscore -p {self.port} did not come up; see {self.home}")
+            time.sleep(0.1)
+
+    def _has_rosout(self) -> bool:
+        code, _, nodes = self.api.lookupNode(CALLER, "/rosout")
+        return bool(code == 1 and nodes)
+
+    def set_params(self, prefix: str, params: Mapping[str, Any]) -> None:
+        """Set ``prefix/name`` for each item (``prefix`` e.g. ``/vopf_local_planner``)."""
+        try:
+            self.api.deleteParam(CALLER, prefix)
+        except xmlrpc.client.Fault:
+            pass
+        for name, value in params.items():
+            if value is not None:
+                self.api.setParam(CALLER, f"{prefix}/{name}", value)
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            try:
+                os.killpg(self.proc.pid, signal.SIGINT)
+                self.proc.wait(timeout=10)
+            except (subprocess.TimeoutExpired, ProcessLookupError):
+                try:
+                    os.killpg(self.proc.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+                self.proc.wait()
+        self.log.close()
+        shutil.rmtree(self.home, ignore_errors=True)
+
+    def __enter__(self) -> RosMaster:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _stop(proc: subprocess.Popen[bytes]) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def start_node(
+    master: RosMaster, params: Mapping[str, Any], *args: str, log: Any = None
+) -> subprocess.Popen[bytes]:
+    """Start the planner node on ``master`` with ``params`` (its private parameters).
+
+    Its output goes to the open file ``log`` (default: a pipe).
+    """
+    master.set_params(f"/{NODE}", params)
+    out = log if log is not None else subprocess.PIPE
+    return subprocess.Popen(
+        [sys.executable, "-m", "vopf_runtime.integrations.ros", *args], env=master.env,
+        stdout=out, stderr=subprocess.STDOUT if log is not None else subprocess.PIPE,
+    )  # fmt: skip
+
+
+def run_scene(
+    master: RosMaster,
+    scenes: str | os.PathLike[str],
+    scene: str | None = None,
+    *,
+    node: Mapping[str, Any] | None = None,
+    sim: Mapping[str, Any] | None = None,
+    timeout: float = 300.0,
+) -> dict[str, Any]:
+    """Play ``scene`` of a vopf-scenes/1 file with the planner; the simulator's record.
+
+    ``node`` and ``sim`` are the two nodes' private parameters (docs/ros.md);
+    ``/use_sim_time`` is set. The record has the outcome (``reached``,
+    ``collision``, ``timeout``), the steps, the path and, under ``"node_log"``,
+    the planner's output. Raises ``RuntimeError`` if a node fails.
+    """
+    master.api.setParam(CALLER, "/use_sim_time", True)
+    with tempfile.TemporaryDirectory(prefix="vopf-ros-run-") as tmp:
+        record = Path(tmp) / "record.json"
+        sim_params = {"scenes": os.fspath(Path(scenes).resolve()), "scene": scene,
+                      "record": str(record), **(sim or {})}  # fmt: skip
+        for key in ("goals", "faults"):
+            if key in sim_params and not isinstance(sim_params[key], str):
+                sim_params[key] = json.dumps(sim_params[key])
+        node_params = dict(node or {})
+        for key in ("laser_pose", "goal"):
+            if key in node_params and not isinstance(node_params[key], str):
+                node_params[key] = list(node_params[key])
+        if "robot_radius" in sim_params and "robot_radius" not in node_params:
+            node_params["robot_radius"] = sim_params["robot_radius"]
+        master.set_params(f"/{SIM_NODE}", sim_params)
+        node_log = Path(tmp) / "planner.log"
+        sim_log = Path(tmp) / "sim.log"
+        with open(node_log, "wb") as nlog, open(sim_log, "wb") as slog:
+            planner = start_node(master, node_params, log=nlog)
+            simulator = subprocess.Popen(
+                [sys.executable, "-m", "vopf_study.ros_sim"], env=master.env, stdout=slog,
+                stderr=subprocess.STDOUT,
+            )  # fmt: skip
+            try:
+                try:
+                    simulator.wait(timeout=timeout)
+                except subprocess.TimeoutExpired:
+                    _stop(simulator)
+                    raise RuntimeError(f"the simulator did not finish within {timeout} s; "
+                                       f"{_tail(sim_log)}") from None  # fmt: skip
+                if planner.poll() is not None:
+                    raise RuntimeError(f"the planner exited early ({planner.returncode}): "
+                                       f"{_tail(node_log)}")  # fmt: skip
+                if simulator.returncode != 0 or not record.exists():
+                    raise RuntimeError(f"the simulator failed ({simulator.returncode}): "
+                                       f"{_tail(sim_log)}")  # fmt: skip
+                result: dict[str, Any] = json.loads(record.read_text())
+            finally:
+                _stop(planner)
+                _stop(simulator)
+        result["node_log"] = node_log.read_text(errors="replace")
+        result["planner_exit"] = planner.returncode
+        return result
+
+
+def _tail(path: Path, n: int = 2000) -> str:
+    return path.read_text(errors="replace").strip()[-n:]
