@@ -120,6 +120,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .irsim_cli import register as register_irsim  # light; ir-sim loads on use
 
     register_irsim(sub)
+    from .ros_cli import register as register_ros  # light; rospy loads on use
+
+    register_ros(sub)
     return parser
 
 

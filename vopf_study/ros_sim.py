@@ -221,10 +221,9 @@ class SimNode:  # pragma: no cover - exercised against a roscore by tests/test_r
         self.odom = rospy.Publisher(p["odom_topic"], Odometry, queue_size=10)
         self.scan = rospy.Publisher(p["scan_topic"], LaserScan, queue_size=10)
         self.goal = rospy.Publisher(p["goal_topic"], PoseStamped, queue_size=10, latch=True)
-        self.cmd_sub = rospy.Subscriber(p["cmd_topic"], Twist, self._on_cmd, queue_size=10)
-        self.status_sub = rospy.Subscriber(
-            p["status_topic"], String, self._on_status, queue_size=10
-        )
+        kw = {"queue_size": 10, "tcp_nodelay": True}
+        self.cmd_sub = rospy.Subscriber(p["cmd_topic"], Twist, self._on_cmd, **kw)
+        self.status_sub = rospy.Subscriber(p["status_topic"], String, self._on_status, **kw)
         try:
             import tf2_ros
 

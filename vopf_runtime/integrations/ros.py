@@ -431,11 +431,12 @@ class LocalPlanner:
         goal = {"goal": list(self.goal)}
         if self.done is not None:
             return _zero(self.done, **goal)
-        if pose is None or pose_time is None or now - pose_time >= s.timeout:
+        late = s.timeout - 1e-9  # [s] stale: as old as the timeout or older
+        if pose is None or pose_time is None or now - pose_time >= late:
             self._anchor = None
             age = None if pose_time is None else round(now - pose_time, 6)
             return _zero("stale_odometry", age=age, timeout=s.timeout, **goal)
-        if scan is None or scan_time is None or now - scan_time >= s.timeout:
+        if scan is None or scan_time is None or now - scan_time >= late:
             self._anchor = None
             age = None if scan_time is None else round(now - scan_time, 6)
             return _zero("stale_scan", age=age, timeout=s.timeout, **goal)
@@ -549,9 +550,11 @@ class Node:  # pragma: no cover - exercised against a roscore by tests/test_ros.
                 )
         now = rospy.get_rostime().to_sec()
         self.status.publish(String(data=_zero("starting").message(now)))
-        rospy.Subscriber(settings.scan_topic, LaserScan, self._on_scan, queue_size=1)
-        rospy.Subscriber(settings.odom_topic, Odometry, self._on_odom, queue_size=1)
-        rospy.Subscriber(settings.goal_topic, PoseStamped, self._on_goal, queue_size=1)
+        # tcp_nodelay: a scan must not wait in Nagle's buffer for the previous one's ACK
+        kw = {"queue_size": 1, "tcp_nodelay": True}
+        rospy.Subscriber(settings.scan_topic, LaserScan, self._on_scan, **kw)
+        rospy.Subscriber(settings.odom_topic, Odometry, self._on_odom, **kw)
+        rospy.Subscriber(settings.goal_topic, PoseStamped, self._on_goal, **kw)
 
     def _on_scan(self, msg: Any) -> None:
         self.scan = msg
