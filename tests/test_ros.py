@@ -157,11 +157,7 @@ def _ros_missing() -> str | None:
     probe = ("from vopf_runtime.integrations.ros import import_ros; import_ros(); "
              "import sensor_msgs.msg, nav_msgs.msg, geometry_msgs.msg, std_msgs.msg, "
              "rosgraph_msgs.msg")  # fmt: skip
-    env = {
-        **os.environ,
-        "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]),
-    }
-    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env)
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
     if r.returncode != 0:
         return f"rospy is not importable: {r.stderr.strip().splitlines()[-1:]}"
     return None
@@ -284,6 +280,19 @@ def test_a_goal_changed_mid_run_is_followed(master: Any, scenes: Path) -> None:
     assert math.hypot(rec["final"][0] + 3.5, rec["final"][1] - 4.0) <= 0.06
     tail = rec["rows"][-5:]
     assert all(r[7] == "reached" and r[4:7] == [0.0, 0.0, 0.0] for r in tail), tail
+
+
+def test_stuck_in_the_trap_gives_a_zero_twist(master: Any, scenes: Path) -> None:
+    # Without the escape the robot stays in the U-trap's local minimum: once it has stayed
+    # within ~stuck_radius (its radius) for ~stuck_time it is stuck, and stands. With the
+    # marker on (the field's next target for rviz), which changes nothing else.
+    node = {"escape": False, "stuck_time": 5.0, "marker": True}
+    rec = _play(master, scenes, "u_trap", node=node, max_steps=300)
+    assert rec["outcome"] == "timeout"
+    stuck = [i for i, r in enumerate(rec["rows"]) if r[7] == "stuck"]
+    assert stuck and stuck[-1] == len(rec["rows"]) - 1 and len(stuck) == stuck[-1] - stuck[0] + 1
+    assert all(r[4:7] == [0.0, 0.0, 0.0] for r in rec["rows"][stuck[0] :])
+    assert "Traceback" not in rec["node_log"] and "stuck" in rec["node_log"]
 
 
 @pytest.mark.parametrize(

@@ -4,7 +4,11 @@
 ``ROS_HOME`` and logs in a temporary folder); :func:`run_scene` sets the
 parameters of both nodes on it, starts ``python -m vopf_study.ros_sim`` and
 ``python -m vopf_runtime.integrations.ros`` with ``/use_sim_time`` true, waits
-for the simulator's verdict and stops the planner. ``vopf ros-sim`` is its
+for the simulator's verdict and stops the planner. The nodes run on this very
+Python (``sys.executable``) with this environment: each finds rospy through
+:func:`vopf_runtime.integrations.ros.import_ros` (the system's folders appended
+to the end of ``sys.path``), never through ``PYTHONPATH``, which would put them
+before pip's packages. ``vopf ros-sim`` is its
 command line (docs/ros.md). Standard library only; it talks to the master
 through its XML-RPC API.
 """
@@ -25,7 +29,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from vopf_runtime.integrations.ros import NODE, ROS_PATH_DEFAULT
+from vopf_runtime.integrations.ros import NODE
 
 SIM_NODE = "vopf_sim"
 CALLER = "/vopf_launch"
@@ -36,18 +40,6 @@ def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
-
-
-def ros_python_path() -> str:
-    """``PYTHONPATH`` for the nodes: this checkout first, the system's ROS folders last."""
-    here = str(Path(__file__).resolve().parents[1])
-    extra = os.environ.get("VOPF_ROS_PYTHONPATH", ROS_PATH_DEFAULT)
-    parts = [here, *os.environ.get("PYTHONPATH", "").split(os.pathsep), *extra.split(os.pathsep)]
-    seen: list[str] = []
-    for p in parts:
-        if p and p not in seen:
-            seen.append(p)
-    return os.pathsep.join(seen)
 
 
 class RosMaster:
@@ -69,7 +61,6 @@ class RosMaster:
             "ROS_HOSTNAME": "127.0.0.1",
             "ROS_HOME": self.home,
             "ROS_LOG_DIR": os.path.join(self.home, "log"),
-            "PYTHONPATH": ros_python_path(),
             "PYTHONUNBUFFERED": "1",
         }
         self.env.pop("ROS_NAMESPACE", None)
