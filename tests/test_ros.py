@@ -191,6 +191,12 @@ def _play(master: Any, scenes: Path, name: str, *, node: dict[str, Any] | None =
     return record
 
 
+def _each_tick_saw_its_own_data(rec: dict[str, Any]) -> None:
+    """The lockstep's premise: each tick used the scan and odometry of its own time."""
+    late = [r[:1] + r[7:] for r in rec["rows"] if r[9] != 0.0 or r[10] != 0.0]
+    assert not late, late[:5]
+
+
 @pytest.fixture(scope="module")
 def kernel(scenes: Path) -> dict[str, Any]:
     from vopf_study.scenes import load_scenes
@@ -212,6 +218,7 @@ def test_the_jackal_reaches_the_goal_as_the_kernel(
         laser_pose=[0.0, 0.0, math.pi],
         laser_frame="rear_laser",
     )  # fmt: skip  (mounted backwards: the node asks tf)
+    _each_tick_saw_its_own_data(rec)
     ref = kernel[name]
     cmp = _results().compare(rec, ref)
     assert (cmp["ros"], cmp["kernel"]) == ("reached", "reached"), cmp
@@ -226,6 +233,7 @@ def test_an_omni_robot_makes_the_kernels_moves(
 ) -> None:
     rec = _play(master, scenes, name, node={"drive": "omni"}, kinematics="omni",
                 max_steps=1000)  # fmt: skip
+    _each_tick_saw_its_own_data(rec)
     ref = kernel[name]
     path = np.array([[r[1], r[2]] for r in rec["rows"]])
     assert rec["outcome"] == "reached" and ref.status == "reached"

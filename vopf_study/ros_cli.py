@@ -90,7 +90,10 @@ def _run_sim(args: argparse.Namespace) -> int:
         except RuntimeError as exc:
             raise ValueError(f"vopf ros-sim: {exc}") from None
     if args.record is not None:
-        args.record.write_text(json.dumps({k: v for k, v in record.items() if k != "node_log"}))
+        from vopf_runtime._atomic import atomic_write_text
+
+        kept = {k: v for k, v in record.items() if k != "node_log"}
+        atomic_write_text(args.record, json.dumps(kept))
     print(f"{record['outcome']} steps={record['steps']} time={record['time']:.1f} s "
           f"min_clearance={record['min_clearance']:.3f} m")  # fmt: skip
     return 0

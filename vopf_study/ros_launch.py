@@ -32,6 +32,10 @@ from typing import Any
 from vopf_runtime.integrations.ros import NODE
 
 SIM_NODE = "vopf_sim"
+# [s] wall time the planner waits at a tick for the scan and odometry of that tick's time
+# (~sync_wait): the simulator publishes them just before the clock, and under load they may
+# arrive just after it; the wait makes every tick see its own data (the lockstep's premise).
+SYNC_WAIT = 0.1
 CALLER = "/vopf_launch"
 
 
@@ -64,7 +68,7 @@ class RosMaster:
             "PYTHONUNBUFFERED": "1",
         }
         self.env.pop("ROS_NAMESPACE", None)
-        self.log = open(os.path.join(self.home, "roscore.log"), "wb")
+        self.log = tempfile.TemporaryFile(dir=self.home)  # roscore's output, for errors
         self.proc = subprocess.Popen(
             [roscore, "-p", str(self.port)], env=self.env, stdout=self.log,
             stderr=subprocess.STDOUT, start_new_session=True,
@@ -80,7 +84,7 @@ class RosMaster:
                 pass
             if self.proc.poll() is not None or time.monotonic() > deadline:
                 self.close()
-                raise OSError(f"roscore -p {self.port} did not come up; see {self.home}")
+                raise OSError(f"roscore -p {self.port} did not come up: {_tail(self.log)}")
             time.sleep(0.1)
 
     def _has_rosout(self) -> bool:
@@ -167,16 +171,14 @@ def run_scene(
         for key in ("goals", "faults"):
             if key in sim_params and not isinstance(sim_params[key], str):
                 sim_params[key] = json.dumps(sim_params[key])
-        node_params = dict(node or {})
+        node_params = {"sync_wait": SYNC_WAIT, **(node or {})}
         for key in ("laser_pose", "goal"):
             if key in node_params and not isinstance(node_params[key], str):
                 node_params[key] = list(node_params[key])
         if "robot_radius" in sim_params and "robot_radius" not in node_params:
             node_params["robot_radius"] = sim_params["robot_radius"]
         master.set_params(f"/{SIM_NODE}", sim_params)
-        node_log = Path(tmp) / "planner.log"
-        sim_log = Path(tmp) / "sim.log"
-        with open(node_log, "wb") as nlog, open(sim_log, "wb") as slog:
+        with tempfile.TemporaryFile(dir=tmp) as nlog, tempfile.TemporaryFile(dir=tmp) as slog:
             planner = start_node(master, node_params, log=nlog)
             simulator = subprocess.Popen(
                 [sys.executable, "-m", "vopf_study.ros_sim"], env=master.env, stdout=slog,
@@ -188,21 +190,25 @@ def run_scene(
                 except subprocess.TimeoutExpired:
                     _stop(simulator)
                     raise RuntimeError(f"the simulator did not finish within {timeout} s; "
-                                       f"{_tail(sim_log)}") from None  # fmt: skip
+                                       f"{_tail(slog)}") from None  # fmt: skip
                 if planner.poll() is not None:
                     raise RuntimeError(f"the planner exited early ({planner.returncode}): "
-                                       f"{_tail(node_log)}")  # fmt: skip
+                                       f"{_tail(nlog)}")  # fmt: skip
                 if simulator.returncode != 0 or not record.exists():
                     raise RuntimeError(f"the simulator failed ({simulator.returncode}): "
-                                       f"{_tail(sim_log)}")  # fmt: skip
+                                       f"{_tail(slog)}")  # fmt: skip
                 result: dict[str, Any] = json.loads(record.read_text())
             finally:
                 _stop(planner)
                 _stop(simulator)
-        result["node_log"] = node_log.read_text(errors="replace")
+            result["node_log"] = _tail(nlog, 0)
         result["planner_exit"] = planner.returncode
         return result
 
 
-def _tail(path: Path, n: int = 2000) -> str:
-    return path.read_text(errors="replace").strip()[-n:]
+def _tail(log: Any, n: int = 2000) -> str:
+    """The end of a process's output file (``n`` characters; 0: all of it)."""
+    log.flush()
+    log.seek(0)
+    text: str = log.read().decode(errors="replace").strip()
+    return text[-n:] if n else text

@@ -46,9 +46,9 @@ import sys
 import threading
 import time
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
+from vopf_runtime._atomic import atomic_write_text
 from vopf_runtime.integrations.ros import (
     ParamError,
     RosUnavailable,
@@ -364,7 +364,8 @@ class SimNode:  # pragma: no cover - exercised against a roscore by tests/test_r
                 status = dict(self.status)
             x, y, yaw = sim.state
             rows.append([round(t, 6), x, y, yaw, *cmd, status.get("status"),
-                         status.get("error")])  # fmt: skip
+                         status.get("error"), status.get("scan_age"),
+                         status.get("odom_age")])  # fmt: skip
             if outcome != "collision":
                 sim.integrate(*cmd, dt)
                 nx, ny = sim.state[0], sim.state[1]
@@ -405,7 +406,19 @@ class SimNode:  # pragma: no cover - exercised against a roscore by tests/test_r
             "goal": list(sim.goal),
             "final": list(sim.state),
             "missed_commands": waits,
-            "columns": ["t", "x", "y", "yaw", "vx", "vy", "omega", "status", "error"],
+            "columns": [
+                "t",
+                "x",
+                "y",
+                "yaw",
+                "vx",
+                "vy",
+                "omega",
+                "status",
+                "error",
+                "scan_age",
+                "odom_age",
+            ],
             "rows": rows,
         }
 
@@ -428,10 +441,7 @@ def run(argv: Sequence[str] | None = None) -> int:  # pragma: no cover - needs a
     node = SimNode(rospy, p, Sim(scene, p))
     record = node.run()
     if p["record"] is not None:
-        path = Path(p["record"])
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(json.dumps(record))
-        os.replace(tmp, path)
+        atomic_write_text(p["record"], json.dumps(record))
     rospy.loginfo("%s: %s after %d steps", NODE, record["outcome"], record["steps"])
     rospy.signal_shutdown("done")
     return 0

@@ -1,6 +1,6 @@
 """The ROS node on the simulated robot against the kernel: outcomes and path agreement.
 
-    python studies/ros/results.py [--drive diff|omni] [--only NAME ...] [--out FILE.json]
+    python studies/ros/results.py [--drive diff omni] [--only NAME ...] [--out FILE.json]
 
 plays the U-trap and the corridor (``studies/irsim/walls-scenes.json``) and the ten
 BARN worlds of ``studies/irsim/barn/*.yaml`` (their discs, start and goal as a
@@ -113,12 +113,20 @@ def compare(record: dict[str, Any], reference: Any) -> dict[str, Any]:
         "kernel_moves": reference.n_moves,
         "kernel_clearance": round(float(reference.clearance.min()) - 0.2, 4),
         "hausdorff": round(hausdorff(path, reference.path), 4),
+        "step_deviation": float(f"{step_deviation(record, reference):.3g}"),
     }
+
+
+def step_deviation(record: dict[str, Any], reference: Any) -> float:
+    """The largest distance between the positions after the same number of steps [m]."""
+    path = np.array([[r[1], r[2]] for r in record["rows"]], dtype=float)
+    n = min(len(path), len(reference.path))
+    return float(np.max(np.hypot(*(path[:n] - reference.path[:n]).T)))
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--drive", choices=["diff", "omni"], default="diff")
+    parser.add_argument("--drive", choices=["diff", "omni"], nargs="+", default=["diff"])
     parser.add_argument("--only", nargs="+", metavar="NAME", help="these scenes only")
     parser.add_argument("--max-steps", type=int, default=1200)
     parser.add_argument("--out", type=Path, help="write the rows as JSON here")
@@ -132,18 +140,22 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp, RosMaster() as master:
         path = write_scenes(Path(tmp))
         scenes = load_scenes(path)
-        for s in scenes:
-            if args.only and s.name not in args.only:
-                continue
-            t0 = time.monotonic()
-            sim = {"kinematics": args.drive, "max_steps": args.max_steps}
-            rec = run_scene(master, path, s.name, node={"drive": args.drive}, sim=sim)
-            wall = time.monotonic() - t0
-            row = {**compare(rec, kernel(s, max_steps=args.max_steps)), "wall_s": round(wall, 1)}
-            rows.append(row)
-            print(json.dumps(row), flush=True)
+        for drive in args.drive:
+            for s in scenes:
+                if args.only and s.name not in args.only:
+                    continue
+                t0 = time.monotonic()
+                sim = {"kinematics": drive, "max_steps": args.max_steps}
+                rec = run_scene(master, path, s.name, node={"drive": drive}, sim=sim)
+                wall = time.monotonic() - t0
+                ref = kernel(s, max_steps=args.max_steps)
+                row = {"drive": drive, **compare(rec, ref), "wall_s": round(wall, 1)}
+                rows.append(row)
+                print(json.dumps(row), flush=True)
     if args.out is not None:
-        args.out.write_text(json.dumps({"drive": args.drive, "rows": rows}, indent=1) + "\n")
+        doc = {"command": "python studies/ros/results.py " + " ".join(argv or sys.argv[1:]),
+               "max_steps": args.max_steps, "rows": rows}  # fmt: skip
+        args.out.write_text(json.dumps(doc, indent=1) + "\n")
     return 0
 
 

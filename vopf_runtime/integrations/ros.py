@@ -35,6 +35,8 @@ import json
 import math
 import os
 import sys
+import threading
+import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -133,6 +135,7 @@ class Settings:
     stuck_time: float = 10.0
     stuck_radius: float | None = None
     marker: bool = False
+    sync_wait: float = 0.0
 
     @property
     def period(self) -> float:
@@ -222,7 +225,8 @@ def read_settings(get: Callable[[str, Any], Any]) -> Settings:
         v = raw(name)
         if v is not _UNSET:
             kw[name] = _param_number(name, v, unit=unit)
-    for name, unit in {"zeta": "", "stuck_time": "[s] (0: never stuck)"}.items():
+    for name, unit in {"zeta": "", "stuck_time": "[s] (0: never stuck)",
+                       "sync_wait": "[s] (0: off)"}.items():  # fmt: skip
         v = raw(name)
         if v is not _UNSET:
             kw[name] = _param_number(name, v, strict=False, unit=unit)
@@ -373,9 +377,10 @@ class Command(NamedTuple):
     detail: Mapping[str, Any]
     target: tuple[float, float] | None = None
 
-    def message(self, stamp: float) -> str:
+    def message(self, stamp: float, **extra: Any) -> str:
         """The JSON text published on ``~status``."""
-        return json.dumps({"status": self.status, "stamp": round(stamp, 6), **self.detail})
+        doc = {"status": self.status, "stamp": round(stamp, 6), **self.detail, **extra}
+        return json.dumps(doc)
 
 
 def _zero(status: str, **detail: Any) -> Command:
@@ -527,6 +532,7 @@ class Node:  # pragma: no cover - exercised against a roscore by tests/test_ros.
         self.odom_frame = ""
         self.lasers: dict[str, tuple[float, float, float] | None] = {}
         self._last_logged: str | None = None
+        self.arrived = threading.Condition()  # notified by the scan and odometry callbacks
         self.cmd = rospy.Publisher(settings.cmd_topic, Twist, queue_size=1)
         self.status = rospy.Publisher("~status", String, queue_size=10, latch=True)
         self.marker: Any = None
@@ -557,14 +563,31 @@ class Node:  # pragma: no cover - exercised against a roscore by tests/test_ros.
         rospy.Subscriber(settings.goal_topic, PoseStamped, self._on_goal, **kw)
 
     def _on_scan(self, msg: Any) -> None:
-        self.scan = msg
-        self.scan_time = _stamp(self.rospy, msg.header)
+        with self.arrived:
+            self.scan = msg
+            self.scan_time = _stamp(self.rospy, msg.header)
+            self.arrived.notify_all()
 
     def _on_odom(self, msg: Any) -> None:
         p = msg.pose.pose
-        self.pose = (float(p.position.x), float(p.position.y), yaw_of(p.orientation))
-        self.pose_time = _stamp(self.rospy, msg.header)
-        self.odom_frame = _frame(msg.header.frame_id)
+        with self.arrived:
+            self.pose = (float(p.position.x), float(p.position.y), yaw_of(p.orientation))
+            self.pose_time = _stamp(self.rospy, msg.header)
+            self.odom_frame = _frame(msg.header.frame_id)
+            self.arrived.notify_all()
+
+    def _wait_for_data(self, now: float) -> None:
+        """``~sync_wait``: wait (wall time) for a scan and odometry stamped ``now`` or later."""
+        deadline = time.monotonic() + self.s.sync_wait
+        with self.arrived:
+            while not self.rospy.is_shutdown():
+                fresh = [
+                    t is not None and t >= now - 1e-9 for t in (self.scan_time, self.pose_time)
+                ]
+                left = deadline - time.monotonic()
+                if all(fresh) or left <= 0.0:
+                    return
+                self.arrived.wait(left)
 
     def _on_goal(self, msg: Any) -> None:
         frame = _frame(msg.header.frame_id)
@@ -605,9 +628,15 @@ class Node:  # pragma: no cover - exercised against a roscore by tests/test_ros.
     def tick(self) -> None:
         rospy = self.rospy
         now = rospy.get_rostime().to_sec()
-        laser = self.laser() if self.scan is not None else (0.0, 0.0, 0.0)
-        c = self.planner.tick(now, self.scan, self.scan_time, laser, self.pose, self.pose_time)
-        self.status.publish(self.String(data=c.message(now)))
+        if self.s.sync_wait > 0.0:
+            self._wait_for_data(now)
+        with self.arrived:
+            scan, scan_time, pose, pose_time = self.scan, self.scan_time, self.pose, self.pose_time
+        laser = self.laser() if scan is not None else (0.0, 0.0, 0.0)
+        c = self.planner.tick(now, scan, scan_time, laser, pose, pose_time)
+        ages = {"scan_age": None if scan_time is None else round(now - scan_time, 6),
+                "odom_age": None if pose_time is None else round(now - pose_time, 6)}  # fmt: skip
+        self.status.publish(self.String(data=c.message(now, **ages)))
         twist = self.Twist()
         twist.linear.x = c.vx
         twist.linear.y = c.vy
