@@ -88,6 +88,12 @@ def test_a_bad_parameter_is_named(params: dict[str, Any], message: str) -> None:
     assert str(err.value).startswith(message)
 
 
+def test_an_unknown_parameter_is_named() -> None:
+    with pytest.raises(ros.ParamError, match=r"^parameter ~robot_radious: unknown to "
+                       r"vopf_local_planner; expected one of align, base_frame, "):  # fmt: skip
+        ros.read_settings(lambda name, default: default, ["robot_radious", "rate"])
+
+
 def test_a_bad_table_is_named(tmp_path: Path) -> None:
     with pytest.raises(ros.ParamError, match=r"parameter ~table: expected 'default', 'paper'"):
         ros.build_controller(_settings(table=str(tmp_path / "missing.json")))
@@ -309,6 +315,7 @@ def test_stuck_in_the_trap_gives_a_zero_twist(master: Any, scenes: Path) -> None
         ({"robot_radius": -1}, "parameter ~robot_radius: expected a number > 0 [m]; found -1"),
         ({"table": "/nonexistent/table.json"}, "parameter ~table: expected 'default', 'paper'"),
         ({"laser_pose": "[0, 0]"}, "parameter ~laser_pose: expected a list of 3 finite numbers"),
+        ({"robot_radious": 0.3}, "parameter ~robot_radious: unknown to vopf_local_planner"),
     ],
 )
 def test_a_bad_parameter_gives_one_clear_error_at_start_up(

@@ -333,6 +333,7 @@ class SimNode:  # pragma: no cover - exercised against a roscore by tests/test_r
         min_clearance = sim.clearance()
         length = 0.0
         waits = 0
+        first: dict[str, Any] = {}  # the first status object of each kind, as published
         wall0 = time.monotonic()
         k = 0
         while not rospy.is_shutdown():
@@ -362,6 +363,7 @@ class SimNode:  # pragma: no cover - exercised against a roscore by tests/test_r
                     self.lock.wait(left)
                 cmd = self.cmd
                 status = dict(self.status)
+            first.setdefault(str(status.get("status")), status)
             x, y, yaw = sim.state
             rows.append([round(t, 6), x, y, yaw, *cmd, status.get("status"),
                          status.get("error"), status.get("scan_age"),
@@ -406,6 +408,7 @@ class SimNode:  # pragma: no cover - exercised against a roscore by tests/test_r
             "goal": list(sim.goal),
             "final": list(sim.state),
             "missed_commands": waits,
+            "first_status": first,
             "columns": [
                 "t",
                 "x",

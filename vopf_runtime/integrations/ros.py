@@ -201,13 +201,21 @@ def _param_vector(name: str, value: Any, n: int, what: str) -> tuple[float, ...]
     return tuple(float(v) for v in value)
 
 
-def read_settings(get: Callable[[str, Any], Any]) -> Settings:
+def read_settings(get: Callable[[str, Any], Any], names: Sequence[str] = ()) -> Settings:
     """The node's :class:`Settings` from ``get(name, default)`` (``rospy.get_param('~' + name)``).
 
-    Raises :class:`ParamError` naming the first bad parameter, what was
-    expected and what was found.
+    ``names`` are the private parameters set on the server (without ``~``):
+    one the node does not know (a typo) is refused. Raises :class:`ParamError`
+    naming the first bad parameter, what was expected and what was found.
     """
     d = Settings()
+    known = sorted(d.__dict__)
+    unknown = sorted(set(names) - set(known))
+    if unknown:
+        raise ParamError(
+            f"parameter ~{unknown[0]}: unknown to {NODE}; expected one of "
+            f"{', '.join(known)}" + (f" (also unknown: {unknown[1:]})" if unknown[1:] else "")
+        )
 
     def raw(name: str) -> Any:
         return get(name, _UNSET)
@@ -704,7 +712,10 @@ def run(argv: Sequence[str] | None = None) -> int:  # pragma: no cover - needs a
     def get(name: str, default: Any) -> Any:
         return rospy.get_param("~" + name, default)
 
-    settings = read_settings(get)
+    prefix = rospy.get_name().rstrip("/") + "/"
+    names = [n[len(prefix) :] for n in rospy.get_param_names() if n.startswith(prefix)]
+    settings = read_settings(get, [n for n in names if "/" not in n] + [
+        n.split("/")[0] for n in names if "/" in n])  # fmt: skip
     planner = LocalPlanner(settings)
     node = Node(rospy, settings, planner)
     rospy.loginfo(
