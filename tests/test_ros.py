@@ -331,13 +331,19 @@ def test_a_bad_parameter_gives_one_clear_error_at_start_up(
     assert lines[0].startswith("python -m vopf_runtime.integrations.ros: error: " + message)
 
 
-def test_vopf_ros_sim_prints_one_line(master: Any, scenes: Path) -> None:
-    env = {**master.env}
-    r = subprocess.run([sys.executable, "-m", "vopf_study.cli", "ros-sim", str(scenes),
-                        "--scene", "corridor"], capture_output=True, text=True, env=env,
-                       timeout=120)  # fmt: skip
+def test_vopf_ros_sim_plays_one_barn_world(master: Any, scenes: Path) -> None:
+    # its own roscore (another free port), the simulator and the node; an ir-sim BARN world
+    world = REPO / "studies" / "irsim" / "barn" / "barn-036.yaml"
+    cmd = [sys.executable, "-m", "vopf_study.cli", "ros-sim"]
+    r = subprocess.run([*cmd, str(world)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.startswith("reached steps=") and r.stdout.count("\n") == 1
-    bad = subprocess.run([sys.executable, "-m", "vopf_study.cli", "ros-sim", str(scenes),
-                          "--scene", "nowhere"], capture_output=True, text=True, env=env)  # fmt: skip
+    assert r.stdout == "reached steps=199 time=19.9 s min_clearance=0.252 m\n"
+    bad = subprocess.run([*cmd, str(scenes), "--scene", "nowhere"], capture_output=True,
+                         text=True)  # fmt: skip
     assert bad.returncode == 2 and bad.stderr.startswith("vopf: error: --scene 'nowhere'")
+    walls = REPO / "studies" / "irsim" / "u_trap.yaml"
+    bad = subprocess.run([*cmd, str(walls)], capture_output=True, text=True)
+    assert bad.returncode == 2 and bad.stderr == (
+        f"vopf: error: {walls}: expected an ir-sim world of circles; expected circle "
+        "obstacles; found 'rectangle'\n"
+    )

@@ -37,7 +37,9 @@ def register(sub: Any) -> None:
         "and the node vopf_local_planner; print one line: reached|collision|timeout "
         "steps=N time=T s min_clearance=X m. See docs/ros.md.",
     )
-    p.add_argument("scenes", type=Path, metavar="SCENES.json", help="a vopf-scenes/1 file")
+    p.add_argument("scenes", type=Path, metavar="SCENES",
+                   help="a vopf-scenes/1 file (.json), or an ir-sim world of circles (.yaml), "
+                        "e.g. studies/irsim/barn/barn-036.yaml")  # fmt: skip
     p.add_argument("--scene", default=None, help="the scene's name (default: the file's first)")
     p.add_argument("--drive", choices=["diff", "omni"], default="diff",
                    help="the robot: differential drive (the Jackal; default) or "
@@ -68,10 +70,25 @@ def _run_node(args: argparse.Namespace) -> int:
 
 
 def _run_sim(args: argparse.Namespace) -> int:
-    from .ros_launch import RosMaster, run_scene
+    import tempfile
 
     if not args.scenes.is_file():
-        raise ValueError(f"{args.scenes}: expected a vopf-scenes/1 file; found no such file")
+        raise ValueError(f"{args.scenes}: expected a vopf-scenes/1 file or an ir-sim world; "
+                         "found no such file")  # fmt: skip
+    with tempfile.TemporaryDirectory(prefix="vopf-ros-sim-") as tmp:
+        if args.scenes.suffix.lower() in (".yaml", ".yml"):  # an ir-sim world of circles
+            from vopf_runtime._atomic import atomic_write_text
+
+            from .ros_launch import scenes_from_irsim_worlds
+
+            doc = scenes_from_irsim_worlds([args.scenes])
+            args.scenes = Path(tmp) / "scenes.json"
+            atomic_write_text(args.scenes, json.dumps(doc))
+        return _play(args)
+
+
+def _play(args: argparse.Namespace) -> int:
+    from .ros_launch import RosMaster, run_scene
     from .scenes import load_scenes
 
     names = [s.name for s in load_scenes(args.scenes)]

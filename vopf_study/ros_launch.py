@@ -25,7 +25,7 @@ import sys
 import tempfile
 import time
 import xmlrpc.client
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +37,41 @@ SIM_NODE = "vopf_sim"
 # arrive just after it; the wait makes every tick see its own data (the lockstep's premise).
 SYNC_WAIT = 0.1
 CALLER = "/vopf_launch"
+
+
+def scenes_from_irsim_worlds(paths: Sequence[str | os.PathLike[str]]) -> dict[str, Any]:
+    """ir-sim world files as one vopf-scenes/1 document (needs PyYAML: the extra irsim).
+
+    Each world gives a scene named after its file: its first robot's start and
+    goal, and its obstacles, which must be circles (as the BARN worlds of
+    ``studies/irsim/barn/`` are). Raises ``ValueError`` naming a world it cannot
+    read that way.
+    """
+    try:
+        import yaml
+    except ImportError as exc:
+        raise ValueError(
+            f"reading an ir-sim world needs PyYAML (pip install 'vopf[irsim]'); found: {exc}"
+        ) from None
+    scenes = []
+    for path in map(Path, paths):
+        try:
+            world = yaml.safe_load(path.read_text(encoding="utf-8"))
+            robot = world["robot"][0]
+            start, goal = robot["state"][:2], robot["goal"][:2]
+            discs = []
+            for group in world.get("obstacle") or []:
+                shape = group["shape"]
+                if shape.get("name") != "circle":
+                    raise ValueError(f"expected circle obstacles; found {shape.get('name')!r}")
+                discs += [[float(st[0]), float(st[1]), float(shape["radius"])]
+                          for st in group["state"]]  # fmt: skip
+        except (OSError, yaml.YAMLError, KeyError, IndexError, TypeError, ValueError) as exc:
+            raise ValueError(f"{path}: expected an ir-sim world of circles; {exc}") from None
+        scenes.append({"name": path.stem, "start": start, "goal": goal, "obstacles": discs})
+    return {"format": "vopf-scenes/1", "source": ", ".join(map(str, paths)),
+            "note": "the start, goal and circles of ir-sim worlds",
+            "units": "metres; obstacles are [x, y, radius] discs", "scenes": scenes}  # fmt: skip
 
 
 def free_port() -> int:

@@ -24,7 +24,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 REPO = Path(__file__).resolve().parents[2]
 WORLDS = REPO / "studies" / "irsim"
@@ -34,20 +33,9 @@ OUTCOME = {"reached": "reached", "collision": "collision", "stalled": "timeout",
 
 def barn_scenes() -> dict[str, Any]:
     """The ten BARN worlds of studies/irsim/barn/ as a vopf-scenes/1 document."""
-    scenes = []
-    for f in sorted((WORLDS / "barn").glob("*.yaml")):
-        world = yaml.safe_load(f.read_text())
-        robot = world["robot"][0]
-        discs = [
-            [float(s[0]), float(s[1]), float(group["shape"]["radius"])]
-            for group in world["obstacle"]
-            for s in group["state"]
-        ]
-        scenes.append({"name": f.stem, "start": robot["state"][:2], "goal": robot["goal"][:2],
-                       "obstacles": discs})  # fmt: skip
-    return {"format": "vopf-scenes/1", "source": "studies/irsim/barn/*.yaml",
-            "note": "the discs, start and goal of each ir-sim world",
-            "units": "metres; obstacles are [x, y, radius] discs", "scenes": scenes}  # fmt: skip
+    from vopf_study.ros_launch import scenes_from_irsim_worlds
+
+    return scenes_from_irsim_worlds(sorted((WORLDS / "barn").glob("*.yaml")))
 
 
 def write_scenes(folder: Path) -> Path:

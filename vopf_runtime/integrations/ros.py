@@ -620,11 +620,12 @@ class Node:  # pragma: no cover - exercised against a roscore by tests/test_ros.
             return self.lasers[frame]
         if self.tf_buffer is None:
             return None
+        wait = self.s.tf_timeout if frame not in self.lasers else 0.0  # blocks the first time only
+        self.lasers[frame] = None
         try:
             tf = self.tf_buffer.lookup_transform(
-                _frame(self.s.base_frame), frame, self.rospy.Time(0),
-                self.rospy.Duration(self.s.tf_timeout),
-            )  # fmt: skip
+                _frame(self.s.base_frame), frame, self.rospy.Time(0), self.rospy.Duration(wait)
+            )
         except Exception as exc:
             self.rospy.logwarn_throttle(5.0, f"no tf {self.s.base_frame} -> {frame}: {exc}")
             return None
