@@ -33,9 +33,11 @@ from vopf_runtime.integrations.ros import NODE
 
 SIM_NODE = "vopf_sim"
 # [s] wall time the planner waits at a tick for the scan and odometry of that tick's time
-# (~sync_wait): the simulator publishes them just before the clock, and under load they may
-# arrive just after it; the wait makes every tick see its own data (the lockstep's premise).
-SYNC_WAIT = 0.1
+# (~sync_wait): the simulator publishes them just before the clock, and on a loaded machine
+# they may arrive just after it; the wait makes every tick see its own data (the lockstep's
+# premise). A source that timed out is not waited for again until it sends (a dropped scan
+# costs one wait).
+SYNC_WAIT = 1.0
 CALLER = "/vopf_launch"
 
 

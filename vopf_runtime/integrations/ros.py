@@ -541,6 +541,7 @@ class Node:  # pragma: no cover - exercised against a roscore by tests/test_ros.
         self.lasers: dict[str, tuple[float, float, float] | None] = {}
         self._last_logged: str | None = None
         self.arrived = threading.Condition()  # notified by the scan and odometry callbacks
+        self.missing = {"scan": False, "odom": False}  # ~sync_wait timed out; until the next
         self.cmd = rospy.Publisher(settings.cmd_topic, Twist, queue_size=1)
         self.status = rospy.Publisher("~status", String, queue_size=10, latch=True)
         self.marker: Any = None
@@ -574,6 +575,7 @@ class Node:  # pragma: no cover - exercised against a roscore by tests/test_ros.
         with self.arrived:
             self.scan = msg
             self.scan_time = _stamp(self.rospy, msg.header)
+            self.missing["scan"] = False
             self.arrived.notify_all()
 
     def _on_odom(self, msg: Any) -> None:
@@ -582,18 +584,27 @@ class Node:  # pragma: no cover - exercised against a roscore by tests/test_ros.
             self.pose = (float(p.position.x), float(p.position.y), yaw_of(p.orientation))
             self.pose_time = _stamp(self.rospy, msg.header)
             self.odom_frame = _frame(msg.header.frame_id)
+            self.missing["odom"] = False
             self.arrived.notify_all()
 
     def _wait_for_data(self, now: float) -> None:
-        """``~sync_wait``: wait (wall time) for a scan and odometry stamped ``now`` or later."""
+        """``~sync_wait``: wait (wall time) for a scan and odometry stamped ``now`` or later.
+
+        A source whose wait timed out is not waited for again until it sends
+        again, so that missing data costs one wait, not one per tick.
+        """
         deadline = time.monotonic() + self.s.sync_wait
         with self.arrived:
             while not self.rospy.is_shutdown():
-                fresh = [
-                    t is not None and t >= now - 1e-9 for t in (self.scan_time, self.pose_time)
-                ]
+                due = {"scan": self.scan_time, "odom": self.pose_time}
+                late = [k for k, t in due.items()
+                        if not self.missing[k] and (t is None or t < now - 1e-9)]  # fmt: skip
                 left = deadline - time.monotonic()
-                if all(fresh) or left <= 0.0:
+                if not late:
+                    return
+                if left <= 0.0:
+                    for k in late:
+                        self.missing[k] = True
                     return
                 self.arrived.wait(left)
 
