@@ -700,7 +700,16 @@ class Node:  # pragma: no cover - exercised against a roscore by tests/test_ros.
                 continue
             except rospy.ROSInterruptException:
                 break
-            self.tick()
+            try:
+                self.tick()
+            except Exception as exc:  # a defect of ours must not leave the robot driving
+                if rospy.is_shutdown():
+                    break
+                rospy.logerr(f"{NODE}: tick failed: {type(exc).__name__}: {exc}")
+                self.cmd.publish(self.Twist())
+                now = rospy.get_rostime().to_sec()
+                text = f"internal: {type(exc).__name__}: {exc}"
+                self.status.publish(self.String(data=_zero("error", error=text).message(now)))
         with_zero = self.Twist()
         try:
             self.cmd.publish(with_zero)  # leave the robot standing
