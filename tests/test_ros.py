@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 from vopf_runtime.integrations import ros
-from vopf_runtime.integrations._drive import diff_command
+from vopf_runtime.integrations._drive import diff_command, omni_command
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -145,13 +145,42 @@ def test_planner_stale_malformed_and_goal() -> None:
     assert c.status == "moving" and c.vx == 0.0 and c.omega > 0.0  # turns to the new goal
 
 
-def test_the_diff_rule_is_the_irsims() -> None:
+def _former_irsim_rules(dx: float, dy: float, heading: float) -> tuple[Any, Any]:
+    """irsim.py's _diff_velocity and _omni_velocity before the rules moved to _drive.py."""
+    dt, vmax, gain, align = 0.1, np.array([0.5, 1.5]), 10.0, 0.5
+    length = math.hypot(dx, dy)
+    if length == 0.0:
+        diff = np.zeros((2, 1))
+    else:
+        e = math.atan2(dy, dx) - heading
+        e = math.atan2(math.sin(e), math.cos(e))
+        w_max = float(vmax[1])
+        omega = max(-w_max, min(w_max, gain * e))
+        v = 0.0
+        if abs(e) <= align:
+            v = max(0.0, min(float(vmax[0]), length / dt * math.cos(e)))
+        diff = np.array([[v], [omega]])
+    c, s = math.cos(heading), math.sin(heading)
+    vx, vy = (c * dx + s * dy) / dt, (c * dy - s * dx) / dt
+    scale = 1.0
+    if abs(vx) > vmax[0]:
+        scale = min(scale, float(vmax[0]) / abs(vx))
+    if abs(vy) > vmax[1]:
+        scale = min(scale, float(vmax[1]) / abs(vy))
+    return diff, np.array([[vx * scale], [vy * scale]])
+
+
+def test_the_shared_rules_are_irsims_bit_for_bit() -> None:
     irsim = pytest.importorskip("vopf_runtime.integrations.irsim")
     rng = np.random.default_rng(0)
-    for dx, dy, heading in rng.uniform(-1.0, 1.0, size=(200, 3)) * [0.1, 0.1, 4.0]:
-        v = irsim._diff_velocity(dx, dy, heading, 0.1, np.array([0.5, 1.5]), 10.0, 0.5)
-        assert (float(v[0, 0]), float(v[1, 0])) == diff_command(
-            dx, dy, heading, 0.1, 0.5, 1.5, 10.0, 0.5)  # fmt: skip
+    cases = [*(rng.uniform(-1.0, 1.0, size=(500, 3)) * [0.2, 0.2, 4.0]), (0.0, 0.0, 1.0)]
+    for dx, dy, heading in cases:
+        diff, omni = _former_irsim_rules(dx, dy, heading)
+        assert diff_command(dx, dy, heading, 0.1, 0.5, 1.5, 10.0, 0.5) == tuple(diff[:, 0])
+        assert omni_command(dx, dy, heading, 0.1, 0.5, 1.5) == tuple(omni[:, 0])
+        vmax = np.array([0.5, 1.5])
+        assert np.array_equal(irsim._diff_velocity(dx, dy, heading, 0.1, vmax, 10.0, 0.5), diff)
+        assert np.array_equal(irsim._omni_velocity(dx, dy, heading, 0.1, vmax), omni)
 
 
 # --- against a roscore --------------------------------------------------------------------
