@@ -370,6 +370,11 @@ def test_vopf_ros_sim_plays_one_barn_world(master: Any, scenes: Path) -> None:
     bad = subprocess.run([*cmd, str(scenes), "--scene", "nowhere"], capture_output=True,
                          text=True)  # fmt: skip
     assert bad.returncode == 2 and bad.stderr.startswith("vopf: error: --scene 'nowhere'")
+    bad = subprocess.run([*cmd, str(world), "--table", "/nonexistent/t.json"],
+                         capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1, bad.stderr
+    assert bad.stderr.startswith("vopf: error: vopf ros-sim: the planner exited (2): python -m "
+                                 "vopf_runtime.integrations.ros: error: parameter ~table: ")  # fmt: skip
     walls = REPO / "studies" / "irsim" / "u_trap.yaml"
     bad = subprocess.run([*cmd, str(walls)], capture_output=True, text=True)
     assert bad.returncode == 2 and bad.stderr == (

@@ -222,15 +222,18 @@ def run_scene(
                 stderr=subprocess.STDOUT,
             )  # fmt: skip
             try:
-                try:
-                    simulator.wait(timeout=timeout)
-                except subprocess.TimeoutExpired:
-                    _stop(simulator)
-                    raise RuntimeError(f"the simulator did not finish within {timeout} s; "
-                                       f"{_tail(slog)}") from None  # fmt: skip
+                deadline = time.monotonic() + timeout
+                while simulator.poll() is None:
+                    if planner.poll() is not None:  # e.g. a bad parameter: say so at once
+                        raise RuntimeError(f"the planner exited ({planner.returncode}): "
+                                           f"{_error_line(nlog)}")  # fmt: skip
+                    if time.monotonic() > deadline:
+                        raise RuntimeError(f"the simulator did not finish within {timeout} s; "
+                                           f"{_tail(slog)}")  # fmt: skip
+                    time.sleep(0.05)
                 if planner.poll() is not None:
                     raise RuntimeError(f"the planner exited early ({planner.returncode}): "
-                                       f"{_tail(nlog)}")  # fmt: skip
+                                       f"{_error_line(nlog)}")  # fmt: skip
                 if simulator.returncode != 0 or not record.exists():
                     raise RuntimeError(f"the simulator failed ({simulator.returncode}): "
                                        f"{_tail(slog)}")  # fmt: skip
@@ -241,6 +244,13 @@ def run_scene(
             result["node_log"] = _tail(nlog, 0)
         result["planner_exit"] = planner.returncode
         return result
+
+
+def _error_line(log: Any) -> str:
+    """The node's one-line error (``...: error: ...``), else the end of its output."""
+    text = _tail(log, 0)
+    errors = [line for line in text.splitlines() if ": error: " in line]
+    return errors[-1] if errors else text[-2000:]
 
 
 def _tail(log: Any, n: int = 2000) -> str:
