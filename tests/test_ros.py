@@ -194,7 +194,8 @@ def _ros_missing() -> str | None:
              "rosgraph_msgs.msg")  # fmt: skip
     r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
     if r.returncode != 0:
-        return f"rospy is not importable: {r.stderr.strip().splitlines()[-1:]}"
+        last = (r.stderr.strip().splitlines() or ["(no output)"])[-1]
+        return f"rospy is not importable: {last}"
     return None
 
 
