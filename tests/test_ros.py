@@ -26,6 +26,7 @@ import pytest
 
 from vopf_runtime.integrations import ros
 from vopf_runtime.integrations._drive import diff_command, omni_command
+from vopf_study.scenes import load_scenes
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -235,8 +236,6 @@ def _each_tick_saw_its_own_data(rec: dict[str, Any]) -> None:
 
 @pytest.fixture(scope="module")
 def kernel(scenes: Path) -> dict[str, Any]:
-    from vopf_study.scenes import load_scenes
-
     results = _results()
     return {s.name: results.kernel(s, max_steps=1000) for s in load_scenes(scenes)
             if s.name in WORLDS}  # fmt: skip
@@ -261,6 +260,11 @@ def test_the_jackal_reaches_the_goal_as_the_kernel(
     assert rec["min_clearance"] > 0.0, cmp  # no collision
     assert cmp["hausdorff"] <= DIFF_TOLERANCE, cmp
     assert {r[7] for r in rec["rows"]} == {"moving"}, cmp
+    # ROS adds nothing: the same simulator and node logic in this process, without ROS
+    scene = next(s for s in load_scenes(scenes) if s.name == name)
+    offline = _results().replay(scene, drive="diff", laser_pose=(0.0, 0.0, math.pi))
+    path = np.array([[r[1], r[2]] for r in rec["rows"]])
+    assert path.shape == offline.shape and np.allclose(path, offline, rtol=0.0, atol=1e-9)
 
 
 @pytest.mark.parametrize("name", WORLDS)

@@ -1,6 +1,7 @@
 """The ROS node on the simulated robot against the kernel: outcomes and path agreement.
 
     python studies/ros/results.py [--drive diff omni] [--only NAME ...] [--out FILE.json]
+    python studies/ros/results.py --replay [--drive ...] [--only NAME ...]
 
 plays the U-trap and the corridor (``studies/irsim/walls-scenes.json``) and the ten
 BARN worlds of ``studies/irsim/barn/*.yaml`` (their discs, start and goal as a
@@ -10,7 +11,8 @@ at 10 Hz: 0.05 m steps; a 360-beam full-circle lidar), and compares each run wit
 the kernel (``vopf_study.simulate``, the same table, escape, lidar and step) on the
 same scene: the outcome, the steps, the least clearance and the Hausdorff distance
 between the two paths (the simulated robot's path ends within its goal tolerance,
-0.1 m, and is closed with the goal). docs/ros.md's tables come from here.
+0.1 m, and is closed with the goal). docs/ros.md's tables come from here. ``--replay``
+runs the simulator and the node's logic in this process, without ROS (:func:`replay`).
 """
 
 from __future__ import annotations
@@ -62,6 +64,52 @@ def kernel(scene: Any, *, max_steps: int, robot_diameter: float = 0.4, step: flo
     return simulate(scene.start, scene.goal, scene.obstacles, 0.5, 0.01, step,
                     robot_radius=robot_diameter / 2.0, sensor=sensor, escape=escape,
                     levels=levels, max_steps=max_steps)  # fmt: skip
+
+
+def replay(
+    scene: Any,
+    *,
+    drive: str,
+    laser_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    max_steps: int = 1200,
+    bits: int = 32,
+) -> np.ndarray:
+    """The simulator and the node's logic in this process, without ROS: the path.
+
+    ``vopf_study.ros_sim.Sim`` and ``vopf_runtime.integrations.ros.LocalPlanner``
+    with the defaults of a ``run_scene``, the scan rounded to 32 bits as a
+    ``LaserScan`` carries it (``bits=64``: not rounded); the positions at each
+    step until the simulator's referee would stop (collision, within 0.1 m of
+    the goal, ``max_steps``).
+    """
+    from types import SimpleNamespace
+
+    from vopf_runtime.integrations import ros
+    from vopf_study.ros_sim import Sim, read_params
+
+    params = {"scenes": "-", "kinematics": drive, "laser_pose": list(laser_pose)}
+    sim = Sim(scene, read_params(lambda name, default: params.get(name, default)))
+    planner = ros.LocalPlanner(ros.read_settings(lambda n, d: {"drive": drive}.get(n, d)))
+    planner.set_goal(*scene.goal)
+
+    def f32(x: float) -> float:
+        return float(np.float32(x)) if bits == 32 else float(x)
+
+    path = []
+    for k in range(1, max_steps + 1):
+        t = 1.0 + 0.1 * k
+        scan = SimpleNamespace(
+            angle_min=f32(sim.angle_min), angle_max=f32(sim.angle_max),
+            angle_increment=f32(sim.increment), range_min=0.0, range_max=f32(2.05),
+            ranges=[f32(r) for r in sim.ranges()], intensities=[],
+        )  # fmt: skip
+        path.append(sim.state[:2])
+        c = planner.tick(t, scan, t, laser_pose, (sim.state[0], sim.state[1], sim.state[2]), t)
+        sim.integrate(c.vx, c.vy, c.omega, 0.1)
+        near = math.hypot(sim.state[0] - scene.goal[0], sim.state[1] - scene.goal[1]) <= 0.1
+        if sim.clearance() < 0.0 or near:
+            break
+    return np.array(path, dtype=float)
 
 
 def _to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
@@ -118,7 +166,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", nargs="+", metavar="NAME", help="these scenes only")
     parser.add_argument("--max-steps", type=int, default=1200)
     parser.add_argument("--out", type=Path, help="write the rows as JSON here")
+    parser.add_argument("--replay", action="store_true",
+                        help="no ROS: the simulator and the node's logic in this process, "
+                             "with 32- and 64-bit scans, against the kernel")  # fmt: skip
     args = parser.parse_args(argv)
+    if args.replay:
+        return _replay_table(args)
     import tempfile
 
     from vopf_study.ros_launch import RosMaster, run_scene
@@ -144,6 +197,29 @@ def main(argv: list[str] | None = None) -> int:
         doc = {"command": "python studies/ros/results.py " + " ".join(argv or sys.argv[1:]),
                "max_steps": args.max_steps, "rows": rows}  # fmt: skip
         args.out.write_text(json.dumps(doc, indent=1) + "\n")
+    return 0
+
+
+def _replay_table(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from vopf_study.scenes import load_scenes
+
+    with tempfile.TemporaryDirectory() as tmp:
+        scenes = load_scenes(write_scenes(Path(tmp)))
+    for drive in args.drive:
+        for s in scenes:
+            if args.only and s.name not in args.only:
+                continue
+            ref = kernel(s, max_steps=args.max_steps).path
+            row: dict[str, Any] = {"drive": drive, "scene": s.name}
+            for bits in (32, 64):
+                path = replay(s, drive=drive, bits=bits, max_steps=args.max_steps)
+                n = min(len(path), len(ref))
+                row[f"step_deviation_{bits}"] = float(
+                    f"{np.max(np.hypot(*(path[:n] - ref[:n]).T)):.3g}"
+                )
+            print(json.dumps(row), flush=True)
     return 0
 
 
