@@ -283,6 +283,16 @@ def test_an_omni_robot_makes_the_kernels_moves(
     assert rec["min_clearance"] == pytest.approx(float(ref.clearance.min()) - 0.2, abs=1e-6)
 
 
+def test_a_270_degree_laser_ahead_of_the_centre(master: Any, scenes: Path) -> None:
+    # 720 beams over 270 degrees, mounted 0.12 m ahead of the centre (the node asks tf): it
+    # sees nothing behind it and still reaches the goal, clear of every cylinder.
+    laser = {"fov": 1.5 * math.pi, "beams": 720, "laser_pose": [0.12, 0.0, 0.0]}
+    rec = _play(master, scenes, "barn-036", max_steps=600, **laser)
+    _each_tick_saw_its_own_data(rec)
+    assert rec["outcome"] == "reached" and rec["min_clearance"] > 0.0
+    assert {r[7] for r in rec["rows"]} == {"moving"}
+
+
 def _rows(rec: dict[str, Any], t0: float, t1: float) -> list[list[Any]]:
     return [r for r in rec["rows"] if t0 - 1e-9 <= r[0] < t1 - 1e-9]
 
