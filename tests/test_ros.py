@@ -311,7 +311,10 @@ def test_stale_scan_or_odometry_gives_a_zero_twist_within_the_timeout(
         zero = [r for r in window if r[0] >= last + 0.5]
         assert moving and all(r[7] == "moving" for r in moving), moving
         assert zero and all(r[7] == status and r[4:7] == [0.0, 0.0, 0.0] for r in zero), zero
-        assert _rows(rec, t1, t1 + 0.1)[0][7] == "moving"  # and drives on
+        # and drives on: the first tick after the gap may still miss the new data (the
+        # planner waits a tenth of ~sync_wait for a source that went missing), not two
+        after = [r[7] for r in _rows(rec, t1, t1 + 0.3)]
+        assert after[1:] == ["moving", "moving"], after
 
 
 def test_a_malformed_scan_gives_a_zero_twist_and_an_error(master: Any, scenes: Path) -> None:

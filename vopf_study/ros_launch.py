@@ -35,8 +35,8 @@ SIM_NODE = "vopf_sim"
 # [s] wall time the planner waits at a tick for the scan and odometry of that tick's time
 # (~sync_wait): the simulator publishes them just before the clock, and on a loaded machine
 # they may arrive just after it; the wait makes every tick see its own data (the lockstep's
-# premise). A source that timed out is not waited for again until it sends (a dropped scan
-# costs one wait).
+# premise). A source that timed out is waited for a tenth as long until it sends again (a
+# dropped scan costs 0.1 s a tick).
 SYNC_WAIT = 1.0
 CALLER = "/vopf_launch"
 

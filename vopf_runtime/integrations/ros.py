@@ -590,18 +590,18 @@ class Node:  # pragma: no cover - exercised against a roscore by tests/test_ros.
     def _wait_for_data(self, now: float) -> None:
         """``~sync_wait``: wait (wall time) for a scan and odometry stamped ``now`` or later.
 
-        A source whose wait timed out is not waited for again until it sends
-        again, so that missing data costs one wait, not one per tick.
+        A source whose wait timed out is waited for a tenth as long until it
+        sends again, so that missing data costs little at each tick.
         """
-        deadline = time.monotonic() + self.s.sync_wait
+        start = time.monotonic()
         with self.arrived:
             while not self.rospy.is_shutdown():
                 due = {"scan": self.scan_time, "odom": self.pose_time}
-                late = [k for k, t in due.items()
-                        if not self.missing[k] and (t is None or t < now - 1e-9)]  # fmt: skip
-                left = deadline - time.monotonic()
+                late = [k for k, t in due.items() if t is None or t < now - 1e-9]
                 if not late:
                     return
+                patience = min(0.1 if self.missing[k] else 1.0 for k in late) * self.s.sync_wait
+                left = start + patience - time.monotonic()
                 if left <= 0.0:
                     for k in late:
                         self.missing[k] = True
