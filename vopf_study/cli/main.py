@@ -17,6 +17,7 @@ from vopf_runtime import __version__
 from vopf_study.cli.argtypes import int_at_least, non_negative_float, positive_float
 from vopf_study.cli.export import register as register_export
 from vopf_study.cli.irsim import register as register_irsim
+from vopf_study.cli.ros import register as register_ros
 from vopf_study.cli.scenes import register as register_scenes
 from vopf_study.cli.validate import register as register_validate
 
@@ -123,6 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     register_validate(sub)
     register_export(sub)
     register_irsim(sub)
+    register_ros(sub)
     for command in dict.fromkeys(sub.choices.values()):  # --quiet after the command as well
         command.add_argument("--quiet", action="store_true", default=argparse.SUPPRESS,
                              help=QUIET_HELP)  # fmt: skip
