@@ -6,8 +6,14 @@ family at each of --seeds, with disc and with lidar sensing, and prints the
 markdown tables. Each run's directory (metrics.json, scenes.csv, figures) is kept
 under --out.
 
+The first two tables count success as any collision-free arrival (`--margin 0`,
+the criterion before the margin existed); the third holds the shipped tables to
+the margin-and-noise issue's setting: margin 0.10 m, lidar range noise sigma
+0.02 m with 2 % dropout (disc sensing: the same on the disc centres), pose noise
+sigma 0.01 m, on the held-out BARN worlds.
+
 Run: python docs/scripts/validation_report.py [--out runs/validation] [--n 40]
-     [--seeds 1,2,3]
+     [--seeds 1,2,3] [--part all|margin]
 """
 
 from __future__ import annotations
@@ -49,6 +55,34 @@ def table(rows: list[tuple[str, str, dict]]) -> str:
             f"{pct('stalled_rate')} | {pct('max_steps_rate')} | {clear} | "
             f"{ratio} | {turn} |"
         )
+    return "\n".join(lines)
+
+
+NOISE = ("--range-noise", "0.02", "--dropout", "0.02", "--pose-noise", "0.01", "--seed", "1")
+
+
+def safe_table(runs: list[tuple[str, Path]]) -> str:
+    """Success at the margin: reached and safe, unsafe, collisions, clearance percentiles."""
+    import json
+
+    lines = ["| scenes | planner | success | unsafe | collisions | max_steps | "
+             "clearance p1 / p10 / p50 [m] | success with room | path ratio |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
+    for label, d in runs:
+        for name, m in json.loads((d / "metrics.json").read_text())["planners"].items():
+
+            def pct(key: str, m: dict = m) -> str:
+                return "-" if m.get(key) is None else f"{100 * m[key]:.1f} %"
+
+            def num(key: str, m: dict = m) -> str:
+                return "-" if m.get(key) is None else f"{m[key]:.3f}"
+
+            lines.append(
+                f"| {label} | {name} | {pct('success_rate')} | {pct('unsafe_rate')} | "
+                f"{pct('collision_rate')} | {pct('max_steps_rate')} | "
+                f"{num('clearance_p1')} / {num('clearance_p10')} / {num('clearance_p50')} | "
+                f"{pct('success_rate_with_room')} | {num('mean_path_ratio')} |"
+            )
     return "\n".join(lines)
 
 
@@ -115,24 +149,37 @@ def main() -> None:
         "--seeds", default="1,2,3", help="procedural families' seeds, comma-separated (1,2,3)"
     )
     parser.add_argument("--diameter", type=float, default=0.4)
+    parser.add_argument("--part", choices=["all", "margin"], default="all",
+                        help="every table, or the margin-and-noise table alone")  # fmt: skip
     args = parser.parse_args()
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
+    held = out / "scenes" / "barn-held-out.json"
+    held.parent.mkdir(parents=True, exist_ok=True)
+    write_held_out(held)
+    safe: list[tuple[str, Path]] = []
+    for sensor in ("lidar", "disc"):
+        d = out / f"barn-held-out-{sensor}-margin-noise"
+        vopf("validate", "--scenes", str(held), "--table", "default", "--sensor", sensor,
+             "--robot-diameter", str(args.diameter), "--margin", "0.10", *NOISE,
+             "--out", str(d), "--force")  # fmt: skip
+        safe.append((f"BARN held-out 60, {sensor}, margin 0.10 m, noise", d))
+    if args.part == "margin":
+        print(safe_table(safe))
+        return
     runs: list[tuple[str, Path]] = []
     for sensor in ("disc", "lidar"):
         for escape in ("--escape", "--no-escape"):
             d = out / f"barn-{sensor}{'' if escape == '--escape' else '-no-escape'}"
             vopf("validate", "--scenes", "barn", "--table", "default", "--sensor", sensor,
-                 escape, "--robot-diameter", str(args.diameter), "--out", str(d),
-                 "--force")  # fmt: skip
+                 escape, "--robot-diameter", str(args.diameter), "--margin", "0",
+                 "--out", str(d), "--force")  # fmt: skip
             state = "on" if escape == "--escape" else "off"
             runs.append((f"BARN 200, {sensor}, escape {state}", d))
-    held = out / "scenes" / "barn-held-out.json"
-    held.parent.mkdir(parents=True, exist_ok=True)
-    write_held_out(held)
     d = out / "barn-held-out-disc"
     vopf("validate", "--scenes", str(held), "--table", "default", "--sensor", "disc",
-         "--robot-diameter", str(args.diameter), "--out", str(d), "--force")  # fmt: skip
+         "--robot-diameter", str(args.diameter), "--margin", "0", "--out", str(d),
+         "--force")  # fmt: skip
     runs.append(("BARN held-out 60, disc", d))
     seeds = [int(s) for s in args.seeds.split(",")]
     families: dict[tuple[str, str, int], Path] = {}
@@ -144,8 +191,8 @@ def main() -> None:
             for sensor in ("disc", "lidar"):
                 d = out / f"{kind}-s{seed}-{sensor}"
                 vopf("validate", "--scenes", str(scenes), "--table", "default", "--sensor",
-                     sensor, "--robot-diameter", str(args.diameter), "--out", str(d),
-                     "--force")  # fmt: skip
+                     sensor, "--robot-diameter", str(args.diameter), "--margin", "0",
+                     "--out", str(d), "--force")  # fmt: skip
                 families[(kind, sensor, seed)] = d
     rows = []
     for label, d in runs:
@@ -157,6 +204,8 @@ def main() -> None:
     print(table(rows))
     print()
     print(family_table(families, seeds, args.n))
+    print()
+    print(safe_table(safe))
 
 
 if __name__ == "__main__":
