@@ -69,6 +69,7 @@ def time_numba(obs: np.ndarray, goal: tuple[float, float], repeat: int) -> tuple
         g.near_start,
         g.near_items,
         np.zeros(4),  # no noise
+        np.array([0.1, np.inf]),  # no stuck rule
         path,
         clearance,
     )  # fmt: skip: the kernel's arguments, plain loop, paper's law

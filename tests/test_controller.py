@@ -33,7 +33,7 @@ def drive(
             break
         q = res.position
         path.append(q)
-        if res.status == "reached":
+        if res.status in ("reached", "stuck"):
             break
     return np.array(path), statuses
 
@@ -72,6 +72,9 @@ def test_controller_paths_equal_simulate_bit_for_bit(
         assert tuple(path[-1]) == (float(goal[0]), float(goal[1]))
     elif sim.status == "stalled":
         assert statuses[-1] == "stalled" and path.shape[0] == sim.path.shape[0]
+    elif sim.status == "stuck":  # the same move trips the stuck rule in both
+        assert path.shape[0] == sim.path.shape[0] and statuses[-1] == "stuck"
+        assert set(statuses[:-1]) <= {"moving"}
     else:  # collision or max_steps: the controller moved along the same path
         assert path.shape[0] == sim.path.shape[0]
         assert set(statuses[:-1]) <= {"moving"}

@@ -26,7 +26,7 @@ import pytest
 
 from vopf_runtime.integrations import ros
 from vopf_runtime.integrations._drive import diff_command, omni_command
-from vopf_study.scenes import load_scenes
+from vopf_study import load_scenes
 
 REPO = Path(__file__).resolve().parents[1]
 

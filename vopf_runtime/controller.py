@@ -17,7 +17,7 @@ import math
 from collections.abc import Iterable, Sequence
 from typing import Literal, NamedTuple
 
-from . import _checks
+from . import _checks, monitor
 from .errors import TableError
 from .escape import (
     ESCAPE_KIND,
@@ -38,12 +38,9 @@ from .table import ParameterTable, Params, RobotEntry, _interpolate
 
 __all__ = ["SENSING_RANGE_DEFAULT", "Controller", "Mode", "Status", "StepResult"]
 
-Status = Literal["moving", "reached", "stalled"]
+Status = Literal["moving", "reached", "stalled", "stuck"]
 Mode = Literal["normal", "following", "homing"]
 _INF = math.inf
-
-
-_STATUS: dict[int, Status] = {MOVED: "moving", ARRIVED: "reached", STALLED: "stalled"}
 
 
 class StepResult(NamedTuple):
@@ -53,7 +50,11 @@ class StepResult(NamedTuple):
     current position when ``"stalled"``); ``lam``, ``eta``: the parameters
     used; ``force``: the total force of eqs. 1-4 at the current position;
     ``status``: ``"moving"``, ``"reached"`` (within one step of the goal: the
-    move lands on it) or ``"stalled"`` (|F| is 0 or not finite: no move);
+    move lands on it), ``"stalled"`` (|F| is 0 or not finite: no move) or
+    ``"stuck"`` (the move was made, but the robot has now travelled
+    :func:`vopf_runtime.monitor.budget` [m] without coming closer to the goal
+    than its best: a run that cannot succeed, where the study's rollout ends;
+    a supervisor may stop it and ask a global planner for another way);
     ``clearance``: the smallest surface distance to a sensed obstacle from the
     current position [m] (``inf`` when none is sensed); ``extrapolated``: the
     step size lay outside the table's step levels; ``step_size``: the step size
@@ -133,11 +134,15 @@ class Controller:
         "_goal",
         "_levels",
         "_params",
+        "_progress",
         "_radius",
         "_range",
         "_rho0",
         "_state",
+        "_stuck_after",
         "_table",
+        "_watch",
+        "_watching",
         "_zeta",
     )
 
@@ -193,6 +198,11 @@ class Controller:
         self._params = chosen.params(self._radius) if chosen is not None else ()
         self._state = [0.0] * STATE_SIZE
         self._goal: tuple[float, float] | None = None  # None: start afresh at the next step
+        knobs = chosen if chosen is not None else Escape()
+        self._progress = knobs.progress  # [m] the stuck rule (vopf_runtime.monitor)
+        self._stuck_after = monitor.budget(knobs.window, knobs.give_up)  # [m]
+        self._watch = [0.0] * monitor.STATE_SIZE
+        self._watching: tuple[float, float] | None = None  # the goal the watch is for
 
     # Read-only: validated once, here.
     @property
@@ -252,6 +262,7 @@ class Controller:
         """Forget the escape's state: the next :meth:`step` starts afresh, as a new rollout."""
         self._goal = None
         self._state = [0.0] * STATE_SIZE
+        self._watching = None
 
     def __repr__(self) -> str:
         return (
@@ -429,11 +440,16 @@ class Controller:
         fx, fy, rx, ry, rho_min = field(
             qx, qy, gx, gy, sensed, lam, eta, self._zeta, self._rho0, True
         )
+        watching = self._watching
+        if watching is None or watching[0] != gx or watching[1] != gy:
+            monitor.start(self._watch, math.hypot(gx - qx, gy - qy))  # as a rollout starts
+            self._watching = (gx, gy)
         if self._escape is None:
             x, y, outcome = advance(qx, qy, gx, gy, fx, fy, step)
+            status = self._status(outcome, x, y, gx, gy, step)
             return _new_result(
                 StepResult,
-                ((x, y), lam, eta, (fx, fy), _STATUS[outcome], rho_min, p[4], step, "normal", 0),
+                ((x, y), lam, eta, (fx, fy), status, rho_min, p[4], step, "normal", 0),
             )
         state = self._state
         last = self._goal
@@ -450,6 +466,21 @@ class Controller:
             x, y = land(qx, qy, x, y, sensed, len(sensed), self._radius)
         if outcome == ARRIVED:
             self._goal = None  # the next step starts afresh, as a new rollout
+        status = self._status(outcome, x, y, gx, gy, step)
         mode = _mode(state[MODE])
-        out = ((x, y), lam, eta, (fx, fy), _STATUS[outcome], rho_min, p[4], step, mode)
+        out = ((x, y), lam, eta, (fx, fy), status, rho_min, p[4], step, mode)
         return _new_result(StepResult, (*out, int(state[EVENTS])))
+
+    def _status(
+        self, outcome: int, x: float, y: float, gx: float, gy: float, step: float
+    ) -> Status:
+        """The move's status; a move that leaves the robot hopeless is ``"stuck"``."""
+        if outcome == ARRIVED:
+            self._watching = None  # the next step starts afresh, as a new rollout
+            return "reached"
+        if outcome == STALLED:
+            return "stalled"
+        dist = math.hypot(gx - x, gy - y)
+        if monitor.watch(self._watch, dist, step, self._progress, self._stuck_after):
+            return "stuck"
+        return "moving"

@@ -482,6 +482,9 @@ class LocalPlanner:
             return Command(0.0, 0.0, 0.0, "reached", detail, r.position)
         if r.status == "stalled":
             return Command(0.0, 0.0, 0.0, "stalled", detail, r.position)
+        if r.status == "stuck":  # the controller's rule: no progress over a long travel
+            self.done = "stuck"
+            return Command(0.0, 0.0, 0.0, "stuck", detail, r.position)
         if self._stuck(now, here[0], here[1]):
             self.done = "stuck"
             return Command(0.0, 0.0, 0.0, "stuck", detail, r.position)

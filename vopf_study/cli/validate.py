@@ -260,7 +260,7 @@ def run(args: argparse.Namespace) -> int:
     for name, m in doc["planners"].items():
         print(f"{name:12s} success {m['success_rate']:6.1%}  unsafe {m['unsafe_rate']:6.1%}  "
               f"collisions {m['collision_rate']:6.1%}  stalled {m['stalled_rate']:6.1%}  "
-              f"max_steps {m['max_steps_rate']:6.1%}  "
+              f"max_steps {m['max_steps_rate']:6.1%}  stuck {m['stuck_rate']:6.1%}  "
               f"min clearance {_metres(m['min_clearance'])}")  # fmt: skip
     print(
         f"{len(scenes)} scenes in {elapsed:.1f} s; wrote {args.out}/metrics.json", file=sys.stderr

@@ -44,7 +44,7 @@ import vopf_runtime
 from vopf_runtime._atomic import atomic_write_text
 
 ENV = "NUMBA_CACHE_DIR"
-_SOURCES = ("law.py", "sensing.py", "escape.py", "policy.py", "noise.py")
+_SOURCES = ("law.py", "sensing.py", "escape.py", "policy.py", "noise.py", "monitor.py")
 _STAMP = "vopf-runtime-sources.sha256"
 _PREFIX = "vopf-"
 PRUNE_AFTER_DAYS = 30

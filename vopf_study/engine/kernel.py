@@ -33,6 +33,8 @@ from vopf_study.engine.law import (
     interpolate,
     land,
     lidar_ranges,
+    monitor_start,
+    monitor_watch,
     noisy_centre,
     noisy_pose,
     noisy_range,
@@ -43,8 +45,8 @@ from vopf_study.engine.law import (
 
 invalidate_stale_kernels()
 
-REACHED, COLLISION, STALLED, MAX_STEPS = 0, 1, 2, 3
-STATUS_NAMES = ("reached", "collision", "stalled", "max_steps")
+REACHED, COLLISION, STALLED, MAX_STEPS, STUCK = 0, 1, 2, 3, 4
+STATUS_NAMES = ("reached", "collision", "stalled", "max_steps", "stuck")
 
 # Windows of d (eq. 6): which path positions it sums over.
 WINDOW_INFLUENCE, WINDOW_A_TO_B, WINDOW_PATH = 0, 1, 2
@@ -157,7 +159,8 @@ def _gather(qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, 
 def rollout(
     sx, sy, gx, gy, obstacles, lam, eta, step, robot_radius, zeta, rho0, virtual, max_steps,
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
-    use_index, grid_meta, nb_start, nb_items, near_start, near_items, noise, path, clearance,
+    use_index, grid_meta, nb_start, nb_items, near_start, near_items, noise, watch, path,
+    clearance,
 ):  # fmt: skip
     """Fill ``path[:n]`` and ``clearance[:n]``; return ``(n, status, escapes)``.
 
@@ -176,6 +179,10 @@ def rollout(
     senses (from its true pose) noisy ranges or disc centres, placed in the world
     from the pose it believes; it moves by the displacement it computes there.
     ``path`` and ``clearance`` are the true ones. All zero: the exact rollout.
+
+    ``watch`` = (progress, limit) [m]: the rollout ends ``STUCK`` once the robot has
+    travelled ``limit`` without coming ``progress`` closer to the goal than its best
+    (:mod:`vopf_runtime.monitor`; an infinite limit never stops it).
     """
     n_obs = obstacles.shape[0]
     sigma = noise[0]
@@ -197,6 +204,9 @@ def rollout(
         beam_directions(0.0, resolution, ux, uy)  # a full circle starts at 0 whatever the heading
     state = np.zeros(STATE_SIZE)
     escape_reset(state, math.hypot(gx - sx, gy - sy))
+    progress_state = np.zeros(2)
+    monitor_start(progress_state, math.hypot(gx - sx, gy - sy))
+    hopeless = False
     qx = sx
     qy = sy
     hx = gx - sx  # heading: the last move's direction, at first toward the goal
@@ -299,6 +309,8 @@ def rollout(
             return n, COLLISION, int(state[EVENTS])
         if arrived:
             return n, REACHED, int(state[EVENTS])
+        if hopeless:
+            return n, STUCK, int(state[EVENTS])
         if moves == max_steps:
             return n, MAX_STEPS, int(state[EVENTS])
         if escape:
@@ -320,6 +332,10 @@ def rollout(
             qx = tx
             qy = ty
         arrived = outcome == ARRIVED
+        if not arrived:
+            hopeless = monitor_watch(
+                progress_state, math.hypot(gx - tx, gy - ty), step_k, watch[0], watch[1]
+            )
         if qx != px or qy != py:
             hx = qx - px
             hy = qy - py
@@ -412,7 +428,7 @@ def evaluate_batch(
     penalty, scale, window, turn, sharp_factor, inside_tolerance, inside_gain,
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
     use_index, grid_meta, nb_start, start_offsets, nb_items, nb_offsets, near_start,
-    near_items, near_offsets, noise,
+    near_items, near_offsets, noise, watch,
     out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes, out_turn,
 ):  # fmt: skip
     """Roll out every (candidate, scene) pair in parallel; fill the ``out_*`` arrays.
@@ -446,7 +462,7 @@ def evaluate_batch(
             policy, use_index, grid_meta[j], nb_start[start_offsets[j]:start_offsets[j + 1]],
             nb_items[nb_offsets[j]:nb_offsets[j + 1]],
             near_start[start_offsets[j]:start_offsets[j + 1]],
-            near_items[near_offsets[j]:near_offsets[j + 1]], noise[j], path, clearance,
+            near_items[near_offsets[j]:near_offsets[j + 1]], noise[j], watch, path, clearance,
         )  # fmt: skip
         d, alpha, min_safe = objectives(
             path, clearance, n, robot_radius, margin, rho0, penalty, scale, window, turn,

@@ -16,6 +16,7 @@ from numba import njit
 
 from vopf_runtime import escape as _escape
 from vopf_runtime import law as _law
+from vopf_runtime import monitor as _monitor
 from vopf_runtime import noise as _noise
 from vopf_runtime import policy as _policy
 from vopf_runtime import sensing as _sensing
@@ -33,6 +34,8 @@ __all__ = [
     "interpolate",
     "land",
     "lidar_ranges",
+    "monitor_start",
+    "monitor_watch",
     "net_force",
     "noise_gaussian",
     "noise_uniform",
@@ -92,3 +95,5 @@ noisy_range = _compile_with(_noise.noisy_range, uniform=noise_uniform, gaussian=
 disc_missed = _compile_with(_noise.disc_missed, uniform=noise_uniform)
 noisy_centre = _compile_with(_noise.noisy_centre, gaussian=noise_gaussian)
 noisy_pose = _compile_with(_noise.noisy_pose, gaussian=noise_gaussian)
+monitor_start = njit(cache=True)(_monitor.start)
+monitor_watch = njit(cache=True)(_monitor.watch)

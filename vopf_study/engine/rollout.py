@@ -7,14 +7,15 @@ and returns per-candidate objectives and statuses as arrays.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from vopf_runtime import _checks
-from vopf_runtime.escape import Escape
+from vopf_runtime import _checks, monitor
+from vopf_runtime.escape import GIVE_UP, PROGRESS, WINDOW, Escape
 from vopf_runtime.law import RHO0_DEFAULT, ZETA_DEFAULT
 from vopf_runtime.noise import Noise, scene_seed
 from vopf_runtime.policy import StepPolicy
@@ -195,6 +196,14 @@ def check_levels(where: str, levels: Any) -> np.ndarray:
     return arr
 
 
+def watch_array(options: tuple[Any, ...], stop_stuck: bool) -> np.ndarray:
+    """(progress, limit) of the stuck rule (:mod:`vopf_runtime.monitor`) for the kernel."""
+    params = options[-1]  # the escape's parameters (its defaults with the escape off)
+    if not stop_stuck:
+        return np.array([params[PROGRESS], math.inf])
+    return np.array([params[PROGRESS], monitor.budget(params[WINDOW], params[GIVE_UP])])
+
+
 def noise_array(where: str, noise: Noise | None, sensor: Sensor | None) -> np.ndarray:
     """(range_sigma, dropout, pose_sigma, seed) for the kernel; None is no noise."""
     if noise is None:
@@ -239,6 +248,7 @@ def simulate(
     levels: Any = None,
     policy: StepPolicy | None = None,
     noise: Noise | None = None,
+    stop_stuck: bool = True,
 ) -> Rollout:
     """Roll the robot from ``start`` toward ``goal`` under the virtual-obstacle field.
 
@@ -259,7 +269,10 @@ def simulate(
     interpolated at each move's step, as a parameter table does. ``noise``
     (:class:`vopf_runtime.noise.Noise`, with disc or lidar sensing) perturbs what
     the robot senses and where it believes it is, seeded by ``noise.seed`` and
-    the move counter; the path and its clearances stay the true ones.
+    the move counter; the path and its clearances stay the true ones. A run that
+    travels :func:`vopf_runtime.monitor.budget` [m] (from ``escape``'s window and
+    give_up, or the defaults) without coming ``progress`` closer to the goal than
+    its best ends ``"stuck"``, unless ``stop_stuck`` is False.
     """
     where = "simulate()"
     sx, sy = _checks.point(where, "start", start)
@@ -288,7 +301,7 @@ def simulate(
         sx, sy, gx, gy, obs, lam, eta, step, robot_radius, zeta, rho0, bool(virtual), max_steps,
         *options, table, table.shape[0], pol, bool(index), grid.meta, grid.start, grid.items,
         grid.near_start,
-        grid.near_items, noise_row, path, clearance,
+        grid.near_items, noise_row, watch_array(options, stop_stuck), path, clearance,
     )  # fmt: skip
     return Rollout(path[:n].copy(), clearance[:n].copy(), STATUS_NAMES[status], int(escapes))
 
@@ -416,6 +429,7 @@ def evaluate_batch(
     policy: StepPolicy | None = None,
     max_travel: float | None = None,
     noise: Noise | None = None,
+    stop_stuck: bool = True,
 ) -> BatchResult:
     """Roll out every row (lam, eta, step) of ``params`` on every scene, in parallel.
 
@@ -478,7 +492,7 @@ def evaluate_batch(
     kernel.evaluate_batch(
         p, packed.obstacles, packed.offsets, packed.starts, packed.goals, robot_radius, margin,
         zeta, rho0, bool(virtual), max_steps, travel, *spec.kernel_args(), *options, tables,
-        tables.shape[1], pol, bool(index), *grids, noise_rows,
+        tables.shape[1], pol, bool(index), *grids, noise_rows, watch_array(options, stop_stuck),
         out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
         out_turn,
     )  # fmt: skip

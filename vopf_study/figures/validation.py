@@ -18,8 +18,9 @@ OUTCOME_COLOURS = {
     "collision": "tab:red",
     "stalled": "tab:purple",
     "max_steps": "tab:gray",
+    "stuck": "tab:brown",
 }
-END_MARKERS = {"collision": "X", "stalled": "s", "max_steps": "o", "reached": "*"}
+END_MARKERS = {"collision": "X", "stalled": "s", "max_steps": "o", "stuck": "v", "reached": "*"}
 
 
 def _plt():
@@ -78,7 +79,7 @@ def path_overlays(
         ax.axis("off")
     handles, labels = axes.ravel()[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8)
-    fig.text(0.5, 0.005, "path ends: * reached, X collision, o max_steps, ■ stalled",
+    fig.text(0.5, 0.005, "path ends: * reached, X collision, o max_steps, v stuck, ■ stalled",
              ha="center", fontsize=8)  # fmt: skip
     fig.tight_layout(rect=(0, 0.02, 1, 0.96))
     return _save(fig, path)

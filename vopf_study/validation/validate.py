@@ -233,6 +233,7 @@ def planner_metrics(v: Validation, run: PlannerRun) -> dict[str, float | None]:
         "unsafe_rate": float(np.count_nonzero(reached & ~ok) / n),
         "collision_rate": rate(1),
         "max_steps_rate": rate(3),
+        "stuck_rate": rate(4),
         "stalled_rate": rate(2),
         "min_clearance": (
             float(np.min(clearance)) if n and np.isfinite(np.min(clearance)) else None

@@ -1,0 +1,70 @@
+"""The stuck rule: a run that cannot succeed ends early, and no run that succeeds changes.
+
+Issue 14: "With the shipped tables, early stopping changes no run that reaches
+the goal within the step limit, on the bundled BARN worlds and on the procedural
+families: the same paths, bit for bit." Every run is rolled out twice, with the
+rule and without it (``stop_stuck=False``); a run that reached its goal without
+the rule must have the same status, moves, length, turn and clearance with it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vopf_runtime import monitor, shipped_table
+from vopf_runtime.escape import Escape
+from vopf_runtime.sensing import Sensor
+from vopf_study import PackedScenes, evaluate_batch, load_barn
+from vopf_study.engine.kernel import MAX_STEPS, REACHED, STUCK
+from vopf_study.scenes.generators import GENERATORS
+
+SENSORS = {"disc": (Sensor.disc(2.0), "default"), "lidar": (Sensor.lidar(), "default-lidar")}
+
+
+def families() -> list:
+    return [s for kind in sorted(GENERATORS) for s in GENERATORS[kind](n=40, seed=1)]
+
+
+def both(scenes: list, sensor: Sensor, table: str, *, escape: bool) -> tuple:
+    entry = shipped_table(table).robot(0.4)
+    levels = np.array([[s.step_size, s.lam, s.eta] for s in entry.steps])
+    packed = PackedScenes.of(scenes)
+    kw = {"robot_radius": 0.2, "margin": 0.2, "sensor": sensor, "escape": escape, "index": True,
+          "levels": levels, "max_steps": 4000}  # fmt: skip
+    on = evaluate_batch([[0.5, 1.0, 0.05]], packed, **kw)
+    off = evaluate_batch([[0.5, 1.0, 0.05]], packed, stop_stuck=False, **kw)
+    return on, off
+
+
+@pytest.mark.parametrize("sensor", sorted(SENSORS))
+@pytest.mark.parametrize("which", ["barn", "families"])
+@pytest.mark.parametrize("escape", [True, False])
+def test_early_stopping_changes_no_run_that_reaches_the_goal(
+    sensor: str, which: str, escape: bool
+) -> None:
+    scenes = load_barn() if which == "barn" else families()
+    on, off = both(scenes, *SENSORS[sensor], escape=escape)
+    reached = off.status[0] == REACHED
+    assert reached.sum() > 0.5 * len(scenes) or not escape
+    for name in ("status", "moves", "length", "turn", "min_safe", "d", "alphapath", "escapes"):
+        a, b = getattr(on, name)[0][reached], getattr(off, name)[0][reached]
+        assert np.array_equal(a, b), name
+    # what it stops ends stuck, having moved no more than without the rule
+    stopped = on.status[0] == STUCK
+    assert np.all(off.status[0][stopped] != REACHED)
+    assert np.all(on.moves[0][stopped] <= off.moves[0][stopped])
+    assert np.all(on.status[0][~stopped] == off.status[0][~stopped])
+
+
+def test_a_failing_run_stops_after_the_budget_not_the_step_limit() -> None:
+    scenes = load_barn()
+    on, off = both(scenes, *SENSORS["disc"], escape=True)
+    looping = off.status[0] == MAX_STEPS
+    assert looping.any()
+    limit = monitor.budget(Escape().window, Escape().give_up)  # 122 m
+    assert limit == pytest.approx(122.0)
+    # a looping run ends once it has gone the budget without progress: well before 200 m
+    assert np.all(on.status[0][looping] == STUCK)
+    assert np.all(on.length[0][looping] < off.length[0][looping])
+    assert np.all(on.length[0][looping] > limit)
