@@ -9,7 +9,9 @@ from hypothesis import strategies as st
 
 from vopf_runtime.sensing import Sensor
 from vopf_study import Scene, evaluate_batch, simulate
-from vopf_study.engine.index import SUBDIVISIONS, build_index
+from vopf_study.engine import index as index_mod
+from vopf_study.engine import rollout as rollout_mod
+from vopf_study.engine.index import SUBDIVISIONS, build_index, cached_index
 
 
 def _field(rng, n, size, radii=(0.0, 0.05, 0.3)):
@@ -37,7 +39,9 @@ def test_index_gives_the_plain_loops_path(n):
     for lam, eta, step in ((0.6, 0.1, 0.05), (0.3, 1.0, 0.2)):
         args = (start, goal, obs, lam, eta, step)
         kw = dict(robot_radius=0.1, max_steps=600)
-        _same(simulate(*args, **kw), simulate(*args, **kw, index=True))
+        plain = simulate(*args, **kw, index=False)
+        _same(plain, simulate(*args, **kw, index=True))
+        _same(plain, simulate(*args, **kw))  # the default: by the scene's size
         _same(simulate(*args, **kw, escape=True), simulate(*args, **kw, escape=True, index=True))
 
 
@@ -116,3 +120,108 @@ def test_nearest_surface_through_the_index_is_exact_everywhere():
             got = nearest_indexed(qx, qy, obs, g.meta, g.near_start, g.near_items)
             if exact > 2.0:
                 assert got == exact
+
+
+def _reference_index(obs, reach, subdivisions):
+    """The index by its definition, in numpy: every cell against every obstacle."""
+    x, y, r = obs[:, 0], obs[:, 1], obs[:, 2]
+    lo_x, lo_y = float(np.min(x - r)) - reach, float(np.min(y - r)) - reach
+    hi_x, hi_y = float(np.max(x + r)) + reach, float(np.max(y + r)) + reach
+    cell = reach / subdivisions
+    nx = int(np.floor((hi_x - lo_x) / cell)) + 1
+    ny = int(np.floor((hi_y - lo_y) / cell)) + 1
+    scale = max(1.0, abs(lo_x), abs(lo_y), abs(hi_x), abs(hi_y))
+    slack = 1e-9 * scale + 1e-9 * reach
+    lim = reach + r + slack
+    starts, items, near_starts, near_items = [0], [], [0], []
+    for c in range(nx * ny):
+        rx0, ry0 = lo_x + (c % nx) * cell, lo_y + (c // nx) * cell
+        gx = np.maximum(np.maximum(rx0 - x, x - (rx0 + cell)), 0.0)
+        gy = np.maximum(np.maximum(ry0 - y, y - (ry0 + cell)), 0.0)
+        fx = np.maximum(np.abs(x - rx0), np.abs(x - (rx0 + cell)))
+        fy = np.maximum(np.abs(y - ry0), np.abs(y - (ry0 + cell)))
+        listed = np.flatnonzero(gx * gx + gy * gy <= lim * lim)
+        items += listed.tolist()
+        starts.append(len(items))
+        far = np.sqrt(fx * fx + fy * fy) - r
+        if not np.any(far[listed] <= reach * (1.0 - 1e-9)):
+            least = np.sqrt(gx * gx + gy * gy) - r
+            bound = far.min()
+            near_items += np.flatnonzero(least <= bound + 1e-9 * (1.0 + abs(bound))).tolist()
+        near_starts.append(len(near_items))
+    return np.array([lo_x, lo_y, cell, nx, ny]), starts, items, near_starts, near_items
+
+
+@pytest.mark.parametrize(
+    ("n", "size", "radii", "subdivisions"),
+    [
+        (1, 1.0, (0.0,), 2),
+        (2, 40.0, (0.1,), 2),  # sparse: the nearest lists scan every obstacle
+        (30, 5.0, (0.0, 0.05, 0.3), 4),
+        (300, 12.0, (0.0, 0.05, 0.3, 2.5), 2),  # discs wider than a cell
+        (1500, 20.0, (0.0, 0.05), 2),
+        (1500, 60.0, (0.0, 0.1, 1.2), 1),
+        (3000, 30.0, (0.075,), 4),
+    ],
+)
+def test_compiled_builder_gives_the_reference_index(n, size, radii, subdivisions):
+    rng = np.random.default_rng(n)
+    obs = _field(rng, n, size, radii=radii)
+    g = build_index(obs, 2.0, subdivisions=subdivisions)
+    meta, starts, items, near_starts, near_items = _reference_index(obs, 2.0, subdivisions)
+    np.testing.assert_array_equal(g.meta, meta)
+    np.testing.assert_array_equal(g.start, starts)
+    np.testing.assert_array_equal(g.items, items)  # every list ascending, as the reference's
+    np.testing.assert_array_equal(g.near_start, near_starts)
+    np.testing.assert_array_equal(g.near_items, near_items)
+    assert g.near_items.size > 0 and g.items.size >= obs.shape[0] > 0  # not vacuous
+
+
+def test_index_cache_builds_a_scene_once_and_stays_bounded(monkeypatch):
+    index_mod.clear_cache()
+    rng = np.random.default_rng(5)
+    obs = _field(rng, 300, 8.0)
+    built = []
+    real = index_mod.build_index
+    monkeypatch.setattr(index_mod, "build_index", lambda o, r: built.append(r) or real(o, r))
+    g = cached_index(obs, 2.0)
+    assert cached_index(obs.copy(), 2.0) is g  # the same values: the same index
+    assert cached_index(obs, 2.5) is not g  # another reach
+    moved = obs.copy()
+    moved[7, 0] = np.nextafter(moved[7, 0], np.inf)  # one value one ulp off
+    assert cached_index(moved, 2.0) is not g
+    assert built == [2.0, 2.5, 2.0]
+    # simulate() reuses it: no build for a second rollout on the scene
+    args = ((-8.0, 0.0), (8.0, 0.0), obs, 0.6, 0.1, 0.05)
+    simulate(*args, robot_radius=0.1, max_steps=50, index=True)
+    simulate(*args, robot_radius=0.1, max_steps=80, index=True)
+    assert built == [2.0, 2.5, 2.0]
+    monkeypatch.setattr(index_mod, "CACHE_ENTRIES", 3)
+    for k in range(6):
+        cached_index(obs[k:], 2.0)
+    assert len(index_mod._CACHE) == 3
+    assert index_mod._CACHED_BYTES == sum(o.nbytes + x.nbytes for o, x in index_mod._CACHE.values())
+    index_mod.clear_cache()
+    assert index_mod._CACHED_BYTES == 0 and not index_mod._CACHE
+
+
+def test_default_takes_the_index_from_the_threshold_on(monkeypatch):
+    calls = []
+    real = rollout_mod.kernel.rollout
+
+    def spy(*args):  # the kernel's use_index argument
+        calls.append(args[22])
+        return real(*args)
+
+    monkeypatch.setattr(rollout_mod.kernel, "rollout", spy)
+    rng = np.random.default_rng(9)
+    k = rollout_mod.INDEX_FROM
+    for n, expected in ((k - 1, False), (k, True)):
+        obs = _field(rng, 4 * n, 12.0)[:n]
+        assert obs.shape[0] == n
+        simulate((-12.0, 0.0), (12.0, 0.0), obs, 0.6, 0.1, 0.1, max_steps=20)
+        assert calls[-1] is expected, (n, calls)
+    simulate((-12.0, 0.0), (12.0, 0.0), obs, 0.6, 0.1, 0.1, max_steps=20, index=False)
+    assert calls[-1] is False
+    with pytest.raises(ValueError, match=r"`index` must be True, False or None .*got 'yes'"):
+        simulate((-12.0, 0.0), (12.0, 0.0), obs, 0.6, 0.1, 0.1, index="yes")

@@ -19,7 +19,7 @@ from vopf_runtime.law import RHO0_DEFAULT, ZETA_DEFAULT
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
 from vopf_study.engine import kernel
-from vopf_study.engine.index import GridIndex, build_index
+from vopf_study.engine.index import GridIndex, cached_index
 from vopf_study.engine.index import plain as plain_index
 from vopf_study.engine.objectives import (
     SEC_3_2,
@@ -32,6 +32,9 @@ from vopf_study.scenes.format import Scene
 
 STATUS_NAMES = kernel.STATUS_NAMES
 MAX_STEPS_DEFAULT = 2000
+# obstacles: scenes of at least this many go through the spatial index unless `index=`
+# says otherwise (measured by benchmarks/bench_index.py --part threshold; docs/performance.md)
+INDEX_FROM = 100
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,6 +116,18 @@ def _writeable(arr: np.ndarray) -> np.ndarray:
     """C-contiguous and writeable: numba types a read-only array apart (a second compile)."""
     arr = np.ascontiguousarray(arr)
     return arr if arr.flags.writeable else arr.copy()
+
+
+def use_index(where: str, index: bool | None, n_obstacles: int) -> bool:
+    """Whether to visit obstacles through the spatial index: ``index`` if given, else
+    whether the (largest) scene holds at least :data:`INDEX_FROM` obstacles."""
+    if index is None:
+        return n_obstacles >= INDEX_FROM
+    if not isinstance(index, (bool, np.bool_)):
+        raise ValueError(
+            f"{where}: `index` must be True, False or None (by the scene's size); got {index!r}"
+        )
+    return bool(index)
 
 
 def _common(
@@ -220,7 +235,7 @@ def simulate(
     max_steps: int = MAX_STEPS_DEFAULT,
     sensor: Sensor | None = None,
     escape: Escape | bool | None = None,
-    index: bool = False,
+    index: bool | None = None,
     levels: Any = None,
     policy: StepPolicy | None = None,
 ) -> Rollout:
@@ -237,7 +252,10 @@ def simulate(
     the robot senses each step; ``escape`` switches on the local-minimum escape
     (:class:`vopf_runtime.escape.Escape`; ``True`` for its defaults); ``index``
     visits only nearby obstacles through a spatial index, with a path
-    bit-for-bit that of the plain loop. ``policy`` chooses the step size at
+    bit-for-bit that of the plain loop: ``True`` or ``False`` forces it either
+    way, ``None`` (default) takes it from :data:`INDEX_FROM` obstacles on. The
+    index of a scene is built once and kept (:func:`~vopf_study.engine.index.cached_index`).
+    ``policy`` chooses the step size at
     each move (default: ``step`` throughout); ``levels``, rows (step, lam, eta)
     with strictly increasing steps, replace ``lam`` and ``eta`` by the values
     interpolated at each move's step, as a parameter table does.
@@ -261,7 +279,8 @@ def simulate(
     options = _options(where, sensor, escape, robot_radius)
     table = check_levels(where, levels)
     pol = policy_array(where, policy, step)
-    grid = build_index(obs, max(rho0, robot_radius)) if index else _PLAIN
+    index = use_index(where, index, obs.shape[0])
+    grid = cached_index(obs, max(rho0, robot_radius)) if index else _PLAIN
     path = np.empty((max_steps + 1, 2))
     clearance = np.empty(max_steps + 1)
     n, status, escapes = kernel.rollout(
@@ -330,16 +349,42 @@ class PackedScenes:
         """Every scene's :class:`GridIndex` for ``reach`` [m], flattened for the batch kernel.
 
         Returns ``(meta (k, 5), start, start_offsets, items, item_offsets,
-        near_start, near_items, near_offsets)``; built once per reach and kept.
+        near_start, near_items, near_offsets)``; flattened once per reach and kept,
+        each scene's index built once (:func:`~vopf_study.engine.index.cached_index`).
         """
         cache = self.__dict__.setdefault("_indexes", {})
         if reach not in cache:
             grids = [
-                build_index(self.obstacles[self.offsets[j] : self.offsets[j + 1]], reach)
+                cached_index(self.obstacles[self.offsets[j] : self.offsets[j + 1]], reach)
                 for j in range(self.n_scenes)
             ]
             cache[reach] = _flatten(grids)
         return cache[reach]
+
+    @property
+    def largest(self) -> int:
+        """The most obstacles in one scene."""
+        return int(np.diff(self.offsets).max())
+
+    def subset(self, scenes: Sequence[int]) -> PackedScenes:
+        """The scenes ``scenes`` (indices, in that order), packed (their indexes come from
+        the per-scene cache)."""
+        pick = np.asarray(scenes, dtype=np.int64).ravel()
+        if pick.size == 0 or pick.min() < 0 or pick.max() >= self.n_scenes:
+            raise ValueError(
+                f"PackedScenes.subset(): `scenes` must be indices in 0 .. {self.n_scenes - 1}, "
+                f"at least one; got {pick.tolist()}"
+            )
+        sizes = np.diff(self.offsets)[pick]
+        offsets = np.zeros(pick.size + 1, dtype=np.int64)
+        offsets[1:] = np.cumsum(sizes)
+        parts = [self.obstacles[self.offsets[j] : self.offsets[j + 1]] for j in pick]
+        return PackedScenes(
+            np.ascontiguousarray(np.concatenate(parts, axis=0).reshape(-1, 3)),
+            offsets,
+            np.ascontiguousarray(self.starts[pick]),
+            np.ascontiguousarray(self.goals[pick]),
+        )
 
 
 def _flatten(grids: Sequence[GridIndex]) -> tuple[np.ndarray, ...]:
@@ -391,7 +436,7 @@ def evaluate_batch(
     max_steps: int = MAX_STEPS_DEFAULT,
     sensor: Sensor | None = None,
     escape: Escape | bool | None = None,
-    index: bool = False,
+    index: bool | None = None,
     levels: Any = None,
     policy: StepPolicy | None = None,
     max_travel: float | None = None,
@@ -401,7 +446,8 @@ def evaluate_batch(
     One jitted, ``prange``-parallel call; no Python object per rollout. A
     candidate with lam <= 0, eta < 0 or step <= 0 raises ``ValueError``.
     ``sensor``, ``escape``, ``index`` and ``policy`` are as in :func:`simulate`
-    (a policy's steps replace the ``step`` column); ``levels`` is one table
+    (a policy's steps replace the ``step`` column; ``index=None`` takes the index
+    when the largest scene has :data:`INDEX_FROM` obstacles); ``levels`` is one table
     (L, 3) for every candidate, or one per candidate (m, L, 3). ``max_travel``
     [m] caps each candidate's moves at ``ceil(max_travel / step)`` as well.
     """
@@ -443,6 +489,7 @@ def evaluate_batch(
     tables = _batch_levels(where, levels, p.shape[0])
     pol = policy_array(where, policy, 0.0)
     travel = 0.0 if max_travel is None else _checks.positive(where, "max_travel", max_travel)
+    index = use_index(where, index, packed.largest)
     if index:
         grids = packed.indexes(max(rho0, robot_radius))
     else:

@@ -96,20 +96,26 @@ class DaskEvaluator:
         self._sent: dict[int, tuple[Any, Any]] = {}  # id(setting) -> (setting, its future)
         self.tasks = 0
 
-    def evaluate(self, setting: Any, params: np.ndarray) -> BatchResult:
+    def evaluate(self, setting: Any, params: np.ndarray, scenes: Any = None) -> BatchResult:
+        """``setting.evaluate_here(params, scenes)``, in chunks of candidates on the workers."""
         params = np.atleast_2d(np.asarray(params, dtype=np.float64))
+        n_scenes = setting.packed.n_scenes if scenes is None else len(scenes)
+        if scenes is not None:
+            scenes = [int(j) for j in scenes]
         key = id(setting)
         if key not in self._sent:
             self._sent[key] = (setting, self.client.scatter(setting, broadcast=True))
         remote = self._sent[key][1]
         # at most chunk_rollouts per task, and at least one task per worker
         per = min(
-            self.chunk_rollouts // max(1, setting.packed.n_scenes),
+            self.chunk_rollouts // max(1, n_scenes),
             -(-params.shape[0] // self.workers),
         )
         per = max(1, per)
         chunks = [params[i : i + per] for i in range(0, params.shape[0], per)]
-        futures = [self.client.submit(_evaluate_chunk, remote, c, pure=False) for c in chunks]
+        futures = [
+            self.client.submit(_evaluate_chunk, remote, c, scenes, pure=False) for c in chunks
+        ]
         self.tasks += len(futures)
         parts = self.client.gather(futures)
         return BatchResult(
@@ -120,8 +126,8 @@ class DaskEvaluator:
         )
 
 
-def _evaluate_chunk(setting: Any, params: np.ndarray) -> BatchResult:
-    return setting.evaluate_here(params)
+def _evaluate_chunk(setting: Any, params: np.ndarray, scenes: Any = None) -> BatchResult:
+    return setting.evaluate_here(params, scenes)
 
 
 def warm(client: Any) -> None:

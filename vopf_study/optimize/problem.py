@@ -22,12 +22,19 @@ scenes when there are several. A candidate whose rollout collides, stalls or
 runs out of moves on any scene is infeasible by pymoo's convention: ``G > 0``
 (the fraction of scenes it fails on). Its objectives stay the finite values of
 its partial path; they are never NaN.
+
+On several scenes a population is *raced* (:meth:`Setting.race`): it runs in
+rounds of about :data:`RACE_SCENES` scenes, and a candidate that is infeasible
+for certain after a round (more failures than the tolerance allows on all the
+scenes, or a collision) runs on no further scene. Its G is then the same formula
+over the scenes it ran on, still > 0 and larger the faster it failed; every other
+candidate runs on every scene and scores exactly as without racing (docs/studies.md).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numba
@@ -39,6 +46,7 @@ from pymoo.core.sampling import Sampling
 from vopf_runtime import _checks
 from vopf_runtime.escape import Escape
 from vopf_runtime.sensing import Sensor
+from vopf_study.engine.kernel import COLLISION, REACHED
 from vopf_study.engine.objectives import SEC_3_4, ObjectiveSpec
 from vopf_study.engine.rollout import MAX_STEPS_DEFAULT, BatchResult, PackedScenes, evaluate_batch
 from vopf_study.optimize.distributed import active
@@ -46,6 +54,7 @@ from vopf_study.scenes.format import Scene
 
 SERIAL_BELOW = 2048  # rollouts: smaller batches run on one numba thread
 BIG = 1e12  # stands in for a non-finite objective of a failed rollout (never NaN)
+RACE_SCENES = 16  # scenes per round of a race (Setting.race)
 
 
 def step_levels(robot_radius: float, n_levels: int = 10) -> np.ndarray:
@@ -69,44 +78,138 @@ class Setting:
     max_steps: int = MAX_STEPS_DEFAULT
     sensor: Sensor | None = None  # None: every obstacle known (the paper)
     escape: Escape | None = None  # the local-minimum escape, off by default
-    index: bool = False  # visit nearby obstacles only (same results, faster on big scenes)
+    index: bool | None = None  # spatial index: same results; None: by the scenes' size
     failure_tolerance: float = 0.0  # share of scenes a feasible candidate may fail on
     max_travel: float | None = None  # [m] travel budget per rollout (moves <= max_travel / step)
+    racing: bool = True  # NSGA-II populations: drop candidates infeasible for certain (race)
     packed: PackedScenes = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "packed", PackedScenes.of(list(self.scenes)))
+        object.__setattr__(self, "_subsets", {})
 
-    def evaluate(self, params: np.ndarray) -> BatchResult:
+    def evaluate(
+        self, params: np.ndarray, scenes: Sequence[int] | None = None, *, batch: int | None = None
+    ) -> BatchResult:
         """:func:`vopf_study.evaluate_batch` of (m, 3) rows (lam, eta, step), one call.
 
-        Batches of fewer than :data:`SERIAL_BELOW` rollouts run on one numba
-        thread: a rollout costs about a microsecond, and waking the thread pool
-        costs more than that saves (milliseconds when the cores are busy). The
-        results do not depend on the number of threads.
+        On every scene, or on the scenes of index ``scenes`` (in that order: the
+        result's columns). Batches of fewer than :data:`SERIAL_BELOW` rollouts
+        (``batch``, when this call is part of a larger evaluation: that one's
+        rollouts) run on one numba thread: a rollout costs about a microsecond,
+        and waking the thread pool costs more than that saves (milliseconds when
+        the cores are busy). The results do not depend on the number of threads.
         """
         cluster = active()
         if cluster is not None:  # `vopf run --dask`: the same numbers, computed on a cluster
-            return cluster.evaluate(self, params)
-        return self.evaluate_here(params)
+            return cluster.evaluate(self, params, scenes)
+        return self.evaluate_here(params, scenes, batch=batch)
 
-    def evaluate_here(self, params: np.ndarray) -> BatchResult:
+    def evaluate_here(
+        self, params: np.ndarray, scenes: Sequence[int] | None = None, *, batch: int | None = None
+    ) -> BatchResult:
         """:meth:`evaluate` in this process (what a Dask worker runs on its chunk)."""
         params = np.asarray(params, dtype=np.float64)
-        n = params.reshape(-1, 3).shape[0] * self.packed.n_scenes
+        packed = self.packed if scenes is None else self.subset(scenes)
+        n = params.reshape(-1, 3).shape[0] * packed.n_scenes if batch is None else batch
         if n >= SERIAL_BELOW:
-            return self._evaluate(params)
+            return self._evaluate(params, packed)
         previous = numba.get_num_threads()
         numba.set_num_threads(1)
         try:
-            return self._evaluate(params)
+            return self._evaluate(params, packed)
         finally:
             numba.set_num_threads(previous)
 
-    def _evaluate(self, params: np.ndarray) -> BatchResult:
+    def subset(self, scenes: Sequence[int]) -> PackedScenes:
+        """The scenes of index ``scenes``, packed once and kept."""
+        key = tuple(int(j) for j in scenes)
+        cache: dict[tuple[int, ...], PackedScenes] = self.__dict__["_subsets"]
+        if key not in cache:
+            cache[key] = self.packed.subset(key)
+        return cache[key]
+
+    def rounds(self) -> list[np.ndarray]:
+        """The scene indices of each round of a race: ceil(k / RACE_SCENES) rounds,
+        round r holding every scene j with j = r modulo the number of rounds (a
+        spread over the file's order, BARN's rough order of difficulty)."""
+        k = self.packed.n_scenes
+        n_rounds = max(1, -(-k // RACE_SCENES))
+        return [np.arange(r, k, n_rounds, dtype=np.int64) for r in range(n_rounds)]
+
+    def allowed_failures(self) -> int:
+        """The most scenes a candidate may fail on and stay feasible (:func:`score`'s G)."""
+        k = self.packed.n_scenes
+        t = self.failure_tolerance if self.failure_tolerance > 0.0 else 0.0
+        allowed = 0
+        for f in range(k + 1):  # the very arithmetic of score(): 1 - mean(reached) - t
+            if (1.0 - (k - f) / k) - t <= 0.0:
+                allowed = f
+        return allowed
+
+    def race(self, params: np.ndarray) -> Scored:
+        """The scores of ``params`` on every scene, raced (:attr:`racing`; else one call).
+
+        Every candidate runs on the first round of scenes; one that has then failed
+        on more scenes than :meth:`allowed_failures`, or (with a tolerance > 0)
+        collided on one, is infeasible whatever the other scenes give, and runs on
+        no further round. The survivors run on every scene and score bit for bit as
+        :func:`score` of a full evaluation (their columns are assembled in scene
+        order). A dropped candidate scores by :func:`score` over the scenes it ran
+        on: G = max(failed - t, collided) there, > 0 (its failures exceed t of all
+        the scenes, so of fewer) and larger the faster it failed; pymoo ranks every
+        infeasible candidate by G alone.
+        """
+        params = np.atleast_2d(np.asarray(params, dtype=np.float64))
+        rounds = self.rounds()
+        m = params.shape[0]
+        if not self.racing or len(rounds) < 2 or m == 0:
+            return self.score(self.evaluate(params))
+        k = self.packed.n_scenes
+        t = self.failure_tolerance
+        allowed = self.allowed_failures()
+        names = [f.name for f in fields(BatchResult)]
+        full: dict[str, np.ndarray] = {}
+        alive = np.arange(m)
+        failures = np.zeros(m, dtype=np.int64)
+        collided = np.zeros(m, dtype=bool)
+        dropped = np.full(m, -1, dtype=np.int64)  # the round a candidate was dropped after
+        for r, scenes in enumerate(rounds):
+            res = self.evaluate(params[alive], scenes, batch=m * k)
+            for name in names:
+                part = getattr(res, name)
+                if name not in full:
+                    full[name] = np.zeros((m, k), dtype=part.dtype)
+                full[name][np.ix_(alive, scenes)] = part
+            failures[alive] += (res.status != REACHED).sum(axis=1)
+            collided[alive] |= (res.status == COLLISION).any(axis=1)
+            out = failures[alive] > allowed
+            if t > 0.0:
+                out |= collided[alive]
+            dropped[alive[out]] = r
+            alive = alive[~out]
+            if alive.size == 0:
+                break
+        parts = [(alive, np.arange(k))]
+        for r in np.unique(dropped[dropped >= 0]):
+            parts.append((np.flatnonzero(dropped == r), np.sort(np.concatenate(rounds[: r + 1]))))
+        out_scores = {name: np.empty(m) for name in ("d", "alphapath", "min_safe", "failed",
+                                                     "violation")}  # fmt: skip
+        for rows, cols in parts:
+            if rows.size == 0:
+                continue
+            sub = BatchResult(
+                **{n: np.ascontiguousarray(full[n][np.ix_(rows, cols)]) for n in names}
+            )
+            s = self.score(sub)
+            for name, arr in out_scores.items():
+                arr[rows] = getattr(s, name)
+        return Scored(**out_scores)
+
+    def _evaluate(self, params: np.ndarray, packed: PackedScenes) -> BatchResult:
         return evaluate_batch(
             params,
-            self.packed,
+            packed,
             robot_radius=self.robot_radius,
             margin=self.margin,
             spec=self.spec,
@@ -181,7 +284,7 @@ class VOPFProblem(Problem):
 
     ``step_sizes`` are the levels [m]; with one level the variables are (lam, eta).
     Each ``_evaluate`` is one :func:`vopf_study.evaluate_batch` call for the whole
-    population.
+    population, or one per round of its race on several scenes (:meth:`Setting.race`).
     """
 
     def __init__(
@@ -231,7 +334,7 @@ class VOPFProblem(Problem):
         return self.step_sizes[self.levels_of(X)]
 
     def _evaluate(self, X: np.ndarray, out: dict[str, Any], *args: Any, **kwargs: Any) -> None:
-        s = self.setting.score(self.setting.evaluate(self.params(X)))
+        s = self.setting.race(self.params(X))
         out["F"] = np.column_stack([s.d, s.alphapath])
         out["G"] = s.violation[:, None]
 

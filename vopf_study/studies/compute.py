@@ -338,7 +338,7 @@ def setting_of(
     return Setting(
         scenes, radius, margin, spec, max_steps=r.max_steps, sensor=sensor_of(study),
         escape=Escape() if r.escape else None, index=r.index,
-        failure_tolerance=r.failure_tolerance, max_travel=r.max_travel,
+        failure_tolerance=r.failure_tolerance, max_travel=r.max_travel, racing=r.race,
     )  # fmt: skip
 
 

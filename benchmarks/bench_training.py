@@ -1,0 +1,128 @@
+"""The BARN training study raced and fully evaluated: wall time, simulated moves, and the
+held-out success of the table each one exports.
+
+One process runs the study of ``--study`` (default: benchmarks/barn_train_size.toml,
+population 100, 50 generations, 140 BARN worlds, one 0.4 m robot) once per mode and
+seed, the modes interleaved: ``full`` (``[rollout] race = false``: every candidate on
+every world) and ``raced`` (the default: a candidate infeasible for certain stops, see
+docs/studies.md). It counts the moves of every rollout the study simulates, and the
+moves of the rollouts that did not reach the goal, then validates each run's table
+(policy min-F) on the worlds the study's split holds out (``vopf validate``, disc
+sensing as trained).
+
+Run: PYTHONPATH=. python benchmarks/bench_training.py [--seeds 1 2] [--modes full raced]
+     [--scenes FILE]  (FILE: the BARN scenes, if not where the study file says)
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from vopf_study.engine import kernel
+from vopf_study.optimize import problem as problem_mod
+from vopf_study.runs.execute import run_study
+from vopf_study.scenes.format import load_scenes, save_scenes
+from vopf_study.studies.config import load_study
+
+REPO = Path(__file__).resolve().parents[1]
+STUDY = REPO / "benchmarks" / "barn_train_size.toml"
+
+
+class Counter:
+    """Wraps the batch the optimiser calls; sums moves, failed rollouts' moves, rollouts."""
+
+    def __init__(self) -> None:
+        self.real = problem_mod.evaluate_batch
+        self.reset()
+
+    def reset(self) -> None:
+        self.moves = self.failed_moves = self.rollouts = 0
+
+    def __call__(self, *args, **kwargs):  # type: ignore[no-untyped-def]
+        res = self.real(*args, **kwargs)
+        self.moves += int(res.moves.sum())
+        self.failed_moves += int(res.moves[res.status != kernel.REACHED].sum())
+        self.rollouts += int(res.moves.size)
+        return res
+
+
+def held_out(study, path: Path) -> Path:  # type: ignore[no-untyped-def]
+    """The scenes of the study's file that its split leaves out, as a scene file."""
+    sc = study.scene
+    scenes = [s for i, s in enumerate(load_scenes(sc.file)) if i % sc.every >= sc.keep]
+    save_scenes(path, scenes, source=f"held out of {study.study.name}")
+    return path
+
+
+def success(table: Path, scenes: Path, out: Path, diameter: float) -> float:
+    cmd = [sys.executable, "-m", "vopf_study.cli.main", "validate", "--scenes", str(scenes),
+           "--table", str(table), "--robot-diameter", str(diameter), "--out", str(out),
+           "--force"]  # fmt: skip
+    subprocess.run(cmd, check=True, capture_output=True)
+    metrics = json.loads((out / "metrics.json").read_text())
+    return float(metrics["planners"]["primary"]["success_rate"])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--study", type=Path, default=STUDY)
+    parser.add_argument("--scenes", type=Path, help="the scene file, instead of the study's")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1])
+    parser.add_argument("--modes", nargs="+", default=["full", "raced"],
+                        choices=["full", "raced"])  # fmt: skip
+    args = parser.parse_args()
+    study = load_study(args.study)
+    if args.scenes is not None:
+        study = dataclasses.replace(
+            study, scene=dataclasses.replace(study.scene, file=str(args.scenes.resolve()))
+        )
+    if study.table.policy is None:
+        study = dataclasses.replace(study, table=dataclasses.replace(study.table, policy="min-F"))
+    counter = Counter()
+    problem_mod.evaluate_batch = counter  # type: ignore[assignment]
+    diameter = study.robots[0].robot_diameter
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        held = held_out(study, Path(tmp) / "held-out.json")
+        for seed in args.seeds:
+            for mode in args.modes:
+                s = dataclasses.replace(
+                    study, rollout=dataclasses.replace(study.rollout, race=mode == "raced")
+                )
+                out = Path(tmp) / f"{mode}-{seed}"
+                counter.reset()
+                c0, t0 = time.process_time(), time.perf_counter()
+                run_study(s, out, seed=seed, force=True, checkpoint=False)
+                wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+                ok = success(out / "table.json", held, Path(tmp) / f"val-{mode}-{seed}", diameter)
+                rows.append((seed, mode, wall, cpu, counter.moves, counter.failed_moves,
+                             counter.rollouts, ok))  # fmt: skip
+                print(f"seed {seed} {mode}: {wall:.1f} s wall, {cpu:.1f} s CPU, "
+                      f"{counter.moves:,} moves ({counter.failed_moves:,} in failed rollouts), "
+                      f"{counter.rollouts:,} rollouts, held-out success {100 * ok:.1f} %",
+                      flush=True)  # fmt: skip
+    print("\n| seed | mode | wall [s] | CPU [s] | moves | of which failed rollouts | rollouts "
+          "| held-out success |")  # fmt: skip
+    print("|---:|---|---:|---:|---:|---:|---:|---:|")
+    for seed, mode, wall, cpu, moves, failed, n, ok in rows:
+        print(f"| {seed} | {mode} | {wall:.1f} | {cpu:.1f} | {moves:,} | {failed:,} | {n:,} "
+              f"| {100 * ok:.1f} % |")  # fmt: skip
+    by = {(r[0], r[1]): r for r in rows}
+    for seed in args.seeds:
+        if (seed, "full") in by and (seed, "raced") in by:
+            f, r = by[(seed, "full")], by[(seed, "raced")]
+            print(
+                f"seed {seed}: full / raced: wall {f[2] / r[2]:.2f}x, CPU {f[3] / r[3]:.2f}x, "
+                f"moves {f[4] / r[4]:.2f}x; held-out success {100 * (r[7] - f[7]):+.1f} points"
+            )
+
+
+if __name__ == "__main__":
+    main()
