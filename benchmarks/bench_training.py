@@ -56,7 +56,8 @@ class Counter:
 def held_out(study, path: Path) -> Path:  # type: ignore[no-untyped-def]
     """The scenes of the study's file that its split leaves out, as a scene file."""
     sc = study.scene
-    scenes = [s for i, s in enumerate(load_scenes(sc.file)) if i % sc.every >= sc.keep]
+    file = Path(sc.file) if Path(sc.file).is_absolute() else Path(study.base_dir) / sc.file
+    scenes = [s for i, s in enumerate(load_scenes(file)) if i % sc.every >= sc.keep]
     save_scenes(path, scenes, source=f"held out of {study.study.name}")
     return path
 

@@ -8,7 +8,7 @@ from vopf_runtime.escape import Escape
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
 from vopf_study import evaluate_batch, paper_figure2, path_objectives, simulate
-from vopf_study.engine import kernel
+from vopf_study.engine import index, kernel
 
 
 def test_each_kernel_has_one_signature_whatever_the_options():
@@ -39,6 +39,12 @@ def test_each_kernel_has_one_signature_whatever_the_options():
         params.setflags(write=False)
         simulate(s.start, s.goal, frozen, 0.5, 1.0, 0.1, **kw)
         evaluate_batch(params, s, robot_radius=0.2, margin=0.2, **kw)
+        index.build_index(frozen, 2.0)
+        index.build_index(np.array(s.obstacles) + 0.5, 2, subdivisions=4)  # an int reach
+        index.cached_index(frozen, 2.0)
     for name in ("rollout", "evaluate_batch", "objectives"):
         sigs = getattr(kernel, name).signatures
+        assert len(sigs) == 1, (name, sigs)
+    for name in ("_buckets", "_cell_lists", "_nearest_lists", "_digest"):
+        sigs = getattr(index, name).signatures
         assert len(sigs) == 1, (name, sigs)

@@ -79,7 +79,7 @@ def build_index(
     Cells of side ``reach / subdivisions`` (default :data:`SUBDIVISIONS`), grown
     while the grid would exceed :data:`MAX_CELLS`.
     """
-    obs = np.ascontiguousarray(obstacles, dtype=np.float64).reshape(-1, 3)
+    obs = _writeable(obstacles)
     n = obs.shape[0]
     if n == 0:
         return plain()
@@ -106,6 +106,12 @@ def build_index(
     )
     meta = np.array([lo_x, lo_y, cell, float(nx), float(ny)])
     return GridIndex(meta, start, items, near_start, near_items)
+
+
+def _writeable(obstacles: np.ndarray) -> np.ndarray:
+    """(n, 3) float64, C-contiguous and writeable: numba types a read-only array apart."""
+    obs = np.ascontiguousarray(obstacles, dtype=np.float64).reshape(-1, 3)
+    return obs if obs.flags.writeable else obs.copy()
 
 
 @njit(cache=True)
@@ -323,7 +329,7 @@ def cached_index(obstacles: np.ndarray, reach: float) -> GridIndex:
     :data:`CACHE_BYTES`, the least recently used dropped first. Thread-safe. The
     arrays of a cached index are shared between calls: read them, do not write them.
     """
-    obs = np.ascontiguousarray(obstacles, dtype=np.float64).reshape(-1, 3)
+    obs = _writeable(obstacles)
     if obs.shape[0] == 0:
         return _PLAIN
     key = (obs.shape[0], float(reach), int(_digest(obs.reshape(-1).view(np.uint64))))

@@ -34,7 +34,7 @@ STATUS_NAMES = kernel.STATUS_NAMES
 MAX_STEPS_DEFAULT = 2000
 # obstacles: scenes of at least this many go through the spatial index unless `index=`
 # says otherwise (measured by benchmarks/bench_index.py --part threshold; docs/performance.md)
-INDEX_FROM = 100
+INDEX_FROM = 150
 
 
 @dataclass(frozen=True, eq=False)
