@@ -29,6 +29,7 @@ from vopf_study.engine import kernel
 from vopf_study.optimize import problem as problem_mod
 from vopf_study.runs.execute import run_study
 from vopf_study.scenes.format import load_scenes, save_scenes
+from vopf_study.studies.compute import scenes_of
 from vopf_study.studies.config import load_study
 
 REPO = Path(__file__).resolve().parents[1]
@@ -36,20 +37,27 @@ STUDY = REPO / "benchmarks" / "barn_train_size.toml"
 
 
 class Counter:
-    """Wraps the batch the optimiser calls; sums moves, failed rollouts' moves, rollouts."""
+    """Wraps the batch the optimiser calls; sums moves, failed rollouts' moves, rollouts,
+    and, on calls over every scene, the moves of the candidates infeasible there (what
+    racing could save at most)."""
 
-    def __init__(self) -> None:
+    def __init__(self, n_scenes: int, tolerance: float) -> None:
         self.real = problem_mod.evaluate_batch
+        self.n_scenes = n_scenes
+        self.tolerance = tolerance
         self.reset()
 
     def reset(self) -> None:
-        self.moves = self.failed_moves = self.rollouts = 0
+        self.moves = self.failed_moves = self.rollouts = self.infeasible_moves = 0
 
     def __call__(self, *args, **kwargs):  # type: ignore[no-untyped-def]
         res = self.real(*args, **kwargs)
         self.moves += int(res.moves.sum())
         self.failed_moves += int(res.moves[res.status != kernel.REACHED].sum())
         self.rollouts += int(res.moves.size)
+        if res.moves.shape[1] == self.n_scenes:
+            bad = ~problem_mod.score(res, failure_tolerance=self.tolerance).feasible
+            self.infeasible_moves += int(res.moves[bad].sum())
         return res
 
 
@@ -86,7 +94,7 @@ def main() -> None:
         )
     if study.table.policy is None:
         study = dataclasses.replace(study, table=dataclasses.replace(study.table, policy="min-F"))
-    counter = Counter()
+    counter = Counter(len(scenes_of(study)), study.rollout.failure_tolerance)
     problem_mod.evaluate_batch = counter  # type: ignore[assignment]
     diameter = study.robots[0].robot_diameter
     rows = []
@@ -106,9 +114,10 @@ def main() -> None:
                 rows.append((seed, mode, wall, cpu, counter.moves, counter.failed_moves,
                              counter.rollouts, ok))  # fmt: skip
                 print(f"seed {seed} {mode}: {wall:.1f} s wall, {cpu:.1f} s CPU, "
-                      f"{counter.moves:,} moves ({counter.failed_moves:,} in failed rollouts), "
-                      f"{counter.rollouts:,} rollouts, held-out success {100 * ok:.1f} %",
-                      flush=True)  # fmt: skip
+                      f"{counter.moves:,} moves ({counter.failed_moves:,} in failed rollouts; "
+                      f"{counter.infeasible_moves:,} of candidates infeasible on a call over "
+                      f"every scene), {counter.rollouts:,} rollouts, held-out success "
+                      f"{100 * ok:.1f} %", flush=True)  # fmt: skip
     print("\n| seed | mode | wall [s] | CPU [s] | moves | of which failed rollouts | rollouts "
           "| held-out success |")  # fmt: skip
     print("|---:|---|---:|---:|---:|---:|---:|---:|")
