@@ -4,8 +4,8 @@ held-out success of the table each one exports.
 One process runs the study of ``--study`` (default: benchmarks/barn_train_size.toml,
 population 100, 50 generations, 140 BARN worlds, one 0.4 m robot) once per mode and
 seed, the modes interleaved: ``full`` (``[rollout] race = false``: every candidate on
-every world) and ``raced`` (the default: a candidate infeasible for certain stops, see
-docs/studies.md). It counts the moves of every rollout the study simulates, and the
+every world) and ``raced`` (``race = true``: a candidate infeasible for certain stops,
+see docs/studies.md). It counts the moves of every rollout the study simulates, and the
 moves of the rollouts that did not reach the goal, then validates each run's table
 (policy min-F) on the worlds the study's split holds out (``vopf validate``, disc
 sensing as trained).

@@ -68,7 +68,9 @@ def test_chunked_evaluation_on_the_cluster_equals_in_process(client, barn_path):
 
 def test_a_race_on_the_cluster_equals_the_race_in_process(client, barn_path):
     scenes = load_scenes(barn_path)[:40]
-    setting = Setting(scenes, 0.2, 0.2, escape=Escape(), max_steps=300, failure_tolerance=0.2)
+    setting = Setting(
+        scenes, 0.2, 0.2, escape=Escape(), max_steps=300, failure_tolerance=0.2, racing=True
+    )
     assert len(setting.rounds()) == 3
     rng = np.random.default_rng(1)
     params = np.column_stack(

@@ -40,10 +40,10 @@ def _counting(monkeypatch):
     return moves
 
 
-def _setting(scenes, tolerance, **kw):
+def _setting(scenes, tolerance, racing=True):
     return Setting(
         scenes, 0.2, 0.2, SEC_3_2, max_steps=800, sensor=Sensor.disc(2.0), escape=Escape(),
-        failure_tolerance=tolerance, max_travel=30.0, **kw,
+        failure_tolerance=tolerance, max_travel=30.0, racing=racing,
     )  # fmt: skip
 
 
@@ -98,7 +98,7 @@ def test_racing_with_no_tolerance_drops_at_the_first_failure():
         for k in range(40)
     ]
     assert base.goal == (2.0, 1.0)
-    setting = Setting(scenes, 0.2, 0.2, SEC_3_2, max_steps=300)
+    setting = Setting(scenes, 0.2, 0.2, SEC_3_2, max_steps=300, racing=True)
     assert setting.allowed_failures() == 0
     params = _params(4, 60)
     params[:, 1] *= 10.0
@@ -113,9 +113,10 @@ def test_racing_with_no_tolerance_drops_at_the_first_failure():
     assert np.all(raced.violation[~full.feasible] > 0.0)
 
 
-def test_racing_off_and_the_problem_race_by_default(barn, monkeypatch):
+def test_racing_off_by_default_and_the_problem_races_when_on(barn, monkeypatch):
     params = _params(1, 24)
     off = _setting(barn, 0.25, racing=False)
+    assert Setting(barn, 0.2, 0.2).racing is False  # off unless asked for
     full = off.score(off.evaluate(params))
     moves = _counting(monkeypatch)
     not_raced = off.race(params)
@@ -131,3 +132,23 @@ def test_racing_off_and_the_problem_race_by_default(barn, monkeypatch):
     out = problem.evaluate(X, return_as_dictionary=True)
     assert len(moves) == 3  # the rounds of a race
     np.testing.assert_array_equal(out["G"][:, 0], on.race(params).violation)
+
+
+def test_a_study_races_only_when_its_file_says_so(tmp_path):
+    from vopf_study.studies.compute import setting_of, spec_of
+    from vopf_study.studies.config import load_study
+
+    text = (
+        '[study]\nkind = "pareto"\nname = "r"\n[[robot]]\nlabel = "a"\n'
+        "robot_diameter = 0.4\n[rollout]\nfailure_tolerance = 0.1\n"
+    )
+    plain, raced = tmp_path / "plain.toml", tmp_path / "raced.toml"
+    plain.write_text(text)
+    raced.write_text(text + "race = true\n")
+    a, b = load_study(plain), load_study(raced)
+    assert (a.rollout.race, b.rollout.race) == (False, True)
+    assert "race" not in a.to_json()["rollout"]  # studies before racing keep their hash
+    assert b.to_json()["rollout"]["race"] is True and a.sha256() != b.sha256()
+    scenes = [paper_figure2()]
+    assert setting_of(b, scenes, 0.2, 0.2, spec_of(b)).racing is True
+    assert setting_of(a, scenes, 0.2, 0.2, spec_of(a)).racing is False

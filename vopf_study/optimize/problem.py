@@ -23,7 +23,8 @@ runs out of moves on any scene is infeasible by pymoo's convention: ``G > 0``
 (the fraction of scenes it fails on). Its objectives stay the finite values of
 its partial path; they are never NaN.
 
-On several scenes a population is *raced* (:meth:`Setting.race`): it runs in
+With ``Setting(racing=True)`` (a study's ``[rollout] race = true``), a population
+on several scenes is *raced* (:meth:`Setting.race`): it runs in
 rounds of about :data:`RACE_SCENES` scenes, and a candidate that is infeasible
 for certain after a round (more failures than the tolerance allows on all the
 scenes, or a collision) runs on no further scene. Its G is then the same formula
@@ -81,7 +82,7 @@ class Setting:
     index: bool | None = None  # spatial index: same results; None: by the scenes' size
     failure_tolerance: float = 0.0  # share of scenes a feasible candidate may fail on
     max_travel: float | None = None  # [m] travel budget per rollout (moves <= max_travel / step)
-    racing: bool = True  # NSGA-II populations: drop candidates infeasible for certain (race)
+    racing: bool = False  # NSGA-II populations: drop candidates infeasible for certain (race)
     packed: PackedScenes = field(init=False, repr=False)
 
     def __post_init__(self) -> None:

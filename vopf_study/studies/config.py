@@ -140,9 +140,9 @@ class RolloutConfig:
     lidar_beams: int = 360
     lidar_resolution_deg: float = 1.0
     escape: bool = False  # the local-minimum escape (vopf_runtime.escape)
-    index: bool | None = None  # spatial index: the same results; None: by the scenes' size
+    index: bool = False  # spatial index: the same results, faster on large scenes
     failure_tolerance: float = 0.0  # share of scenes a feasible candidate may fail on
-    race: bool = True  # stop a candidate's scenes once it is infeasible for certain
+    race: bool = False  # stop a candidate's scenes once it is infeasible for certain
     max_steps: int = 2000
     max_travel: float | None = None  # [m] travel budget: at most max_travel / step moves
 
@@ -245,6 +245,8 @@ class Study:
         else:
             for key in ("sweep", "cases", "sensitivity"):
                 data.pop(key)
+            if not self.rollout.race:  # the configuration of every study before racing
+                data["rollout"].pop("race")
         return {"schema": SCHEMA, **data}
 
     def sha256(self) -> str:
@@ -627,9 +629,9 @@ def _parse_pareto(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str
         lidar_beams=r.integer("lidar_beams", 360),
         lidar_resolution_deg=r.number("lidar_resolution_deg", 1.0, low=0.0, high=360.0),
         escape=r.boolean("escape", False),
-        index=r.boolean("index", False) if r.has("index") else None,
+        index=r.boolean("index", False),
         failure_tolerance=r.number("failure_tolerance", 0.0, low=0.0, strict=False, high=1.0),
-        race=r.boolean("race", True),
+        race=r.boolean("race", False),
         max_steps=r.integer("max_steps", 2000),
         max_travel=r.number("max_travel", low=0.0),
     )
