@@ -207,21 +207,29 @@ def test_index_cache_builds_a_scene_once_and_stays_bounded(monkeypatch):
 
 def test_default_takes_the_index_from_the_threshold_on(monkeypatch):
     calls = []
-    real = rollout_mod.kernel.rollout
+    real = rollout_mod.cached_index
 
-    def spy(*args):  # the kernel's use_index argument
-        calls.append(args[22])
-        return real(*args)
+    def spy(obs, reach):  # called exactly when the rollout goes through the index
+        calls.append(obs.shape[0])
+        return real(obs, reach)
 
-    monkeypatch.setattr(rollout_mod.kernel, "rollout", spy)
+    monkeypatch.setattr(rollout_mod, "cached_index", spy)
     rng = np.random.default_rng(9)
     k = rollout_mod.INDEX_FROM
-    for n, expected in ((k - 1, False), (k, True)):
-        obs = _field(rng, 4 * n, 12.0)[:n]
+    big = _field(rng, 4 * k, 12.0)
+    for n, expected in ((k - 1, []), (k, [k])):
+        calls.clear()
+        obs = big[:n]
         assert obs.shape[0] == n
         simulate((-12.0, 0.0), (12.0, 0.0), obs, 0.6, 0.1, 0.1, max_steps=20)
-        assert calls[-1] is expected, (n, calls)
+        assert calls == expected, n
+        calls.clear()
+        scene = Scene("s", (-12.0, 0.0), (12.0, 0.0), obs)
+        evaluate_batch([[0.6, 0.1, 0.1]], [scene], robot_radius=0.0, margin=0.1, max_steps=20)
+        assert calls == expected, n
+    calls.clear()
     simulate((-12.0, 0.0), (12.0, 0.0), obs, 0.6, 0.1, 0.1, max_steps=20, index=False)
-    assert calls[-1] is False
+    simulate((-12.0, 0.0), (12.0, 0.0), obs[:5], 0.6, 0.1, 0.1, max_steps=20, index=True)
+    assert calls == [5]
     with pytest.raises(ValueError, match=r"`index` must be True, False or None .*got 'yes'"):
         simulate((-12.0, 0.0), (12.0, 0.0), obs, 0.6, 0.1, 0.1, index="yes")
