@@ -20,7 +20,7 @@ from test_escape import u_trap
 from vopf_runtime import Controller, noise
 from vopf_runtime.noise import Noise
 from vopf_runtime.sensing import Sensor, beam_directions, lidar_ranges, surface_distance
-from vopf_study import Scene, evaluate_batch, simulate
+from vopf_study import PackedScenes, Scene, evaluate_batch, simulate
 
 START, GOAL = (0.0, 0.0), (3.0, 0.0)
 R = 0.2
@@ -132,3 +132,20 @@ def test_the_batch_gives_each_scene_its_own_seed_and_every_candidate_the_same_no
 def test_noise_needs_a_sensor() -> None:
     with pytest.raises(ValueError, match=r"simulate\(\): `noise` needs disc or lidar sensing"):
         simulate(START, GOAL, u_trap(), 0.6, 1.0, 0.05, robot_radius=R, noise=Noise(pose_sigma=0.1))
+
+
+def test_a_subset_of_scenes_keeps_each_scenes_noise() -> None:
+    """Racing evaluates subsets of the scenes: a scene meets the same noise in a subset."""
+    scenes = [Scene(f"s{k}", START, GOAL, tuple(field_scene()[k:])) for k in range(4)]
+    packed = PackedScenes.of(scenes)
+    model = Noise(range_sigma=0.02, dropout=0.02, pose_sigma=0.01, seed=5)
+    kw: dict[str, Any] = {
+        "robot_radius": R,
+        "margin": R,
+        "sensor": Sensor.disc(2.0),
+        "noise": model,
+    }
+    full = evaluate_batch([[0.6, 1.0, 0.05]], packed, **kw)
+    part = evaluate_batch([[0.6, 1.0, 0.05]], packed.subset([3, 1]), **kw)
+    assert np.array_equal(part.min_safe[0], full.min_safe[0][[3, 1]])
+    assert np.array_equal(part.moves[0], full.moves[0][[3, 1]])

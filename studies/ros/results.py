@@ -52,11 +52,10 @@ def write_scenes(folder: Path) -> Path:
 
 def kernel(scene: Any, *, max_steps: int, robot_diameter: float = 0.4, step: float = 0.05) -> Any:
     """``vopf_study.simulate`` with the shipped lidar table and its escape, 360 beams."""
-    from vopf_study.rollout import simulate
-
     from vopf_runtime import shipped_table
     from vopf_runtime.escape import Escape
     from vopf_runtime.sensing import Sensor
+    from vopf_study import simulate
 
     entry = shipped_table("default-lidar").robot(robot_diameter)
     levels = np.array([[s.step_size, s.lam, s.eta] for s in entry.steps])
@@ -175,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
         return _replay_table(args)
     import tempfile
 
-    from vopf_study.scenes import load_scenes
+    from vopf_study import load_scenes
     from vopf_study.simulators.ros_launch import RosMaster, run_scene
 
     rows = []
@@ -204,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
 def _replay_table(args: argparse.Namespace) -> int:
     import tempfile
 
-    from vopf_study.scenes import load_scenes
+    from vopf_study import load_scenes
 
     with tempfile.TemporaryDirectory() as tmp:
         scenes = load_scenes(write_scenes(Path(tmp)))

@@ -152,6 +152,7 @@ class RolloutConfig:
     escape: bool = False  # the local-minimum escape (vopf_runtime.escape)
     index: bool = False  # spatial index: the same results, faster on large scenes
     failure_tolerance: float = 0.0  # share of scenes a feasible candidate may fail on
+    race: bool = False  # stop a candidate's scenes once it is infeasible for certain
     max_steps: int = 2000
     max_travel: float | None = None  # [m] travel budget: at most max_travel / step moves
     range_noise: float = 0.0  # [m] sigma of lidar ranges, or of disc centres (vopf_runtime.noise)
@@ -265,6 +266,8 @@ class Study:
             if not self.rollout.noisy:  # study files without noise keep their hashes
                 for key in NOISE_KEYS:
                     data["rollout"].pop(key)
+            if not self.rollout.race:  # the configuration of every study before racing
+                data["rollout"].pop("race")
         if self.scene.bundled is None:
             del data["scene"]["bundled"]  # the hashes of studies without one stay as they were
         else:
@@ -661,6 +664,7 @@ def _parse_pareto(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str
         escape=r.boolean("escape", False),
         index=r.boolean("index", False),
         failure_tolerance=r.number("failure_tolerance", 0.0, low=0.0, strict=False, high=1.0),
+        race=r.boolean("race", False),
         max_steps=r.integer("max_steps", 2000),
         max_travel=r.number("max_travel", low=0.0),
         range_noise=r.number("range_noise", 0.0, low=0.0, strict=False),
