@@ -53,3 +53,14 @@ def int_at_least(lo: int) -> Callable[[str], int]:
         return x
 
     return parse
+
+
+def probability(text: str) -> float:
+    """A probability in [0, 1): the argument type of ``--dropout``."""
+    try:
+        p = float(text)
+    except ValueError:
+        p = math.nan
+    if not 0.0 <= p < 1.0:
+        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1); got {text!r}")
+    return p

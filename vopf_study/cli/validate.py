@@ -21,7 +21,12 @@ from vopf_runtime.escape import Escape
 from vopf_runtime.noise import Noise
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
-from vopf_study.cli.argtypes import int_at_least, non_negative_float, positive_float
+from vopf_study.cli.argtypes import (
+    int_at_least,
+    non_negative_float,
+    positive_float,
+    probability,
+)
 
 
 def _params(text: str) -> tuple[float, float]:
@@ -59,17 +64,6 @@ def _step_policy(text: str) -> tuple[str, tuple[float, ...]]:
     if values[0] > values[1]:
         raise argparse.ArgumentTypeError(f"SLOWEST must be <= FASTEST; got {text!r}")
     return kind, values
-
-
-def _probability(text: str) -> float:
-    """A probability in [0, 1): the argument type of ``--dropout``."""
-    try:
-        p = float(text)
-    except ValueError:
-        p = math.nan
-    if not 0.0 <= p < 1.0:
-        raise argparse.ArgumentTypeError(f"expected a probability in [0, 1); got {text!r}")
-    return p
 
 
 def _metres(x: float | None) -> str:
@@ -122,7 +116,7 @@ def register(sub: Any) -> None:
     p.add_argument("--range-noise", type=non_negative_float, default=0.0, metavar="SIGMA",
                    help="Gaussian noise [m] on each lidar range, or on each sensed disc's "
                         "centre (0)")  # fmt: skip
-    p.add_argument("--dropout", type=_probability, default=0.0, metavar="P",
+    p.add_argument("--dropout", type=probability, default=0.0, metavar="P",
                    help="probability that a lidar beam returns nothing, or that a sensed disc "
                         "is missed, at a step (0)")  # fmt: skip
     p.add_argument("--pose-noise", type=non_negative_float, default=0.0, metavar="SIGMA",

@@ -61,12 +61,20 @@ def fingerprint() -> str:
     return h.hexdigest()
 
 
-def cache_root() -> Path:
-    """``$NUMBA_CACHE_DIR`` if set, else the per-user cache folder of vopf (platformdirs)."""
-    given = os.environ.get(ENV, "")
+def user_cache() -> Path:
+    """vopf's per-user cache folder: ``$VOPF_CACHE_DIR`` if set, else platformdirs'."""
+    given = os.environ.get("VOPF_CACHE_DIR", "")
     if given:
         return Path(given).expanduser()
     return Path(platformdirs.user_cache_dir("vopf", appauthor=False))
+
+
+def cache_root() -> Path:
+    """Where numba's kernels go: ``$NUMBA_CACHE_DIR`` if set, else :func:`user_cache`."""
+    given = os.environ.get(ENV, "")
+    if given:
+        return Path(given).expanduser()
+    return user_cache()
 
 
 def kernel_cache_dir() -> Path:

@@ -187,25 +187,28 @@ def least_clearance(v: Validation, run: PlannerRun) -> np.ndarray:
     return run.result.min_safe[0] + v.robot_diameter / 2.0
 
 
+def successes(v: Validation, run: PlannerRun) -> np.ndarray:
+    """Per scene, whether the run succeeded: reached, and never closer than the margin."""
+    return (run.result.status[0] == 0) & (least_clearance(v, run) >= v.margin)
+
+
 def nav_metrics(v: Validation, run: PlannerRun) -> np.ndarray:
     """Per scene, the BARN navigation metric (:func:`nav_metric`); NaN without a reference."""
-    clearance = least_clearance(v, run)
-    status = run.result.status[0]
-    out = np.full(status.size, math.nan)
+    ok = successes(v, run)
+    out = np.full(ok.size, math.nan)
     for j, s in enumerate(v.scenes):
         if s.reference_path_length:
-            success = bool(status[j] == 0 and clearance[j] >= v.margin)
             at = float(run.result.moves[0, j]) * v.control_period
-            out[j] = nav_metric(success, s.reference_path_length, at)
+            out[j] = nav_metric(bool(ok[j]), s.reference_path_length, at)
     return out
 
 
 def outcomes(v: Validation, run: PlannerRun) -> list[str]:
     """Per scene: ``reached`` (safe), ``unsafe`` (reached, closer than the margin), or
     the kernel's ``collision``, ``stalled``, ``max_steps``."""
-    clearance = least_clearance(v, run)
+    ok = successes(v, run)
     return [
-        ("unsafe" if clearance[j] < v.margin else "reached") if code == 0 else STATUS_NAMES[code]
+        ("reached" if ok[j] else "unsafe") if code == 0 else STATUS_NAMES[code]
         for j, code in enumerate(int(c) for c in run.result.status[0])
     ]
 
@@ -217,7 +220,7 @@ def planner_metrics(v: Validation, run: PlannerRun) -> dict[str, float | None]:
     n = status.size
     clearance = least_clearance(v, run)
     reached = status == 0
-    ok = reached & (clearance >= v.margin)  # a success: reached, and safe all the way
+    ok = successes(v, run)
     finite = clearance[np.isfinite(clearance)]  # inf: no obstacle in the scene
     refs = np.array([s.reference_path_length or math.nan for s in v.scenes])
     length = r.length[0]

@@ -28,15 +28,14 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 from collections.abc import Iterable
 from pathlib import Path
 
 import numba
 import numpy as np
-import platformdirs
 
 from vopf_runtime._atomic import atomic_write_text
+from vopf_study.engine._cache import user_cache
 from vopf_study.scenes.format import Scene
 
 RESOLUTION_DEFAULT = 0.01  # [m] grid cell side: the issue's "at most 1 cm"
@@ -153,9 +152,8 @@ def widest_clearance(
 
 
 def default_cache() -> Path:
-    """``$VOPF_CACHE_DIR/widest``, else ``widest`` in platformdirs' user cache folder for vopf."""
-    root = os.environ.get("VOPF_CACHE_DIR") or platformdirs.user_cache_dir("vopf", appauthor=False)
-    return Path(root) / "widest"
+    """``widest`` in vopf's per-user cache folder (:func:`vopf_study.engine._cache.user_cache`)."""
+    return user_cache() / "widest"
 
 
 def _key(scene: Scene, robot_radius: float, resolution: float) -> str:
