@@ -322,6 +322,12 @@ CASES: list[Case] = [
          _study(PARETO_HEAD.format(scene='bundled = "barm"') + ROBOT)),
     Case("study-scene-twice", "study file", "two scene sources (a file and a bundled set)",
          _study(PARETO_HEAD.format(scene='bundled = "barn"\nfile = "x.json"') + ROBOT)),
+    Case("study-dropout", "study file", "a dropout of 1 or more",
+         _study(PARETO_HEAD.format(scene='builtin = "paper-figure-2"') + ROBOT
+                + '\n[rollout]\nsensor = "lidar"\ndropout = 1.0\n')),
+    Case("study-noise-full-sensor", "study file", "noise with every obstacle known (no sensor)",
+         _study(PARETO_HEAD.format(scene='builtin = "paper-figure-2"') + ROBOT
+                + "\n[rollout]\npose_noise = 0.01\n")),
     # --- scene files ------------------------------------------------------------
     Case("scene-invalid-json", "scene file", "invalid JSON (names the line)",
          _scenes('{"format": "vopf-scenes/1",\n "scenes": [,]}')),
@@ -434,6 +440,8 @@ MESSAGES: dict[str, str] = {
     'study-scene-missing': '{D}/none.json: cannot read scene file: No such file or directory',
     'study-bundled-unknown': "{D}/study.toml: `scene.bundled` must be one of ['barn']; got 'barm'",
     'study-scene-twice': '{D}/study.toml: `scene.file` and `scene.bundled` exclude each other; give one',
+    'study-dropout': '{D}/study.toml: `rollout.dropout` must be a probability in [0, 1); got 1.0',
+    'study-noise-full-sensor': "{D}/study.toml: `rollout.sensor` must be disc or lidar sensing with noise (full knowledge senses nothing); got 'full'",
     'scene-invalid-json': '{D}/scenes.json: invalid JSON at line 2: Expecting value',
     'scene-wrong-format': "{D}/scenes.json: `format` must be 'vopf-scenes/1'; got 'vopf-scenes/2'",
     'scene-nan': '{D}/scenes.json: expected finite numbers only; found the non-finite literal NaN',
