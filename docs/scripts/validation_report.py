@@ -38,8 +38,9 @@ def vopf(*args: str) -> None:
 
 def table(rows: list[tuple[str, str, dict]]) -> str:
     head = (
-        "| scenes | planner | success | collisions | stalled | max_steps | min clearance [m] "
-        "| path ratio | turn [rad/m] |\n|---|---|---:|---:|---:|---:|---:|---:|---:|"
+        "| scenes | planner | success | collisions | stalled | max_steps / stuck | "
+        "min clearance [m] | path ratio | turn [rad/m] |\n"
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|"
     )
     lines = [head]
     for label, name, m in rows:
@@ -52,7 +53,7 @@ def table(rows: list[tuple[str, str, dict]]) -> str:
         clear = "-" if m["min_clearance"] is None else f"{m['min_clearance']:.3f}"
         lines.append(
             f"| {label} | {name} | {pct('success_rate')} | {pct('collision_rate')} | "
-            f"{pct('stalled_rate')} | {pct('max_steps_rate')} | {clear} | "
+            f"{pct('stalled_rate')} | {pct('max_steps_rate')} / {pct('stuck_rate')} | {clear} | "
             f"{ratio} | {turn} |"
         )
     return "\n".join(lines)
@@ -65,7 +66,7 @@ def safe_table(runs: list[tuple[str, Path]]) -> str:
     """Success at the margin: reached and safe, unsafe, collisions, clearance percentiles."""
     import json
 
-    lines = ["| scenes | planner | success | unsafe | collisions | max_steps | "
+    lines = ["| scenes | planner | success | unsafe | collisions | max_steps / stuck | "
              "clearance p1 / p10 / p50 [m] | success with room | path ratio |",
              "|---|---|---:|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
     for label, d in runs:
@@ -79,7 +80,7 @@ def safe_table(runs: list[tuple[str, Path]]) -> str:
 
             lines.append(
                 f"| {label} | {name} | {pct('success_rate')} | {pct('unsafe_rate')} | "
-                f"{pct('collision_rate')} | {pct('max_steps_rate')} | "
+                f"{pct('collision_rate')} | {pct('max_steps_rate')} / {pct('stuck_rate')} | "
                 f"{num('clearance_p1')} / {num('clearance_p10')} / {num('clearance_p50')} | "
                 f"{pct('success_rate_with_room')} | {num('mean_path_ratio')} |"
             )
