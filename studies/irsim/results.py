@@ -44,7 +44,7 @@ CONTROLLERS: dict[str, tuple[dict[str, Any], str | None]] = {
     "paper fixed + escape": ({"params": PAPER, "escape": True}, "on"),
 }
 OUTCOME = {"reached": "reached", "collision": "collision", "stalled": "timeout",
-           "max_steps": "timeout"}  # fmt: skip
+           "max_steps": "timeout", "stuck": "timeout"}  # fmt: skip
 
 
 def _planner(name: str, escape: str | None) -> Planner:

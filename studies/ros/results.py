@@ -30,7 +30,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 WORLDS = REPO / "studies" / "irsim"
 OUTCOME = {"reached": "reached", "collision": "collision", "stalled": "timeout",
-           "max_steps": "timeout"}  # fmt: skip
+           "max_steps": "timeout", "stuck": "timeout"}  # fmt: skip
 
 
 def barn_scenes() -> dict[str, Any]:
