@@ -31,7 +31,7 @@ from vopf_study.validation.validate import Planner, escape_from_options, validat
 REPO = Path(__file__).resolve().parents[1]
 WORLDS = REPO / "studies" / "irsim"
 OUTCOME = {"reached": "reached", "collision": "collision", "stalled": "timeout",
-           "max_steps": "timeout"}  # fmt: skip
+           "max_steps": "timeout", "stuck": "timeout"}  # fmt: skip
 
 
 def _convert_barn() -> Any:
