@@ -49,8 +49,9 @@ START, GOAL = (0.0, 0.0), (3.0, 0.0)
 Sense = Callable[[tuple[float, float], tuple[float, float]], list[Any]]
 
 
-def fixed_table(lam: float, eta: float, escape: dict[str, Any] | None = None) -> Any:
-    """A one-robot (0.4 m), one-level table: (lam, eta) at every step size."""
+def fixed_table(lam: float, eta: float, escape: dict[str, Any] | None = None, **entry: Any) -> Any:
+    """A one-robot (0.4 m), one-level table: (lam, eta) at every step size; ``entry``
+    adds fields to the robot's entry (``margin``, ``keep``, ``noise``)."""
     point = {"lambda": lam, "eta": eta, "d": 0.0, "alphapath": 0.0}
     robot: dict[str, Any] = {
         "robot_diameter": 0.4,
@@ -59,6 +60,7 @@ def fixed_table(lam: float, eta: float, escape: dict[str, Any] | None = None) ->
     }
     if escape is not None:
         robot["escape"] = escape
+    robot.update(entry)
     doc = {**TABLE.to_json(), "schema_version": SCHEMA_VERSION, "policy": "manual"}
     doc["robots"] = [robot]
     return load_table(seal_table(doc))
@@ -616,7 +618,7 @@ def test_the_schema_documents_the_escape_with_the_runtime_defaults() -> None:
     for name in ESCAPE_OPTIONS:
         assert props[name]["default"] == getattr(Escape(), name), name
         assert props[name]["description"].startswith("[m]")
-    assert SCHEMA_VERSION == "1.1.0"
+    assert SCHEMA_VERSION == "1.2.0"
     # a 1.0 table still loads, and 1.1 ones with every escape form
     one_o = seal_table({**TABLE.to_json(), "schema_version": "1.0.0"})
     assert load_table(one_o).robots == TABLE.robots
@@ -624,7 +626,7 @@ def test_the_schema_documents_the_escape_with_the_runtime_defaults() -> None:
     assert Controller(load_table(seal_table(one_o)), 0.2).escape == Escape()
     for escape in (None, {"kind": ESCAPE_KIND}, Escape(gap=0.3).to_spec().to_json()):
         doc = table_with_escape(escape).to_json()
-        assert doc["schema_version"] == "1.1.0"
+        assert doc["schema_version"] == "1.2.0"
         assert_schema_valid(json.loads(json.dumps(doc)))
 
 

@@ -28,6 +28,7 @@ from typing import Any, NoReturn
 from .errors import TableError
 from .errors import describe as _describe
 from .escape import ESCAPE_KIND, EscapeSpec, JSONScalar, option_problem
+from .noise import SEED_LIMIT, Noise
 from .table import (
     POLICIES,
     SCHEMA_MAJOR,
@@ -123,8 +124,9 @@ def dump_table(table: ParameterTable) -> str:
         lines.append("    {")
         lines.append(f'      "robot_diameter": {_dumps_compact(robot["robot_diameter"])},')
         lines.append(f'      "safety_margin": {_dumps_compact(robot["safety_margin"])},')
-        if "escape" in robot:
-            lines.append(f'      "escape": {_dumps_compact(robot["escape"])},')
+        for key in ("escape", "margin", "keep", "noise"):
+            if key in robot:
+                lines.append(f'      "{key}": {_dumps_compact(robot[key])},')
         lines.append('      "steps": [')
         for si, step in enumerate(robot["steps"]):
             head = {k: v for k, v in step.items() if k != "pareto"}
@@ -316,7 +318,7 @@ def _escape(ck: _Checker, path: str, value: Any) -> EscapeSpec:
 
 
 def _robot(ck: _Checker, path: str, value: Any) -> RobotEntry:
-    r = ck.obj(path, value, _ROBOT, ("escape",))
+    r = ck.obj(path, value, _ROBOT, ("escape", "margin", "keep", "noise"))
     diameter = ck.positive(_join(path, "robot_diameter"), r["robot_diameter"], "a diameter > 0 [m]")
     margin = ck.non_negative(_join(path, "safety_margin"), r["safety_margin"])
     raw = ck.array(_join(path, "steps"), r["steps"])
@@ -332,7 +334,30 @@ def _robot(ck: _Checker, path: str, value: Any) -> RobotEntry:
     escape = None
     if "escape" in r and r["escape"] is not None:
         escape = _escape(ck, _join(path, "escape"), r["escape"])
-    return RobotEntry(diameter, margin, steps, escape)
+    keeps = [0.0, 0.0]
+    for i, key in enumerate(("margin", "keep")):
+        if key in r:
+            keeps[i] = ck.non_negative(_join(path, key), r[key])
+    noise = None
+    if "noise" in r and r["noise"] is not None:
+        noise = _noise(ck, _join(path, "noise"), r["noise"])
+    return RobotEntry(diameter, margin, steps, escape, keeps[0], keeps[1], noise)
+
+
+_NOISE = ("range_sigma", "dropout", "pose_sigma", "seed")
+
+
+def _noise(ck: _Checker, path: str, value: Any) -> Noise:
+    n = ck.obj(path, value, _NOISE)
+    range_sigma = ck.non_negative(_join(path, "range_sigma"), n["range_sigma"])
+    dropout = ck.number(_join(path, "dropout"), n["dropout"])
+    if not 0.0 <= dropout < 1.0:
+        ck.fail(_join(path, "dropout"), "a probability in [0, 1)", _describe(dropout))
+    pose_sigma = ck.non_negative(_join(path, "pose_sigma"), n["pose_sigma"])
+    seed = n["seed"]
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < SEED_LIMIT:
+        ck.fail(_join(path, "seed"), "an integer in [0, 2**32)", _describe(seed))
+    return Noise(range_sigma, dropout + 0.0, pose_sigma, int(seed))
 
 
 def _generator(ck: _Checker, value: Any) -> Generator:

@@ -119,6 +119,13 @@ class Controller:
     ``None`` or ``True`` is the entry's object read; an escape kind this runtime
     does not implement then raises :class:`~vopf_runtime.TableError` naming it.
 
+    ``margin`` [m]: the clearance the entry must have been trained to keep
+    (:attr:`RobotEntry.margin`); ``None`` (the default) takes the entry's. The
+    controller keeps the entry's ``keep`` [m]: every sensed obstacle is grown by it
+    before the law, the escape and the landing check see it (docs/model.md). A
+    ``margin`` other than the entry's raises :class:`~vopf_runtime.TableError`:
+    the entry's gains were tuned for its own.
+
     With the escape on the controller is stateful: its progress monitor and
     boundary-following mode carry over from one :meth:`step` to the next. The
     state starts afresh (as the study's rollouts start it) on the first step,
@@ -132,7 +139,9 @@ class Controller:
         "_entry",
         "_escape",
         "_goal",
+        "_keep",
         "_levels",
+        "_margin",
         "_params",
         "_progress",
         "_radius",
@@ -155,6 +164,7 @@ class Controller:
         zeta: float = ZETA_DEFAULT,
         rho0: float = RHO0_DEFAULT,
         escape: Escape | bool | None = None,
+        margin: float | None = None,
     ) -> None:
         where = "Controller()"
         if not isinstance(table, ParameterTable):
@@ -179,6 +189,18 @@ class Controller:
         self._entry = entry
         self._table = table
         self._levels = table._levels[index]
+        if margin is not None:
+            forced = _checks.non_negative(where, "margin", margin)
+            if forced != entry.margin:
+                raise TableError(
+                    f"{where}: `margin` {forced!r} m: the table's entry for diameter "
+                    f"{entry.robot_diameter!r} m (robots[{index}]) was trained to keep a margin "
+                    f"of {entry.margin!r} m, not {forced!r} m (omit margin to take the entry's, "
+                    f"or use a table trained for {forced!r} m)",
+                    field=f"robots[{index}].margin",
+                )
+        self._margin = entry.margin
+        self._keep = entry.keep
         chosen: Escape | None = None
         if isinstance(escape, Escape):
             chosen = escape
@@ -231,15 +253,26 @@ class Controller:
         return self._rho0
 
     @property
+    def margin(self) -> float:
+        """The surface clearance [m] the entry was trained to keep (0: any safe arrival)."""
+        return self._margin
+
+    @property
+    def keep(self) -> float:
+        """The clearance [m] the controller keeps: it plans with every sensed obstacle grown
+        by ``keep`` (the law, the escape and the landing check all see the grown discs)."""
+        return self._keep
+
+    @property
     def reach(self) -> float:
-        """``max(rho0, robot_radius)`` [m]: nothing farther acts on the robot or touches it.
+        """``max(rho0, robot_radius) + keep`` [m]: nothing farther acts on the robot or touches it.
 
         The study's lidar casts its rays no farther than ``min(lidar range,
         reach)``; pass that as ``range_max`` to
         :func:`vopf_runtime.sensing.scan_to_points` to feed the controller the
         hits the study's rollouts use.
         """
-        return self._rho0 if self._rho0 > self._radius else self._radius
+        return (self._rho0 if self._rho0 > self._radius else self._radius) + self._keep
 
     @property
     def escape(self) -> Escape | None:
@@ -269,6 +302,7 @@ class Controller:
             f"Controller(robot_radius={self._radius!r}, entry diameter "
             f"{self._entry.robot_diameter!r} m, sensing_range={self._range!r}, "
             f"zeta={self._zeta!r}, rho0={self._rho0!r}, escape={self._escape!r}, "
+            f"margin={self._margin!r}, keep={self._keep!r}, "
             f"table {self._table.content_sha256[:12]})"
         )
 
@@ -417,8 +451,11 @@ class Controller:
             _point(where, "position", (qx, qy))
         if not (gx - gx == 0.0 and gy - gy == 0.0):
             _point(where, "goal", (gx, gy))
+        keep = self._keep
         if type(step_size) is not float and isinstance(step_size, StepPolicy):
             sensed = self._sense(where, qx, qy, obstacles)
+            if keep > 0.0:
+                sensed = [(row[0], row[1], row[2] + keep) for row in sensed]
             nearest = _INF
             for row in sensed:
                 c = surface_distance(qx, qy, row[0], row[1], row[2])
@@ -434,12 +471,15 @@ class Controller:
                     f"got {step_size!r}"
                 ) from None
             sensed = self._sense(where, qx, qy, obstacles)
+            if keep > 0.0:
+                sensed = [(row[0], row[1], row[2] + keep) for row in sensed]
         lam = p[0]
         eta = p[1]
         step = p[2]
         fx, fy, rx, ry, rho_min = field(
             qx, qy, gx, gy, sensed, lam, eta, self._zeta, self._rho0, True
         )
+        clear = rho_min + keep  # the sensed surface, not the grown one
         watching = self._watching
         if watching is None or watching[0] != gx or watching[1] != gy:
             monitor.start(self._watch, math.hypot(gx - qx, gy - qy))  # as a rollout starts
@@ -449,14 +489,14 @@ class Controller:
             status = self._status(outcome, x, y, gx, gy, step)
             return _new_result(
                 StepResult,
-                ((x, y), lam, eta, (fx, fy), status, rho_min, p[4], step, "normal", 0),
+                ((x, y), lam, eta, (fx, fy), status, clear, p[4], step, "normal", 0),
             )
         state = self._state
         last = self._goal
         if last is None or last[0] != gx or last[1] != gy:
             reset(state, math.hypot(gx - qx, gy - qy))  # as a rollout starts
             self._goal = (gx, gy)
-        reach = self._rho0 if self._rho0 > self._radius else self._radius
+        reach = (self._rho0 if self._rho0 > self._radius else self._radius) + keep
         dx, dy = steer(
             state, self._params, qx, qy, gx, gy, fx, fy, rx, ry, rho_min, step,
             sensed, len(sensed), reach,
@@ -468,7 +508,7 @@ class Controller:
             self._goal = None  # the next step starts afresh, as a new rollout
         status = self._status(outcome, x, y, gx, gy, step)
         mode = _mode(state[MODE])
-        out = ((x, y), lam, eta, (fx, fy), status, rho_min, p[4], step, mode)
+        out = ((x, y), lam, eta, (fx, fy), status, clear, p[4], step, mode)
         return _new_result(StepResult, (*out, int(state[EVENTS])))
 
     def _status(

@@ -22,6 +22,7 @@ from typing import Any, NamedTuple
 
 from .errors import TableError
 from .escape import EscapeSpec
+from .noise import Noise
 
 __all__ = [
     "DIAMETER_RTOL",
@@ -37,15 +38,18 @@ __all__ = [
     "TableError",
 ]
 
-SCHEMA_VERSION = "1.1.0"
+SCHEMA_VERSION = "1.2.0"
 """The format version this module writes; it reads every ``1.x.y``.
 
-1.1 gave ``robots[i].escape`` of kind ``"boundary-following"`` its options
+1.2 added the optional ``robots[i].margin``, ``robots[i].keep`` and
+``robots[i].noise``: the clearance an entry was trained to keep, the clearance
+its controller keeps, and the noise it was trained under. 1.1 gave
+``robots[i].escape`` of kind ``"boundary-following"`` its options
 (:mod:`vopf_runtime.escape`); 1.0 had reserved the object.
 """
 
 SCHEMA_MAJOR = 1
-SCHEMA_MINOR = 1
+SCHEMA_MINOR = 2
 
 POLICIES = ("min-F", "knee", "safest", "manual")
 """How the chosen point of each step level was picked from its Pareto set."""
@@ -101,12 +105,23 @@ class StepLevel:
 
 @dataclass(frozen=True)
 class RobotEntry:
-    """The step levels tuned for one robot diameter [m] at one safety margin [m]."""
+    """The step levels tuned for one robot diameter [m] at one safety margin [m].
+
+    ``safety_margin`` is eq. 5's margin, the one the objective d measures against.
+    ``margin`` [m] is the surface clearance a run had to keep in training to count
+    as a success (0: any collision-free arrival); ``keep`` [m] the clearance the
+    controller keeps: it plans with every sensed obstacle grown by ``keep``
+    (docs/model.md); ``noise`` the sensing and pose noise it was trained under
+    (``None``: exact sensing). All three are schema 1.2; a 1.1 entry has 0, 0, None.
+    """
 
     robot_diameter: float
     safety_margin: float
     steps: tuple[StepLevel, ...]
     escape: EscapeSpec | None = None
+    margin: float = 0.0
+    keep: float = 0.0
+    noise: Noise | None = None
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -116,7 +131,22 @@ class RobotEntry:
         }
         if self.escape is not None:
             out["escape"] = self.escape.to_json()
+        if self.margin or self.keep:
+            out["margin"] = self.margin
+            out["keep"] = self.keep
+        if self.noise is not None:
+            out["noise"] = noise_to_json(self.noise)
         return out
+
+
+def noise_to_json(noise: Noise) -> dict[str, Any]:
+    """A table's ``noise`` object: ``range_sigma``, ``dropout``, ``pose_sigma`` and ``seed``."""
+    return {
+        "range_sigma": noise.range_sigma,
+        "dropout": noise.dropout,
+        "pose_sigma": noise.pose_sigma,
+        "seed": noise.seed,
+    }
 
 
 @dataclass(frozen=True)

@@ -159,8 +159,8 @@ def _gather(qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, 
 def rollout(
     sx, sy, gx, gy, obstacles, lam, eta, step, robot_radius, zeta, rho0, virtual, max_steps,
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
-    use_index, grid_meta, nb_start, nb_items, near_start, near_items, noise, watch, path,
-    clearance,
+    use_index, grid_meta, nb_start, nb_items, near_start, near_items, noise, keep, watch,
+    path, clearance,
 ):  # fmt: skip
     """Fill ``path[:n]`` and ``clearance[:n]``; return ``(n, status, escapes)``.
 
@@ -180,6 +180,11 @@ def rollout(
     from the pose it believes; it moves by the displacement it computes there.
     ``path`` and ``clearance`` are the true ones. All zero: the exact rollout.
 
+    ``keep`` [m] >= 0: the clearance the controller keeps (docs/model.md):
+    every sensed obstacle is grown by it before the law, the escape and the landing
+    check see it (the robot plans in a world whose obstacles are ``keep`` larger);
+    0 is the plain law. ``clearance`` stays the true surface distance.
+
     ``watch`` = (progress, limit) [m]: the rollout ends ``STUCK`` once the robot has
     travelled ``limit`` without coming ``progress`` closer to the goal than its best
     (:mod:`vopf_runtime.monitor`; an infinite limit never stops it).
@@ -190,8 +195,9 @@ def rollout(
     pose_sigma = noise[2]
     seed = int(noise[3])
     noisy = sigma > 0.0 or dropout > 0.0 or pose_sigma > 0.0
-    reach = rho0 if rho0 > robot_radius else robot_radius  # nothing farther acts or collides
-    plain = sensor == FULL and not use_index
+    # nothing farther acts (on the grown obstacles) or collides
+    reach = (rho0 if rho0 > robot_radius else robot_radius) + keep
+    plain = sensor == FULL and not use_index and keep == 0.0
     cap = n_obs if n_obs > beams else beams
     near = np.empty((n_obs if n_obs > 0 else 1, 3))
     near_ids = np.empty(n_obs if n_obs > 0 else 1, dtype=np.int64)
@@ -250,6 +256,13 @@ def rollout(
             if sensor == FULL:
                 m = k
                 sensed_clear = true_clear
+                if keep > 0.0:  # grown by keep: the nearest surface as the law sees it
+                    sensed_clear = math.inf
+                    for i in range(k):
+                        near[i, 2] += keep
+                        c = surface_distance(bx, by, near[i, 0], near[i, 1], near[i, 2])
+                        if c < sensed_clear:
+                            sensed_clear = c
                 src = near
             elif sensor == DISC:
                 m = 0
@@ -271,6 +284,9 @@ def rollout(
                             sensed[m, 1] = oy + (by - qy)
                             c = surface_distance(bx, by, sensed[m, 0], sensed[m, 1], near[i, 2])
                         sensed[m, 2] = near[i, 2]
+                        if keep > 0.0:  # grown by keep: the surface as the law sees it
+                            sensed[m, 2] += keep
+                            c = surface_distance(bx, by, sensed[m, 0], sensed[m, 1], sensed[m, 2])
                         m += 1
                         if c < sensed_clear:
                             sensed_clear = c
@@ -291,8 +307,8 @@ def rollout(
                     if t <= cast:
                         sensed[m, 0] = bx + t * ux[b]
                         sensed[m, 1] = by + t * uy[b]
-                        sensed[m, 2] = 0.0
-                        c = surface_distance(bx, by, sensed[m, 0], sensed[m, 1], 0.0)
+                        sensed[m, 2] = keep
+                        c = surface_distance(bx, by, sensed[m, 0], sensed[m, 1], keep)
                         m += 1
                         if c < sensed_clear:
                             sensed_clear = c
@@ -428,7 +444,7 @@ def evaluate_batch(
     penalty, scale, window, turn, sharp_factor, inside_tolerance, inside_gain,
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
     use_index, grid_meta, nb_start, start_offsets, nb_items, nb_offsets, near_start,
-    near_items, near_offsets, noise, watch,
+    near_items, near_offsets, noise, keep, watch,
     out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes, out_turn,
 ):  # fmt: skip
     """Roll out every (candidate, scene) pair in parallel; fill the ``out_*`` arrays.
@@ -462,7 +478,8 @@ def evaluate_batch(
             policy, use_index, grid_meta[j], nb_start[start_offsets[j]:start_offsets[j + 1]],
             nb_items[nb_offsets[j]:nb_offsets[j + 1]],
             near_start[start_offsets[j]:start_offsets[j + 1]],
-            near_items[near_offsets[j]:near_offsets[j + 1]], noise[j], watch, path, clearance,
+            near_items[near_offsets[j]:near_offsets[j + 1]], noise[j], keep, watch, path,
+            clearance,
         )  # fmt: skip
         d, alpha, min_safe = objectives(
             path, clearance, n, robot_radius, margin, rho0, penalty, scale, window, turn,

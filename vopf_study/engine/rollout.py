@@ -263,6 +263,7 @@ def simulate(
     levels: Any = None,
     policy: StepPolicy | None = None,
     noise: Noise | None = None,
+    keep: float = 0.0,
     stop_stuck: bool = True,
 ) -> Rollout:
     """Roll the robot from ``start`` toward ``goal`` under the virtual-obstacle field.
@@ -290,7 +291,9 @@ def simulate(
     the move counter; the path and its clearances stay the true ones. A run that
     travels :func:`vopf_runtime.monitor.budget` [m] (from ``escape``'s window and
     give_up, or the defaults) without coming ``progress`` closer to the goal than
-    its best ends ``"stuck"``, unless ``stop_stuck`` is False.
+    its best ends ``"stuck"``, unless ``stop_stuck`` is False. ``keep`` [m] is the
+    clearance the controller keeps (docs/model.md): it plans with every
+    sensed obstacle grown by ``keep`` (0: the plain law).
     """
     where = "simulate()"
     sx, sy = _checks.point(where, "start", start)
@@ -313,14 +316,15 @@ def simulate(
     pol = policy_array(where, policy, step)
     noise_row = noise_array(where, noise, sensor)
     index = use_index(where, index, obs.shape[0])
-    grid = cached_index(obs, max(rho0, robot_radius)) if index else _PLAIN
+    keep = _checks.non_negative(where, "keep", keep)
+    grid = cached_index(obs, max(rho0, robot_radius) + keep) if index else _PLAIN
     path = np.empty((max_steps + 1, 2))
     clearance = np.empty(max_steps + 1)
     n, status, escapes = kernel.rollout(
         sx, sy, gx, gy, obs, lam, eta, step, robot_radius, zeta, rho0, bool(virtual), max_steps,
         *options, table, table.shape[0], pol, bool(index), grid.meta, grid.start, grid.items,
         grid.near_start,
-        grid.near_items, noise_row, watch_array(options, stop_stuck), path, clearance,
+        grid.near_items, noise_row, keep, watch_array(options, stop_stuck), path, clearance,
     )  # fmt: skip
     return Rollout(path[:n].copy(), clearance[:n].copy(), STATUS_NAMES[status], int(escapes))
 
@@ -480,6 +484,7 @@ def evaluate_batch(
     policy: StepPolicy | None = None,
     max_travel: float | None = None,
     noise: Noise | None = None,
+    keep: float = 0.0,
     stop_stuck: bool = True,
 ) -> BatchResult:
     """Roll out every row (lam, eta, step) of ``params`` on every scene, in parallel.
@@ -494,7 +499,8 @@ def evaluate_batch(
     ``noise`` is as in :func:`simulate`, scene j's seed being
     :func:`vopf_runtime.noise.scene_seed` of ``noise.seed`` and j (its number in the
     packing it was taken from, :attr:`PackedScenes.ids`, also in a subset): every
-    candidate meets the same noise in a scene (common random numbers).
+    candidate meets the same noise in a scene (common random numbers). ``keep`` is as
+    in :func:`simulate`.
     """
     where = "evaluate_batch()"
     p = _writeable(np.asarray(params, dtype=np.float64))
@@ -521,6 +527,7 @@ def evaluate_batch(
     packed = scenes if isinstance(scenes, PackedScenes) else PackedScenes.of(scenes)
     robot_radius, zeta, rho0, max_steps = _common(where, robot_radius, zeta, rho0, max_steps)
     margin = check_margin(where, margin, spec)
+    keep = _checks.non_negative(where, "keep", keep)
     shape = (p.shape[0], packed.n_scenes)
     out_d = np.empty(shape)
     out_alpha = np.empty(shape)
@@ -541,13 +548,14 @@ def evaluate_batch(
         noise_rows[:, 3] = [scene_seed(noise.seed, int(j)) for j in ids]
     index = use_index(where, index, packed.largest)
     if index:
-        grids = packed.indexes(max(rho0, robot_radius))
+        grids = packed.indexes(max(rho0, robot_radius) + keep)
     else:
         grids = _flatten([_PLAIN] * packed.n_scenes)
     kernel.evaluate_batch(
         p, packed.obstacles, packed.offsets, packed.starts, packed.goals, robot_radius, margin,
         zeta, rho0, bool(virtual), max_steps, travel, *spec.kernel_args(), *options, tables,
-        tables.shape[1], pol, bool(index), *grids, noise_rows, watch_array(options, stop_stuck),
+        tables.shape[1], pol, bool(index), *grids, noise_rows, keep,
+        watch_array(options, stop_stuck),
         out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
         out_turn,
     )  # fmt: skip

@@ -1,0 +1,123 @@
+"""The clearance the controller keeps (``keep``): every sensed obstacle grown by it.
+
+The law, the escape and the landing check see the grown discs, in the kernel and
+in the Controller alike, so the two follow the same path bit for bit, noise
+included; ``keep`` 0 is today's rollout; and a robot that keeps 0.1 m passes a
+cylinder with at least that clearance where the plain law grazes it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from test_controller_escape import fixed_table
+from test_escape import u_trap
+from test_noise_rollout import GOAL, MODELS, START, R, drive_with_noise, field_scene
+
+from vopf_runtime import Controller, TableError
+from vopf_runtime.escape import Escape
+from vopf_runtime.noise import Noise
+from vopf_runtime.sensing import Sensor
+from vopf_study import Scene, evaluate_batch, simulate
+
+ESCAPE = Escape().to_spec().to_json()
+LIDAR = Sensor.lidar(beams=120, resolution=math.radians(3.0), range=4.0)
+
+
+@pytest.mark.parametrize("model", [Noise(), *MODELS[:2]], ids=str)
+@pytest.mark.parametrize("sensor", [Sensor.disc(2.0), LIDAR], ids=["disc", "lidar"])
+@pytest.mark.parametrize("escape", [False, True])
+def test_the_controller_keeping_a_clearance_follows_the_kernel(
+    model: Noise, sensor: Sensor, escape: bool
+) -> None:
+    obs = u_trap() if escape else field_scene()
+    eta = 0.1 if sensor.kind == "lidar" else 1.0
+    sim = simulate(START, GOAL, obs, 0.6, eta, 0.05, robot_radius=R, max_steps=1500,
+                   sensor=sensor, escape=escape, noise=model, keep=0.1)  # fmt: skip
+    table = fixed_table(0.6, eta, ESCAPE if escape else None, margin=0.1, keep=0.1)
+    controller = Controller(table, R, sensing_range=math.inf)
+    assert controller.keep == 0.1 and controller.margin == 0.1
+    assert controller.reach == pytest.approx(2.1)
+    moves = sim.path.shape[0] - 1 + (sim.status == "stalled")
+    path = drive_with_noise(controller, obs, sensor, model, max(moves, 1))
+    assert path.shape == sim.path.shape and np.array_equal(path, sim.path)
+
+
+@pytest.mark.parametrize("sensor", [None, Sensor.disc(2.0), LIDAR], ids=["full", "disc", "lidar"])
+def test_keep_zero_is_the_plain_rollout_bit_for_bit(sensor: Sensor | None) -> None:
+    obs = field_scene()
+    a = simulate(START, GOAL, obs, 0.6, 1.0, 0.05, robot_radius=R, sensor=sensor, escape=True)
+    b = simulate(START, GOAL, obs, 0.6, 1.0, 0.05, robot_radius=R, sensor=sensor, escape=True,
+                 keep=0.0)  # fmt: skip
+    assert np.array_equal(a.path, b.path) and a.status == b.status
+
+
+def test_keep_is_a_world_of_grown_obstacles() -> None:
+    """Full knowledge with keep k is, move for move, the plain law among discs grown by k."""
+    obs = field_scene()
+    grown = [(x, y, r + 0.1) for x, y, r in obs]
+    a = simulate(START, GOAL, obs, 0.6, 1.0, 0.05, robot_radius=R, escape=True, keep=0.1)
+    b = simulate(START, GOAL, grown, 0.6, 1.0, 0.05, robot_radius=R, escape=True, index=False)
+    n = min(a.path.shape[0], b.path.shape[0])
+    assert n > 10 and np.array_equal(a.path[:n], b.path[:n])
+    # the true clearance is measured against the true discs: 0.1 m more than the grown ones
+    np.testing.assert_allclose(a.clearance[:n], b.clearance[:n] + 0.1, atol=1e-12)
+
+
+def test_a_robot_that_keeps_a_clearance_passes_a_cylinder_with_it() -> None:
+    """A cylinder across the straight line: the plain law grazes it, keep 0.1 passes clear."""
+    obs = [(1.5, 0.02, 0.3)]
+    plain = simulate(START, GOAL, obs, 0.6, 0.002, 0.05, robot_radius=R,
+                     sensor=Sensor.disc(2.0), escape=True)  # fmt: skip
+    kept = simulate(START, GOAL, obs, 0.6, 0.002, 0.05, robot_radius=R,
+                    sensor=Sensor.disc(2.0), escape=True, keep=0.1)  # fmt: skip
+    assert plain.status == "reached" and kept.status == "reached"
+    assert float(plain.clearance.min()) - R == pytest.approx(0.0504, abs=1e-3)  # unsafe at 0.1
+    assert float(kept.clearance.min()) - R == pytest.approx(0.1503, abs=1e-3)  # 0.1 more
+
+
+def test_the_batch_keeps_what_simulate_keeps() -> None:
+    obs = field_scene()
+    scene = Scene("field", START, GOAL, tuple(obs))
+    sim = simulate(START, GOAL, obs, 0.6, 1.0, 0.05, robot_radius=R, sensor=Sensor.disc(2.0),
+                   escape=True, keep=0.1, max_steps=800)  # fmt: skip
+    res = evaluate_batch([(0.6, 1.0, 0.05)], [scene], robot_radius=R, margin=0.0,
+                         sensor=Sensor.disc(2.0), escape=True, keep=0.1, max_steps=800)  # fmt: skip
+    assert int(res.moves[0, 0]) == sim.n_moves
+    assert res.min_safe[0, 0] == pytest.approx(float(sim.clearance.min()) - R, abs=1e-12)
+
+
+def test_a_forced_margin_must_be_the_entrys() -> None:
+    table = fixed_table(0.6, 1.0, margin=0.1, keep=0.12)
+    assert Controller(table, R, margin=0.1).keep == 0.12
+    with pytest.raises(TableError) as info:
+        Controller(table, R, margin=0.05)
+    assert str(info.value) == (
+        "Controller(): `margin` 0.05 m: the table's entry for diameter 0.4 m (robots[0]) was "
+        "trained to keep a margin of 0.1 m, not 0.05 m (omit margin to take the entry's, or use "
+        "a table trained for 0.05 m)"
+    )
+    assert info.value.field == "robots[0].margin"
+    with pytest.raises(ValueError, match=r"`margin` must be a finite number >= 0; got -0.1"):
+        Controller(table, R, margin=-0.1)
+    with pytest.raises(ValueError, match=r"simulate\(\): `keep` must be a finite number >= 0"):
+        simulate(START, GOAL, [], 0.6, 1.0, 0.05, keep=-0.01)
+
+
+def test_an_entry_records_its_margin_keep_and_noise() -> None:
+    from vopf_runtime import dump_table, load_table  # this test's own round trip
+
+    noise = {"range_sigma": 0.02, "dropout": 0.02, "pose_sigma": 0.01, "seed": 1}
+    table = fixed_table(0.6, 1.0, margin=0.1, keep=0.12, noise=noise)
+    entry = table.robots[0]
+    assert (entry.margin, entry.keep) == (0.1, 0.12)
+    assert entry.noise == Noise(0.02, 0.02, 0.01, 1)
+    again = load_table(dump_table(table).encode())
+    assert again == table and again.robots[0].to_json()["noise"] == noise
+    with pytest.raises(TableError, match=r"robots\[0\]\.noise\.dropout: expected a probability in"):
+        fixed_table(0.6, 1.0, noise={**noise, "dropout": 1.0})
+    with pytest.raises(TableError, match=r"robots\[0\]\.keep: expected a number >= 0; found -0.1"):
+        fixed_table(0.6, 1.0, keep=-0.1)
+    assert "margin" not in fixed_table(0.6, 1.0).robots[0].to_json()  # 1.1 entries hash as before
