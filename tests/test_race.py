@@ -150,5 +150,5 @@ def test_a_study_races_only_when_its_file_says_so(tmp_path):
     assert "race" not in a.to_json()["rollout"]  # studies before racing keep their hash
     assert b.to_json()["rollout"]["race"] is True and a.sha256() != b.sha256()
     scenes = [paper_figure2()]
-    assert setting_of(b, scenes, 0.2, 0.2, spec_of(b)).racing is True
-    assert setting_of(a, scenes, 0.2, 0.2, spec_of(a)).racing is False
+    assert setting_of(b, scenes, b.robots[0], spec_of(b)).racing is True
+    assert setting_of(a, scenes, a.robots[0], spec_of(a)).racing is False

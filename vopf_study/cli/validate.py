@@ -113,6 +113,9 @@ def register(sub: Any) -> None:
                    help="surface clearance [m] a success keeps at every position; a run that "
                         "reaches the goal closer is `unsafe` (0.10; 0: any collision-free "
                         "arrival)")  # fmt: skip
+    p.add_argument("--keep", type=non_negative_float, default=None, metavar="K",
+                   help="clearance [m] the primary keeps: it plans with every sensed obstacle "
+                        "grown by K (default: the table entry's; 0 with --params)")  # fmt: skip
     p.add_argument("--range-noise", type=non_negative_float, default=0.0, metavar="SIGMA",
                    help="Gaussian noise [m] on each lidar range, or on each sensed disc's "
                         "centre (0)")  # fmt: skip
@@ -147,7 +150,8 @@ def _primary(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
         lam, eta = args.params
         escape = Escape() if args.escape else None
         planner = Planner("primary", fixed_levels(lam, eta), escape=escape,
-                          description=f"fixed lam = {lam}, eta = {eta}")  # fmt: skip
+                          description=f"fixed lam = {lam}, eta = {eta}",
+                          keep=0.0 if args.keep is None else args.keep)  # fmt: skip
         return planner, {"params": [lam, eta]}
     table, label = load_named_table(args.table, sensor=args.sensor)
     entry = table.robot(args.robot_diameter)
@@ -160,7 +164,8 @@ def _primary(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
     if args.escape is False:
         escape = None
     planner = Planner("primary", levels, escape=escape,
-                      description=f"table {label}, entry for {entry.robot_diameter} m")  # fmt: skip
+                      description=f"table {label}, entry for {entry.robot_diameter} m",
+                      keep=entry.keep if args.keep is None else args.keep)  # fmt: skip
     return planner, {"table": label, "table_sha256": table.content_sha256,
                      "table_entry_diameter": entry.robot_diameter}  # fmt: skip
 

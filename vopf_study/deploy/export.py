@@ -207,8 +207,9 @@ def export_table(
 
     ``pareto_sets``: one mapping per robot, ``{"robot_diameter": D, "safety_margin": M,
     "steps": [{"step_size": S, "pareto": [{"lambda", "eta", "d", "alphapath"}, ...]},
-    ...], "escape"?: {...}}`` [m]; robots and step levels in any order (they are
-    sorted); an ``escape`` object is carried into the robot's entry as it is. Only the
+    ...], "escape"?: {...}, "margin"?, "keep"?, "noise"?}`` [m]; robots and step levels
+    in any order (they are sorted); ``escape``, ``margin``, ``keep`` and ``noise`` are
+    carried into the robot's entry as they are (schema 1.2). Only the
     non-dominated points of each set are kept (:func:`non_dominated`); ``policy``
     (:data:`POLICIES`) picks the chosen one. ``generator_info``: ``config_sha256``
     (required), ``seed``, ``description``, ``package``, ``version`` (default: this
@@ -264,6 +265,9 @@ def export_table(
         }
         if robot.get("escape") is not None:
             entry["escape"] = dict(robot["escape"])  # validated by seal_table
+        for key in ("margin", "keep", "noise"):  # schema 1.2; validated by seal_table
+            if robot.get(key) is not None:
+                entry[key] = robot[key]
         robots.append(entry)
     robots.sort(key=lambda r: r["robot_diameter"])
     if created is None:
@@ -333,8 +337,9 @@ def pareto_sets_of(pareto: Mapping[str, Any]) -> list[dict[str, Any]]:
                 for level in robot["steps"]
             ],
         }
-        if robot.get("escape"):
-            entry["escape"] = robot["escape"]
+        for key in ("escape", "margin", "keep", "noise"):
+            if robot.get(key) is not None:
+                entry[key] = robot[key]
         out.append(entry)
     return out
 

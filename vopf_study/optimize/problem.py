@@ -48,7 +48,7 @@ from vopf_runtime import _checks
 from vopf_runtime.escape import Escape
 from vopf_runtime.noise import Noise
 from vopf_runtime.sensing import Sensor
-from vopf_study.engine.kernel import COLLISION, REACHED
+from vopf_study.engine.kernel import COLLISION
 from vopf_study.engine.objectives import SEC_3_4, ObjectiveSpec
 from vopf_study.engine.rollout import MAX_STEPS_DEFAULT, BatchResult, PackedScenes, evaluate_batch
 from vopf_study.optimize.distributed import active
@@ -85,6 +85,8 @@ class Setting:
     max_travel: float | None = None  # [m] travel budget per rollout (moves <= max_travel / step)
     noise: Noise | None = None  # sensing and pose noise; the same draws for every candidate
     racing: bool = False  # NSGA-II populations: drop candidates infeasible for certain (race)
+    keep: float = 0.0  # [m] clearance the controller keeps (sensed obstacles grown by it)
+    success_margin: float = 0.0  # [m] a reached run closer than this is a failure (unsafe)
     packed: PackedScenes = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -184,7 +186,7 @@ class Setting:
                 if name not in full:
                     full[name] = np.zeros((m, k), dtype=part.dtype)
                 full[name][np.ix_(alive, scenes)] = part
-            failures[alive] += (res.status != REACHED).sum(axis=1)
+            failures[alive] += (~self.successes(res)).sum(axis=1)
             collided[alive] |= (res.status == COLLISION).any(axis=1)
             out = failures[alive] > allowed
             if t > 0.0:
@@ -224,10 +226,24 @@ class Setting:
             index=self.index,
             max_travel=self.max_travel,
             noise=self.noise,
+            keep=self.keep,
         )
 
+    def successes(self, result: BatchResult) -> np.ndarray:
+        """Per (candidate, scene): reached, and never closer than :attr:`success_margin`.
+
+        The batch's min_safe is min(rho - R) - margin (eq. 5's margin), so the least
+        clearance is min_safe + margin; with a success margin of 0 this is ``reached``.
+        """
+        reached = result.reached
+        if self.success_margin <= 0.0:
+            return reached
+        return reached & (result.min_safe + self.margin >= self.success_margin)
+
     def score(self, result: BatchResult) -> Scored:
-        return score(result, failure_tolerance=self.failure_tolerance)
+        return score(
+            result, failure_tolerance=self.failure_tolerance, successes=self.successes(result)
+        )
 
 
 @dataclass(frozen=True)
@@ -245,7 +261,9 @@ class Scored:
         return self.violation <= 0.0
 
 
-def score(result: BatchResult, *, failure_tolerance: float = 0.0) -> Scored:
+def score(
+    result: BatchResult, *, failure_tolerance: float = 0.0, successes: np.ndarray | None = None
+) -> Scored:
     """Aggregate a :class:`BatchResult` over its scenes: mean d and alphapath, worst min_safe.
 
     With ``failure_tolerance`` 0 (the paper's single test case) a candidate is
@@ -253,13 +271,15 @@ def score(result: BatchResult, *, failure_tolerance: float = 0.0) -> Scored:
     are means over all scenes. With a tolerance t > 0 (many scenes, where no
     candidate solves them all) a candidate is feasible if it fails on at most a
     share t of the scenes and collides on none: G = max(failed - t, collided);
-    d and alphapath are then means over the scenes it reached.
+    d and alphapath are then means over the scenes it reached. ``successes``
+    (m, k), when given, counts as reached (e.g. reached and safe at a margin,
+    :meth:`Setting.successes`); by default it is ``result.reached``.
     """
 
     def finite(a: np.ndarray) -> np.ndarray:
         return np.nan_to_num(a, nan=BIG, posinf=BIG, neginf=-BIG)
 
-    reached = result.reached
+    reached = result.reached if successes is None else successes
     failed = 1.0 - reached.mean(axis=1)
     if failure_tolerance <= 0.0:
         d = result.d.mean(axis=1)

@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Any
 
 from vopf_runtime._atomic import atomic_write_text
-from vopf_runtime.escape import Escape
 from vopf_study.deploy.export import export_table, pareto_sets_of, write_table
 from vopf_study.figures import study as fig
 from vopf_study.runs.directory import write_json
@@ -70,10 +69,7 @@ def write_table_of(
     path: Path, study: Study, seed: int, pareto_doc: dict[str, Any], *, created: str | None = None
 ) -> Path:
     """``table.json`` of a table study: its Pareto sets, chosen by ``[table] policy``."""
-    sets = pareto_sets_of(pareto_doc)
-    if study.rollout.escape:
-        for entry in sets:
-            entry["escape"] = Escape().to_spec().to_json()
+    sets = pareto_sets_of(pareto_doc)  # with each robot's escape, margin, keep and noise
     policy = str(study.table.policy)
     info = {
         "config_sha256": study.sha256(),

@@ -339,14 +339,18 @@ def sensor_of(study: Study) -> Sensor | None:
     )
 
 
-def setting_of(
-    study: Study, scenes: list[Scene], radius: float, margin: float, spec: ObjectiveSpec
-) -> Setting:
+def escape_of(study: Study) -> Escape | None:
+    """The escape of a Pareto study's rollouts: the defaults but the `[rollout]` gap."""
+    return Escape(gap=study.rollout.escape_gap) if study.rollout.escape else None
+
+
+def setting_of(study: Study, scenes: list[Scene], robot: Robot, spec: ObjectiveSpec) -> Setting:
     """The rollout setting of one robot of a Pareto study (its `[rollout]` options)."""
     r = study.rollout
     return Setting(
-        scenes, radius, margin, spec, max_steps=r.max_steps, sensor=sensor_of(study),
-        escape=Escape() if r.escape else None, index=r.index,
+        scenes, robot.robot_radius, robot.safety_margin, spec, max_steps=r.max_steps,
+        sensor=sensor_of(study), escape=escape_of(study), index=r.index,
+        keep=robot.keep, success_margin=robot.margin,
         failure_tolerance=r.failure_tolerance, max_travel=r.max_travel, racing=r.race,
         noise=Noise(r.range_noise, r.dropout, r.pose_noise, r.noise_seed) if r.noisy else None,
     )  # fmt: skip
@@ -388,7 +392,7 @@ def run_pareto_study(
     for i, robot in enumerate(study.robots):
 
         def one_robot(i: int = i, robot: Robot = robot) -> RobotResult:
-            setting = setting_of(study, scenes, robot.robot_radius, robot.safety_margin, spec)
+            setting = setting_of(study, scenes, robot, spec)
             steps = step_levels(robot.robot_radius, study.pareto.step_levels)
             rseed = sub_seed(seed, i)
             key = f"robot {i} {robot.label}"
@@ -441,7 +445,7 @@ def run_pareto_study(
     if study.figure_8 is not None:
         f8 = study.figure_8
         robot = next(r for r in study.robots if r.label == f8.robot)
-        setting = setting_of(study, scenes, robot.robot_radius, robot.safety_margin, spec)
+        setting = setting_of(study, scenes, robot, spec)
         L, E = np.meshgrid(np.array(f8.lambda_values), np.array(f8.eta_values), indexing="ij")
         step = round(f8.step_factor * robot.robot_radius, 12)
         fig8 = Figure8Data(robot, step, sweep(setting, L.ravel(), E.ravel(), step), f8.eta_values)

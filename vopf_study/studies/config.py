@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from vopf_runtime.escape import GAP_DEFAULT
 from vopf_study.scenes.bundled import bundled_name_of, bundled_names, bundled_sha256
 
 SCHEMA = "vopf-study/1"
@@ -159,6 +160,9 @@ class RolloutConfig:
     dropout: float = 0.0  # probability that a beam or a sensed disc is lost at a step
     pose_noise: float = 0.0  # [m] sigma of the believed position's coordinates
     noise_seed: int = 0  # seed of the noise, in [0, 2**32)
+    margin: float = 0.0  # [m] every robot's success margin unless its [[robot]] gives one
+    keep: float = 0.0  # [m] every robot's kept clearance unless its [[robot]] gives one
+    escape_gap: float = GAP_DEFAULT  # [m] the escape's gap beyond the grown disc
 
     @property
     def noisy(self) -> bool:
@@ -195,6 +199,8 @@ class Robot:
     safety_margin: float  # [m], resolved
     grid: bool = True  # the exhaustive reference grid
     per_level: bool = True  # the plain per-level NSGA-II, for comparison
+    margin: float = 0.0  # [m] clearance a run must keep to succeed (not eq. 5's safety_margin)
+    keep: float = 0.0  # [m] clearance the controller keeps: sensed obstacles grown by it
 
     @property
     def robot_radius(self) -> float:
@@ -268,6 +274,14 @@ class Study:
                     data["rollout"].pop(key)
             if not self.rollout.race:  # the configuration of every study before racing
                 data["rollout"].pop("race")
+            # studies without a margin, a kept clearance or a gap of their own keep their hashes
+            for key, default in (("margin", 0.0), ("keep", 0.0), ("escape_gap", GAP_DEFAULT)):
+                if getattr(self.rollout, key) == default:
+                    data["rollout"].pop(key)
+            for robot in data["robots"]:
+                for key in ("margin", "keep"):
+                    if robot[key] == 0.0:
+                        robot.pop(key)
         if self.scene.bundled is None:
             del data["scene"]["bundled"]  # the hashes of studies without one stay as they were
         else:
@@ -620,6 +634,7 @@ def _parse_pareto(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str
     r.done()
     top.raw("robot")
     robots = []
+    own: list[tuple[float | None, float | None]] = []  # each robot's margin and keep, if given
     seen: set[str] = set()
     for r in _tables(where, data, "robot"):
         label = _label(r, seen)
@@ -632,6 +647,9 @@ def _parse_pareto(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str
                 grid=r.boolean("grid", True),
                 per_level=r.boolean("per_level", True),
             )
+        )
+        own.append(
+            (r.number("margin", low=0.0, strict=False), r.number("keep", low=0.0, strict=False))
         )
         r.done()
     if not robots:
@@ -671,7 +689,18 @@ def _parse_pareto(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str
         dropout=r.number("dropout", 0.0, low=0.0, strict=False, high=1.0),
         pose_noise=r.number("pose_noise", 0.0, low=0.0, strict=False),
         noise_seed=r.integer("noise_seed", 0, low=0),
+        margin=r.number("margin", 0.0, low=0.0, strict=False),
+        keep=r.number("keep", 0.0, low=0.0, strict=False),
+        escape_gap=r.number("escape_gap", GAP_DEFAULT, low=0.0),
     )
+    robots = [
+        dataclasses.replace(
+            robot,
+            margin=rollout.margin if m is None else m,
+            keep=rollout.keep if k is None else k,
+        )
+        for robot, (m, k) in zip(robots, own, strict=True)
+    ]
     if rollout.dropout >= 1.0:
         raise r.fail("dropout", "a probability in [0, 1)", rollout.dropout)
     if not 0 <= rollout.noise_seed < 2**32:

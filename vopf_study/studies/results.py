@@ -13,6 +13,8 @@ import io
 import math
 from typing import Any
 
+from vopf_runtime.noise import Noise
+from vopf_runtime.table import noise_to_json
 from vopf_study.optimize.algorithms import LevelFront, ParetoRun
 from vopf_study.optimize.grid import LevelScore
 from vopf_study.studies.compute import (
@@ -21,7 +23,9 @@ from vopf_study.studies.compute import (
     RobotResult,
     SweepStudyResult,
     VariantResult,
+    escape_of,
 )
+from vopf_study.studies.config import Robot, Study
 from vopf_study.studies.formats import PARETO_FORMAT
 
 
@@ -210,6 +214,22 @@ def pareto_json(res: ParetoStudyResult) -> dict[str, Any]:
     )
 
 
+def deployed_fields(study: Study, robot: Robot) -> dict[str, Any]:
+    """What a robot's table entry carries besides its steps: the escape its rollouts ran
+    with, the margin it was trained to keep, the clearance kept, the noise trained under."""
+    out: dict[str, Any] = {}
+    escape = escape_of(study)
+    if escape is not None:
+        out["escape"] = escape.to_spec().to_json()
+    if robot.margin or robot.keep:
+        out["margin"] = robot.margin
+        out["keep"] = robot.keep
+    r = study.rollout
+    if r.noisy:
+        out["noise"] = noise_to_json(Noise(r.range_noise, r.dropout, r.pose_noise, r.noise_seed))
+    return out
+
+
 def pareto_sets_json(res: ParetoStudyResult) -> dict[str, Any]:
     """``pareto.json``: Algorithm 1's Pareto set per robot and step size (for export)."""
     return _clean(
@@ -222,6 +242,7 @@ def pareto_sets_json(res: ParetoStudyResult) -> dict[str, Any]:
                     "label": rr.robot.label,
                     "robot_diameter": rr.robot.robot_diameter,
                     "safety_margin": rr.robot.safety_margin,
+                    **deployed_fields(res.study, rr.robot),
                     "steps": [
                         {"step_size": f.step_size, "points": front_points(f)}
                         for f in rr.algorithm1.fronts

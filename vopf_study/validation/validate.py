@@ -65,12 +65,14 @@ class Planner:
     virtual: bool = True
     escape: Escape | None = None
     description: str = ""
+    keep: float = 0.0  # [m] clearance kept: sensed obstacles grown by it (docs/model.md)
 
     def describe(self) -> dict[str, Any]:
         return {
             "levels": self.levels.tolist(),
             "virtual": self.virtual,
             "escape": None if self.escape is None else escape_to_json(self.escape),
+            "keep": self.keep,
             "description": self.description,
         }
 
@@ -173,6 +175,7 @@ def validate(
             np.array([[0.5, 1.0, policy.fastest]]), packed, robot_radius=radius, margin=radius,
             sensor=sensor, escape=planner.escape, index=True, levels=planner.levels,
             policy=policy, virtual=planner.virtual, max_steps=max_steps, noise=noise,
+            keep=planner.keep,
         )  # fmt: skip
         runs.append(PlannerRun(planner, result))
     return Validation(
@@ -374,6 +377,7 @@ def paths_for(v: Validation, run: PlannerRun, indices: Sequence[int]) -> list[An
                 noise=None
                 if v.noise is None
                 else dataclasses.replace(v.noise, seed=scene_seed(v.noise.seed, j)),
+                keep=run.planner.keep,
             )
         )
     return out
