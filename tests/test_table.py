@@ -299,7 +299,7 @@ def test_a_newer_minor_version_names_the_unknown_field() -> None:
     doc = edited(default_doc(), "robots[0].wheelbase", 0.3)
     doc["schema_version"] = "1.4.0"
     with pytest.raises(
-        TableError, match=r"robots\[0\]\.wheelbase: .*knows schema 1\.1; the table's is newer"
+        TableError, match=r"robots\[0\]\.wheelbase: .*knows schema 1\.2; the table's is newer"
     ):
         load_table(doc)
 

@@ -29,6 +29,7 @@ from .errors import TableError
 from .errors import describe as _describe
 from .escape import ESCAPE_KIND, EscapeSpec, JSONScalar, option_problem
 from .table import (
+    PARAMETERS,
     POLICIES,
     SCHEMA_MAJOR,
     SCHEMA_MINOR,
@@ -36,6 +37,7 @@ from .table import (
     ParameterTable,
     ParetoPoint,
     RobotEntry,
+    Smoothing,
     StepLevel,
 )
 
@@ -116,8 +118,9 @@ def dump_table(table: ParameterTable) -> str:
         raise TypeError(f"dump_table(): `table` must be a ParameterTable; got {table!r:.80}")
     doc = table.to_json()
     lines = ["{"]
-    for key in ("schema_version", "generator", "created", "content_sha256", "policy"):
-        lines.append(f"  {_dumps_compact(key)}: {_dumps_compact(doc[key])},")
+    for key in ("schema_version", "generator", "created", "content_sha256", "policy", "smoothing"):
+        if key in doc:
+            lines.append(f"  {_dumps_compact(key)}: {_dumps_compact(doc[key])},")
     lines.append('  "robots": [')
     for ri, robot in enumerate(doc["robots"]):
         lines.append("    {")
@@ -256,9 +259,12 @@ def _check_version(ck: _Checker, doc: Mapping[str, Any]) -> str:
 
 
 _TOP = ("schema_version", "generator", "created", "content_sha256", "policy", "robots")
+_TOP_OPTIONAL = ("smoothing",)  # 1.2
 _GEN = ("package", "version", "config_sha256", "seed", "description")
 _ROBOT = ("robot_diameter", "safety_margin", "steps")
 _STEP = ("step_size", "lambda", "eta", "d", "alphapath", "pareto")
+_STEP_OPTIONAL = ("undetermined",)  # 1.2
+_SMOOTHING = ("tolerance", "undetermined_span")  # 1.2
 _POINT = ("lambda", "eta", "d", "alphapath")
 
 
@@ -272,8 +278,30 @@ def _point(ck: _Checker, path: str, value: Any) -> ParetoPoint:
     )
 
 
+def _undetermined(ck: _Checker, path: str, value: Any) -> tuple[str, ...]:
+    expected = f"a list of distinct parameter names from {', '.join(PARAMETERS)}"
+    raw = ck.array(path, value, nonempty=False)
+    names: list[str] = []
+    for i, name in enumerate(raw):
+        if not isinstance(name, str) or name not in PARAMETERS:
+            ck.fail(f"{path}[{i}]", f"one of {', '.join(PARAMETERS)}", _describe(name))
+        if name in names:
+            ck.fail(path, expected, f"{name!r} twice")
+        names.append(name)
+    return tuple(names)
+
+
+def _smoothing(ck: _Checker, value: Any) -> Smoothing:
+    m = ck.obj("smoothing", value, _SMOOTHING)
+    tol = ck.non_negative("smoothing.tolerance", m["tolerance"])
+    span = ck.number("smoothing.undetermined_span", m["undetermined_span"])
+    if not 0.0 < span <= 1.0:
+        ck.fail("smoothing.undetermined_span", "a fraction in (0, 1]", _describe(span))
+    return Smoothing(tol, span)
+
+
 def _step(ck: _Checker, path: str, value: Any) -> StepLevel:
-    s = ck.obj(path, value, _STEP)
+    s = ck.obj(path, value, _STEP, _STEP_OPTIONAL)
     step_size = ck.positive(_join(path, "step_size"), s["step_size"], "a step size > 0 [m]")
     chosen = _point(ck, path, {k: s[k] for k in _POINT})
     raw = ck.array(_join(path, "pareto"), s["pareto"])
@@ -285,7 +313,12 @@ def _step(ck: _Checker, path: str, value: Any) -> StepLevel:
             f"({chosen.lam!r}, {chosen.eta!r}, {chosen.d!r}, {chosen.alphapath!r}) in none of "
             f"its {len(pareto)} points",
         )
-    return StepLevel(step_size, chosen.lam, chosen.eta, chosen.d, chosen.alphapath, pareto)
+    undetermined: tuple[str, ...] = ()
+    if "undetermined" in s:
+        undetermined = _undetermined(ck, _join(path, "undetermined"), s["undetermined"])
+    return StepLevel(
+        step_size, chosen.lam, chosen.eta, chosen.d, chosen.alphapath, pareto, undetermined
+    )
 
 
 def _escape(ck: _Checker, path: str, value: Any) -> EscapeSpec:
@@ -368,7 +401,7 @@ def _build(doc: Any, source: str, *, check_hash: bool = True) -> ParameterTable:
     if not isinstance(doc, Mapping):
         ck.fail("", "a JSON object", _describe(doc))
     version = _check_version(ck, doc)
-    ck.obj("", doc, _TOP)
+    ck.obj("", doc, _TOP, _TOP_OPTIONAL)
     generator = _generator(ck, doc["generator"])
     created = _created(ck, doc["created"])
     given = ck.string("content_sha256", doc["content_sha256"])
@@ -377,6 +410,7 @@ def _build(doc: Any, source: str, *, check_hash: bool = True) -> ParameterTable:
     policy = ck.string("policy", doc["policy"])
     if policy not in POLICIES:
         ck.fail("policy", f"one of {', '.join(POLICIES)}", _describe(policy))
+    smoothing = _smoothing(ck, doc["smoothing"]) if "smoothing" in doc else None
     raw = ck.array("robots", doc["robots"])
     robots = tuple(_robot(ck, f"robots[{i}]", r) for i, r in enumerate(raw))
     for i in range(1, len(robots)):
@@ -387,7 +421,7 @@ def _build(doc: Any, source: str, *, check_hash: bool = True) -> ParameterTable:
                 f"{robots[i - 1].robot_diameter!r} (that of robots[{i - 1}])",
                 _describe(robots[i].robot_diameter),
             )
-    table = ParameterTable(version, policy, generator, created, robots, given)
+    table = ParameterTable(version, policy, generator, created, robots, given, smoothing)
     if check_hash:
         actual = content_sha256(table.to_json())
         if actual != given:

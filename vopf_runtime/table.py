@@ -25,6 +25,7 @@ from .escape import EscapeSpec
 
 __all__ = [
     "DIAMETER_RTOL",
+    "PARAMETERS",
     "POLICIES",
     "SCHEMA_VERSION",
     "EscapeSpec",
@@ -33,19 +34,24 @@ __all__ = [
     "Params",
     "ParetoPoint",
     "RobotEntry",
+    "Smoothing",
     "StepLevel",
     "TableError",
 ]
 
-SCHEMA_VERSION = "1.1.0"
+SCHEMA_VERSION = "1.2.0"
 """The format version this module writes; it reads every ``1.x.y``.
 
 1.1 gave ``robots[i].escape`` of kind ``"boundary-following"`` its options
-(:mod:`vopf_runtime.escape`); 1.0 had reserved the object.
+(:mod:`vopf_runtime.escape`); 1.0 had reserved the object. 1.2 added the
+optional ``smoothing`` record and ``steps[j].undetermined``.
 """
 
 SCHEMA_MAJOR = 1
-SCHEMA_MINOR = 1
+SCHEMA_MINOR = 2
+
+PARAMETERS = ("lambda", "eta")
+"""The tuned parameters, as named in ``steps[j].undetermined`` (schema 1.2)."""
 
 POLICIES = ("min-F", "knee", "safest", "manual")
 """How the chosen point of each step level was picked from its Pareto set."""
@@ -75,7 +81,11 @@ class ParetoPoint:
 
 @dataclass(frozen=True)
 class StepLevel:
-    """The chosen ``(lam, eta)`` at one step size [m], and the Pareto set it came from."""
+    """The chosen ``(lam, eta)`` at one step size [m], and the Pareto set it came from.
+
+    ``undetermined`` (schema 1.2): the parameters (names from :data:`PARAMETERS`)
+    the objectives left open at this level, see :class:`Smoothing`; empty if none.
+    """
 
     step_size: float
     lam: float
@@ -83,6 +93,7 @@ class StepLevel:
     d: float
     alphapath: float
     pareto: tuple[ParetoPoint, ...]
+    undetermined: tuple[str, ...] = ()
 
     @property
     def chosen(self) -> ParetoPoint:
@@ -95,6 +106,7 @@ class StepLevel:
             "eta": self.eta,
             "d": self.d,
             "alphapath": self.alphapath,
+            **({"undetermined": list(self.undetermined)} if self.undetermined else {}),
             "pareto": [p.to_json() for p in self.pareto],
         }
 
@@ -139,6 +151,24 @@ class Generator:
         }
 
 
+@dataclass(frozen=True)
+class Smoothing:
+    """How the chosen points were smoothed in the step size (schema 1.2).
+
+    At each step level the export kept the points within ``tolerance`` (relative,
+    on the policy's own criterion) of the policy's choice and picked among them
+    the chain of least jump between neighbouring levels. A parameter is listed
+    in a level's ``undetermined`` when those points span more than
+    ``undetermined_span`` of its range in the entry (log scale for eta).
+    """
+
+    tolerance: float
+    undetermined_span: float
+
+    def to_json(self) -> dict[str, float]:
+        return {"tolerance": self.tolerance, "undetermined_span": self.undetermined_span}
+
+
 class Params(NamedTuple):
     """The parameters for one step size, from :meth:`ParameterTable.lookup`.
 
@@ -177,6 +207,7 @@ class ParameterTable:
     created: str
     robots: tuple[RobotEntry, ...]
     content_sha256: str
+    smoothing: Smoothing | None = None
     _levels: tuple[_Levels, ...] = field(init=False, repr=False, compare=False)
     _diameters: tuple[float, ...] = field(init=False, repr=False, compare=False)
     _by_diameter: dict[float, _Levels] = field(init=False, repr=False, compare=False)
@@ -293,6 +324,7 @@ class ParameterTable:
             "created": self.created,
             "content_sha256": self.content_sha256,
             "policy": self.policy,
+            **({"smoothing": self.smoothing.to_json()} if self.smoothing is not None else {}),
             "robots": [r.to_json() for r in self.robots],
         }
 
