@@ -19,6 +19,40 @@ set (:data:`POLICIES`, documented in docs/runtime.md):
 
 Ties left after these rules are broken by (d, alphapath, lambda, eta), so the
 choice is deterministic.
+
+**Smoothing in the step size** (``smooth``, default :data:`SMOOTH_DEFAULT`).
+Where the objectives hardly tell candidates apart, the policy's choices of
+neighbouring step levels may jump across the parameter space. With
+``smooth = tol > 0`` each level's *candidates* are the policy's choice and
+every point of the level's input set (dominated ones included) within ``tol``
+of it on the policy's own criterion:
+
+``min-F``
+    F <= (1 + tol) * F of the choice;
+``safest``
+    d <= (1 + tol) * d of the choice;
+``knee``
+    normalised sum u + v <= that of the knee + tol (u, v: d and alphapath
+    normalised to [0, 1] over the front, so tol is a fraction of the front's
+    ranges); where the knee falls back to min-F (fewer than three points, a
+    degenerate range), min-F's rule.
+
+Among them an exact dynamic programme over the step levels of each robot
+(Viterbi: order-independent and optimal) picks one point per level so that the
+total jump between neighbouring levels is least, the jump being
+``|dx| + |dy|`` with x = lambda and y = ln(eta) each normalised to [0, 1] over
+the range of the points the robot entry keeps (all its levels); so it minimises
+the sum of the normalised total variations of lambda and log-eta. Ties go to
+the chain with fewer levels away from the policy's own choice, then to
+candidates in the order (the choice, then by (d, alphapath, lambda, eta)).
+``smooth = 0`` gives the policy's choice at every level, bit for bit the table
+of an export without smoothing (no ``smoothing`` record, schema 1.1.0).
+
+A level's ``undetermined`` lists ``"lambda"`` (``"eta"``) when its candidates
+span more than ``undetermined_span`` (default :data:`UNDETERMINED_SPAN`) of
+that normalised range. Each level's ``pareto`` list keeps the non-dominated
+set and, with smoothing, the dominated candidates too (the chosen point must be
+one of them); the table's top-level ``smoothing`` records both numbers.
 """
 
 from __future__ import annotations
@@ -37,11 +71,27 @@ from vopf_runtime.codec import seal_table
 from vopf_runtime.table import SCHEMA_VERSION
 from vopf_study.studies.formats import PARETO_FORMAT
 
-__all__ = ["POLICIES", "choose", "export_table", "group_by_step", "non_dominated", "write_table"]
+__all__ = [
+    "POLICIES",
+    "SMOOTH_DEFAULT",
+    "UNDETERMINED_SPAN",
+    "choose",
+    "export_table",
+    "group_by_step",
+    "non_dominated",
+    "smooth_levels",
+    "within_tolerance",
+    "write_table",
+]
 
 Point = Mapping[str, float]
 POLICIES = ("min-F", "knee", "safest")
 _KEYS = ("lambda", "eta", "d", "alphapath")
+SMOOTH_DEFAULT = 0.05
+"""Default relative tolerance of the smoothing in the step size (see the module docstring)."""
+UNDETERMINED_SPAN = 0.25
+"""Default fraction of a parameter's range its candidates must span to be undetermined."""
+_BASE_VERSION = "1.1.0"  # tables with no 1.2 field: re-exports of old studies keep their hash
 
 
 def _number(where: str, value: Any) -> float:
@@ -155,6 +205,113 @@ def choose(front: Sequence[Point], policy: str) -> int:
     return _POLICY_FN[policy](front)
 
 
+def _knee_is_min_f(front: Sequence[Point]) -> bool:
+    """True where :func:`_knee` falls back to :func:`_min_f` (its first two tests)."""
+    d = [p["d"] for p in front]
+    a = [p["alphapath"] for p in front]
+    if len(front) < 3 or max(d) <= min(d) or max(a) <= min(a):
+        return True
+    ia = _safest(front)
+    ib = min(range(len(front)), key=lambda i: (a[i], d[i], i))
+    return (front[ia]["d"], front[ia]["alphapath"]) == (front[ib]["d"], front[ib]["alphapath"])
+
+
+def within_tolerance(
+    front: Sequence[Point], points: Sequence[Point], policy: str, tol: float
+) -> list[dict[str, float]]:
+    """One level's candidates: the policy's choice on ``front``, then ``points`` within ``tol``.
+
+    ``front`` is the level's non-dominated set (:func:`non_dominated`), ``points``
+    any points of the level (dominated ones too); the rule per policy is in the
+    module docstring. The choice comes first, the others follow once each, sorted
+    by (d, alphapath, lambda, eta). ``tol = 0`` gives the choice alone.
+    """
+    best = dict(front[choose(front, policy)])
+    out = [best]
+    if tol <= 0.0:
+        return out
+    if policy == "safest":
+        bound = (1.0 + tol) * best["d"]
+        ok: Callable[[Point], bool] = lambda p: p["d"] <= bound  # noqa: E731
+    elif policy == "knee" and not _knee_is_min_f(front):
+        d_lo = min(p["d"] for p in front)
+        d_rng = max(p["d"] for p in front) - d_lo
+        a_lo = min(p["alphapath"] for p in front)
+        a_rng = max(p["alphapath"] for p in front) - a_lo
+
+        def nsum(p: Point) -> float:
+            return (p["d"] - d_lo) / d_rng + (p["alphapath"] - a_lo) / a_rng
+
+        bound = nsum(best) + tol
+        ok = lambda p: nsum(p) <= bound  # noqa: E731
+    else:  # min-F, and the knee where it is min-F
+        bound = (1.0 + tol) * (best["alphapath"] + best["d"])
+        ok = lambda p: p["alphapath"] + p["d"] <= bound  # noqa: E731
+    seen = {tuple(best[k] for k in _KEYS)}
+    for p in sorted(points, key=_sort_key):
+        key = tuple(p[k] for k in _KEYS)
+        if key not in seen and ok(p):
+            seen.add(key)
+            out.append(dict(p))
+    return out
+
+
+def _scale(values: Sequence[float]) -> Callable[[float], float]:
+    lo, hi = min(values), max(values)
+    if not hi > lo:
+        return lambda x: 0.0
+    return lambda x: (x - lo) / (hi - lo)
+
+
+def smooth_levels(
+    candidates: Sequence[Sequence[Point]], span: float = UNDETERMINED_SPAN
+) -> tuple[list[int], list[tuple[str, ...]]]:
+    """The chain of least total jump through one robot's levels, and what each left open.
+
+    ``candidates[j]``: level j's candidates (step sizes increasing), the policy's
+    choice first (:func:`within_tolerance`). Returns the index picked per level
+    (exact dynamic programme; jump and ties as in the module docstring) and per
+    level the names among ("lambda", "eta") whose candidates span more than
+    ``span`` of their normalised range (x, y over every candidate of the robot).
+    """
+    flat = [p for level in candidates for p in level]
+    sx = _scale([p["lambda"] for p in flat])
+    sy = _scale([math.log(p["eta"]) for p in flat])
+    xy = [[(sx(p["lambda"]), sy(math.log(p["eta"]))) for p in level] for level in candidates]
+    undetermined = []
+    for level in xy:
+        names = []
+        for axis, name in ((0, "lambda"), (1, "eta")):
+            vals = [c[axis] for c in level]
+            if max(vals) - min(vals) > span:
+                names.append(name)
+        undetermined.append(tuple(names))
+    if not xy:
+        return [], []
+    # cost[k] = (total jump, levels not at the policy's choice) of the best chain ending in k
+    cost = [(0.0, int(k != 0)) for k in range(len(xy[0]))]
+    back: list[list[int]] = []
+    for j in range(1, len(xy)):
+        new_cost, links = [], []
+        for k, (x, y) in enumerate(xy[j]):
+            best_i, best_c = -1, (math.inf, 0)
+            for i, (px, py) in enumerate(xy[j - 1]):
+                c = (cost[i][0] + abs(x - px) + abs(y - py), cost[i][1] + int(k != 0))
+                if c < best_c:
+                    best_i, best_c = i, c
+            new_cost.append(best_c)
+            links.append(best_i)
+        cost = new_cost
+        back.append(links)
+    k = min(range(len(cost)), key=lambda i: (cost[i], i))
+    picks = [k]
+    for links in reversed(back):
+        k = links[k]
+        picks.append(k)
+    picks.reverse()
+    return picks, undetermined
+
+
 def group_by_step(points: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """Per-step Pareto sets from points that carry their ``step_size``.
 
@@ -202,6 +359,8 @@ def export_table(
     generator_info: Mapping[str, Any],
     *,
     created: str | None = None,
+    smooth: float = SMOOTH_DEFAULT,
+    undetermined_span: float = UNDETERMINED_SPAN,
 ) -> dict[str, Any]:
     """Build a sealed table document from Pareto sets; pure (no I/O).
 
@@ -213,6 +372,9 @@ def export_table(
     (:data:`POLICIES`) picks the chosen one. ``generator_info``: ``config_sha256``
     (required), ``seed``, ``description``, ``package``, ``version`` (default: this
     package). ``created`` (ISO 8601 with time zone) defaults to now, UTC.
+    ``smooth`` (relative tolerance >= 0) and ``undetermined_span`` (a fraction in
+    (0, 1]) smooth the choices in the step size (module docstring); ``smooth=0``
+    gives each level the policy's own choice.
 
     Returns the document with its ``content_sha256``; :func:`vopf_runtime.load_table`
     accepts it. Raises ``ValueError`` for bad data (an empty Pareto set included)
@@ -222,6 +384,12 @@ def export_table(
         raise ValueError(
             f"export_table(): `policy` must be one of {', '.join(POLICIES)}; got {policy!r}"
         )
+    tol = _number("smooth", smooth)
+    if tol < 0.0:
+        raise ValueError(f"export_table(): `smooth` must be a finite number >= 0; got {tol!r}")
+    span = _number("undetermined_span", undetermined_span)
+    if not 0.0 < span <= 1.0:
+        raise ValueError(f"export_table(): `undetermined_span` must be in (0, 1]; got {span!r}")
     if isinstance(pareto_sets, (str, bytes, Mapping)) or not isinstance(pareto_sets, Sequence):
         raise ValueError(
             f"export_table(): `pareto_sets` must be a list of robots; got {pareto_sets!r:.60}"
@@ -242,21 +410,31 @@ def export_table(
             w = f"{where}.steps[{si}]"
             if not isinstance(level, Mapping) or "step_size" not in level or "pareto" not in level:
                 raise ValueError(f"export_table(): `{w}` must be a mapping with step_size, pareto")
-            front = non_dominated(_points(f"{w}.pareto", level["pareto"]))
+            points = _points(f"{w}.pareto", level["pareto"])
+            front = non_dominated(points)
             if not front:
                 raise ValueError(
                     f"export_table(): `{w}.pareto` is empty: no candidate to choose from at "
                     f"step size {level['step_size']!r}"
                 )
-            chosen = front[choose(front, policy)]
+            candidates = within_tolerance(front, points, policy, tol)
             steps.append(
                 {
                     "step_size": _number(f"{w}.step_size", level["step_size"]),
-                    **chosen,
+                    "candidates": candidates,
                     "pareto": front,
                 }
             )
         steps.sort(key=lambda s: s["step_size"])
+        picks, undetermined = smooth_levels([s["candidates"] for s in steps], span)
+        for level, k, names in zip(steps, picks, undetermined, strict=True):
+            candidates = level.pop("candidates")
+            front = level.pop("pareto")
+            extra = [p for p in candidates[1:] if p not in front]  # dominated candidates
+            level.update(candidates[k])
+            if names:
+                level["undetermined"] = list(names)
+            level["pareto"] = sorted(front + extra, key=_sort_key) if extra else front
         entry: dict[str, Any] = {
             "robot_diameter": _number(f"{where}.robot_diameter", robot["robot_diameter"]),
             "safety_margin": _number(f"{where}.safety_margin", robot["safety_margin"]),
@@ -269,12 +447,14 @@ def export_table(
     if created is None:
         created = datetime.now(UTC).replace(microsecond=0).isoformat().replace("+00:00", "Z")
     doc: dict[str, Any] = {
-        "schema_version": SCHEMA_VERSION,
+        "schema_version": SCHEMA_VERSION if tol > 0.0 else _BASE_VERSION,
         "generator": _generator(generator_info),
         "created": created,
         "policy": policy,
         "robots": robots,
     }
+    if tol > 0.0:
+        doc["smoothing"] = {"tolerance": tol, "undetermined_span": span}
     return seal_table(doc)  # validates; normalised, in schema order, hash computed
 
 
