@@ -519,12 +519,13 @@ def pareto_sets_of(pareto: Mapping[str, Any]) -> list[dict[str, Any]]:
     return out
 
 
-def table_from_run(run_dir: Path, policy: str) -> dict[str, Any]:
+def table_from_run(run_dir: Path, policy: str, *, smooth: float = SMOOTH_DEFAULT) -> dict[str, Any]:
+    """The table of a completed run's ``pareto.json`` (``vopf export``)."""
     pareto, meta = read_pareto(run_dir)
     info = {
         "config_sha256": meta.get("config_sha256", ""),
         "seed": meta.get("seed"),
-        "description": f"vopf export {run_dir.name} --policy {policy}: study "
+        "description": f"vopf export {run_dir.name} --policy {policy} --smooth {smooth:g}: study "
         f"{pareto.get('study', '?')!r}, NSGA-II Pareto sets per robot and step size",
     }
-    return export_table(pareto_sets_of(pareto), policy, info)
+    return export_table(pareto_sets_of(pareto), policy, info, smooth=smooth)

@@ -75,13 +75,16 @@ def write_table_of(
         for entry in sets:
             entry["escape"] = Escape().to_spec().to_json()
     policy = str(study.table.policy)
+    smooth = study.table.smooth
+    how = f"policy {policy}" + (f", smooth {smooth:g}" if smooth > 0.0 else "")
     info = {
         "config_sha256": study.sha256(),
         "seed": seed,
         "description": f"table study {study.name!r} ({study.study.title or study.kind}), "
-        f"policy {policy}: `vopf run` of its study file",
+        f"{how}: `vopf run` of its study file",
     }
-    return write_table(path / "table.json", export_table(sets, policy, info, created=created))
+    doc = export_table(sets, policy, info, created=created, smooth=smooth)
+    return write_table(path / "table.json", doc)
 
 
 def created_of(started: str) -> str:

@@ -167,9 +167,15 @@ class RolloutConfig:
 
 @dataclass(frozen=True)
 class TableConfig:
-    """A table study writes ``table.json`` into its run directory, chosen by ``policy``."""
+    """A table study writes ``table.json`` into its run directory, chosen by ``policy``.
+
+    ``smooth``: the export's relative tolerance for smoothing the choices in the
+    step size (:mod:`vopf_study.deploy.export`); 0, the default, keeps the
+    policy's own choice, and so the tables (and hashes) of study files without it.
+    """
 
     policy: str | None = None  # min-F | knee | safest; None: no table
+    smooth: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -268,6 +274,8 @@ class Study:
                     data["rollout"].pop(key)
             if not self.rollout.race:  # the configuration of every study before racing
                 data["rollout"].pop("race")
+            if self.table.smooth == 0.0:  # study files without smoothing keep their hashes
+                data["table"].pop("smooth")
         if self.scene.bundled is None:
             del data["scene"]["bundled"]  # the hashes of studies without one stay as they were
         else:
@@ -681,7 +689,10 @@ def _parse_pareto(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str
                      rollout.sensor)  # fmt: skip
     r.done()
     r = _Reader(where, "table", top.raw("table", {}))
-    table = TableConfig(policy=r.string("policy", None, choices=("min-F", "knee", "safest")))
+    table = TableConfig(
+        policy=r.string("policy", None, choices=("min-F", "knee", "safest")),
+        smooth=r.number("smooth", 0.0, low=0.0, strict=False),
+    )
     r.done()
     return {
         "pareto": pareto,
