@@ -95,3 +95,18 @@ def test_export_refuses_to_overwrite(tmp_path):
 
         export_run(argparse.Namespace(run_dir=run, policy="min-F", out=out, force=False))
     assert out.read_text() == "keep"
+
+
+def test_export_smooth_is_recorded_and_zero_is_the_policys_choice(tmp_path):
+    run = _pareto_run(tmp_path)
+    out = tmp_path / "table.json"
+    assert main(["export", str(run), "--smooth", "0", "--out", str(out)]) == 0
+    plain = vopf_runtime.load_table(out)
+    assert plain.smoothing is None and plain.schema_version == "1.1.0"
+    assert "--smooth 0:" in plain.generator.description
+    assert main(["export", str(run), "--smooth", "0.5", "--out", str(out), "--force"]) == 0
+    smoothed = vopf_runtime.load_table(out)
+    assert smoothed.smoothing is not None and smoothed.smoothing.tolerance == 0.5
+    assert smoothed.schema_version == "1.2.0"
+    with pytest.raises(SystemExit):
+        main(["export", str(run), "--smooth", "-1", "--out", str(out), "--force"])
