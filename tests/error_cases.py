@@ -328,6 +328,15 @@ CASES: list[Case] = [
     Case("study-noise-full-sensor", "study file", "noise with every obstacle known (no sensor)",
          _study(PARETO_HEAD.format(scene='builtin = "paper-figure-2"') + ROBOT
                 + "\n[rollout]\npose_noise = 0.01\n")),
+    Case("study-negative-margin", "study file", "a negative success margin",
+         _study(PARETO_HEAD.format(scene='builtin = "paper-figure-2"') + ROBOT
+                + '\n[rollout]\nsensor = "disc"\nmargin = -0.1\n')),
+    Case("study-robot-keep", "study file", "a robot's negative kept clearance",
+         _study(PARETO_HEAD.format(scene='builtin = "paper-figure-2"') + ROBOT
+                + "keep = -0.05\n")),
+    Case("study-negative-sigma", "study file", "a negative noise sigma",
+         _study(PARETO_HEAD.format(scene='builtin = "paper-figure-2"') + ROBOT
+                + '\n[rollout]\nsensor = "lidar"\nrange_noise = -0.02\n')),
     # --- scene files ------------------------------------------------------------
     Case("scene-invalid-json", "scene file", "invalid JSON (names the line)",
          _scenes('{"format": "vopf-scenes/1",\n "scenes": [,]}')),
@@ -376,6 +385,11 @@ CASES: list[Case] = [
          _table(lambda: _sealed(_set(("robots", 0, "steps", 0, "eta"), 0.0)))),
     Case("table-undetermined", "table file", "`undetermined` names an unknown parameter",
          _table(lambda: _sealed(_set(("robots", 0, "steps", 0, "undetermined"), ["speed"])))),
+    Case("table-negative-keep", "table file", "a negative kept clearance (schema 1.2)",
+         _table(lambda: _sealed(_set(("robots", 0, "keep"), -0.1)))),
+    Case("table-noise-dropout", "table file", "a trained-for dropout outside [0, 1)",
+         _table(lambda: _sealed(_set(("robots", 0, "noise"), {"range_sigma": 0.02,
+                "dropout": 1.0, "pose_sigma": 0.01, "seed": 1})))),
     Case("table-steps-order", "table file", "step sizes not strictly increasing",
          _table(lambda: _sealed(_swap_steps))),
     Case("table-major", "table file", "an unknown schema major version",
@@ -425,6 +439,11 @@ CASES: list[Case] = [
 
 # the line after `vopf: error: `; {D} the scratch folder, {REPO} the checkout, {*} anything
 MESSAGES: dict[str, str] = {
+    'study-negative-margin': '{D}/study.toml: `rollout.margin` must be a finite number >= 0; got -0.1',
+    'study-robot-keep': '{D}/study.toml: `robot[0].keep` must be a finite number >= 0; got -0.05',
+    'study-negative-sigma': '{D}/study.toml: `rollout.range_noise` must be a finite number >= 0; got -0.02',
+    'table-negative-keep': '{D}/table.json: robots[0].keep: expected a number >= 0; found -0.1 (a number)',
+    'table-noise-dropout': '{D}/table.json: robots[0].noise.dropout: expected a probability in [0, 1); found 1.0 (a number)',
     'study-missing': '{D}/nothere.toml: cannot read study file: No such file or directory',
     'study-not-utf8': '{D}/study.toml: study file is not UTF-8 text: invalid start byte',
     'study-invalid-toml': '{D}/study.toml: invalid TOML: Invalid value (at line 3, column 8)',

@@ -9,6 +9,7 @@ cylinder with at least that clearance where the plain law grazes it.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -121,3 +122,32 @@ def test_an_entry_records_its_margin_keep_and_noise() -> None:
     with pytest.raises(TableError, match=r"robots\[0\]\.keep: expected a number >= 0; found -0.1"):
         fixed_table(0.6, 1.0, keep=-0.1)
     assert "margin" not in fixed_table(0.6, 1.0).robots[0].to_json()  # 1.1 entries hash as before
+
+
+def test_a_study_file_gives_each_robot_its_margin_and_keep(tmp_path: Path) -> None:
+    from _study_files import PARETO, write  # the tests' small study files
+
+    from vopf_study.studies.config import load_study
+
+    plain = load_study(write(tmp_path, "a.toml", PARETO))
+    assert all(r.margin == 0.0 and r.keep == 0.0 for r in plain.robots)
+    assert "margin" not in plain.to_json()["rollout"]  # older study files keep their hashes
+    text = PARETO.replace("[figure_8]", """[[robot]]
+label = "r020"
+robot_diameter = 0.4
+margin = 0.05
+keep = 0.06
+
+[rollout]
+sensor = "disc"
+margin = 0.1
+keep = 0.12
+escape_gap = 0.02
+
+[figure_8]""")
+    study = load_study(write(tmp_path, "b.toml", text))
+    assert [(r.label, r.margin, r.keep) for r in study.robots] == [
+        ("r035", 0.1, 0.12),
+        ("r020", 0.05, 0.06),
+    ]
+    assert study.rollout.escape_gap == 0.02 and study.sha256() != plain.sha256()

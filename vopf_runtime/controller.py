@@ -140,6 +140,7 @@ class Controller:
         "_escape",
         "_goal",
         "_keep",
+        "_last",
         "_levels",
         "_margin",
         "_params",
@@ -201,6 +202,7 @@ class Controller:
                 )
         self._margin = entry.margin
         self._keep = entry.keep
+        self._last: list[Sequence[float]] = []  # the last move's grown obstacles (keep > 0)
         chosen: Escape | None = None
         if isinstance(escape, Escape):
             chosen = escape
@@ -296,6 +298,7 @@ class Controller:
         self._goal = None
         self._state = [0.0] * STATE_SIZE
         self._watching = None
+        self._last = []
 
     def __repr__(self) -> str:
         return (
@@ -496,6 +499,7 @@ class Controller:
         if last is None or last[0] != gx or last[1] != gy:
             reset(state, math.hypot(gx - qx, gy - qy))  # as a rollout starts
             self._goal = (gx, gy)
+            self._last = []
         reach = (self._rho0 if self._rho0 > self._radius else self._radius) + keep
         dx, dy = steer(
             state, self._params, qx, qy, gx, gy, fx, fy, rx, ry, rho_min, step,
@@ -504,6 +508,10 @@ class Controller:
         x, y, outcome = advance(qx, qy, gx, gy, dx, dy, step)
         if outcome == MOVED:
             x, y = land(qx, qy, x, y, sensed, len(sensed), self._radius)
+            if keep > 0.0 and self._last:  # nor into what it sensed at the move before
+                x, y = land(qx, qy, x, y, self._last, len(self._last), self._radius)
+        if keep > 0.0:
+            self._last = sensed
         if outcome == ARRIVED:
             self._goal = None  # the next step starts afresh, as a new rollout
         status = self._status(outcome, x, y, gx, gy, step)

@@ -182,8 +182,9 @@ def rollout(
 
     ``keep`` [m] >= 0: the clearance the controller keeps (docs/model.md):
     every sensed obstacle is grown by it before the law, the escape and the landing
-    check see it (the robot plans in a world whose obstacles are ``keep`` larger);
-    0 is the plain law. ``clearance`` stays the true surface distance.
+    check see it (the robot plans in a world whose obstacles are ``keep`` larger),
+    and the landing check also refuses the grown obstacles sensed at the move
+    before (a disc or beam lost for one step is not walked into); 0 is the plain law. ``clearance`` stays the true surface distance.
 
     ``watch`` = (progress, limit) [m]: the rollout ends ``STUCK`` once the robot has
     travelled ``limit`` without coming ``progress`` closer to the goal than its best
@@ -202,6 +203,9 @@ def rollout(
     near = np.empty((n_obs if n_obs > 0 else 1, 3))
     near_ids = np.empty(n_obs if n_obs > 0 else 1, dtype=np.int64)
     sensed = np.empty((cap if cap > 0 else 1, 3))
+    remember = escape and keep > 0.0  # the landing check also sees the last move's obstacles
+    last = np.empty((cap if remember and cap > 0 else 1, 3))
+    m_last = 0
     ranges = np.empty(beams if sensor == LIDAR else 1)
     ux = np.empty(ranges.size)
     uy = np.empty(ranges.size)
@@ -341,6 +345,14 @@ def rollout(
             return n, STALLED, int(state[EVENTS])
         if escape and outcome == MOVED:
             tx, ty = land(bx, by, tx, ty, src, m, robot_radius)
+            if remember and m_last > 0:
+                tx, ty = land(bx, by, tx, ty, last, m_last, robot_radius)
+        if remember:
+            for i in range(m):
+                last[i, 0] = src[i, 0]
+                last[i, 1] = src[i, 1]
+                last[i, 2] = src[i, 2]
+            m_last = m
         if pose_sigma > 0.0:  # the move it computed where it believes it is, made where it is
             qx = qx + (tx - bx)
             qy = qy + (ty - by)
