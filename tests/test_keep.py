@@ -56,11 +56,12 @@ def test_keep_zero_is_the_plain_rollout_bit_for_bit(sensor: Sensor | None) -> No
 
 
 def test_keep_is_a_world_of_grown_obstacles() -> None:
-    """Full knowledge with keep k is, move for move, the plain law among discs grown by k."""
+    """Full knowledge with keep k is, move for move, the plain law among discs grown by k
+    (without the escape, whose landing check also remembers the move before with keep)."""
     obs = field_scene()
     grown = [(x, y, r + 0.1) for x, y, r in obs]
-    a = simulate(START, GOAL, obs, 0.6, 1.0, 0.05, robot_radius=R, escape=True, keep=0.1)
-    b = simulate(START, GOAL, grown, 0.6, 1.0, 0.05, robot_radius=R, escape=True, index=False)
+    a = simulate(START, GOAL, obs, 0.6, 1.0, 0.05, robot_radius=R, keep=0.1)
+    b = simulate(START, GOAL, grown, 0.6, 1.0, 0.05, robot_radius=R, index=False)
     n = min(a.path.shape[0], b.path.shape[0])
     assert n > 10 and np.array_equal(a.path[:n], b.path[:n])
     # the true clearance is measured against the true discs: 0.1 m more than the grown ones

@@ -219,7 +219,7 @@ class Controller:
         elif escape is True:
             chosen = Escape()
         self._escape = chosen
-        self._params = chosen.params(self._radius) if chosen is not None else ()
+        self._params = chosen.params(self._radius, self._keep > 0.0) if chosen is not None else ()
         self._state = [0.0] * STATE_SIZE
         self._goal: tuple[float, float] | None = None  # None: start afresh at the next step
         knobs = chosen if chosen is not None else Escape()

@@ -11,7 +11,10 @@ the best distance to the goal reached so far. When it has not improved by
 the boundary of the obstacles around it, moving along the tangent of the
 repulsive field (eq. 2 summed over the obstacles) on one side, steering toward
 or away from the obstacles to hold its clearance at what it was when it got
-stuck. It leaves the boundary as soon as it is ``leave`` [m] closer to the goal
+stuck (at least ``radius + gap``). A robot that keeps a clearance (``hug``:
+``keep`` > 0, docs/model.md) holds ``radius + gap`` instead, beyond the grown
+obstacles: a hand on the nearest wall, which follows a pocket's wall out of it
+where holding the clearance of the pocket's middle orbits inside it. It leaves the boundary as soon as it is ``leave`` [m] closer to the goal
 than where it got stuck (the Bug2 leave rule), and the field of eqs. 1-4 takes
 over again. A goal within ``reach`` [m] (max(rho0, radius): where the robot
 senses everything that can act on it) that a straight segment reaches freely
@@ -46,8 +49,8 @@ from .errors import TableError, describe
 MODE, SIDE, BEST, SINCE, STUCK_DIST, FOLLOWED, TARGET, EVENTS = range(8)
 STATE_SIZE = 8
 # Indices into the parameters.
-WINDOW, PROGRESS, LEAVE, GIVE_UP, RADIUS, GAP = range(6)
-PARAM_SIZE = 6
+WINDOW, PROGRESS, LEAVE, GIVE_UP, RADIUS, GAP, HUG = range(7)
+PARAM_SIZE = 7
 
 NORMAL, FOLLOWING, HOMING = 0.0, 1.0, 2.0
 
@@ -156,7 +159,9 @@ def steer(
     if state[EVENTS] > 1.0:
         state[SIDE] = -state[SIDE]
     state[FOLLOWED] = 0.0
-    state[TARGET] = clearance if clearance > least else least
+    # a robot that keeps a clearance puts a hand on the nearest wall; else it holds the
+    # clearance it got stuck at
+    state[TARGET] = least if params[HUG] > 0.0 or not clearance > least else clearance
     return _along_boundary(
         state[SIDE], rx / rnorm, ry / rnorm, clearance, state[TARGET], params[RADIUS]
     )
@@ -345,9 +350,20 @@ class Escape:
         for name in ESCAPE_OPTIONS:
             object.__setattr__(self, name, _checks.positive("Escape", name, getattr(self, name)))
 
-    def params(self, robot_radius: float) -> tuple[float, float, float, float, float, float]:
-        """The parameter vector :func:`steer` reads, for a robot of ``robot_radius`` [m]."""
-        return (self.window, self.progress, self.leave, self.give_up, robot_radius, self.gap)
+    def params(
+        self, robot_radius: float, hug: bool = False
+    ) -> tuple[float, float, float, float, float, float, float]:
+        """The parameter vector :func:`steer` reads, for a robot of ``robot_radius`` [m];
+        ``hug``: follow boundaries at ``robot_radius + gap`` (a robot that keeps a clearance)."""
+        return (
+            self.window,
+            self.progress,
+            self.leave,
+            self.give_up,
+            robot_radius,
+            self.gap,
+            1.0 if hug else 0.0,
+        )
 
     def to_spec(self) -> EscapeSpec:
         """This escape as a table's ``escape`` object: :data:`ESCAPE_KIND`, every option."""

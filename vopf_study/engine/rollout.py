@@ -151,7 +151,11 @@ _FULL = Sensor.full()
 
 
 def _options(
-    where: str, sensor: Sensor | None, escape: Escape | bool | None, robot_radius: float
+    where: str,
+    sensor: Sensor | None,
+    escape: Escape | bool | None,
+    robot_radius: float,
+    keep: float = 0.0,
 ) -> tuple[Any, ...]:
     """Kernel arguments of the sensor and the escape.
 
@@ -169,7 +173,7 @@ def _options(
         raise ValueError(
             f"{where}: `escape` must be a vopf_runtime.escape.Escape, True or None; got {escape!r}"
         )
-    params = np.array((escape or Escape()).params(robot_radius), dtype=np.float64)
+    params = np.array((escape or Escape()).params(robot_radius, keep > 0.0), dtype=np.float64)
     return (
         sensor.code,
         float(sensor.range),
@@ -311,12 +315,12 @@ def simulate(
                 f"{where}: `start` {(sx, sy)} overlaps obstacle {i} {tuple(obs[i].tolist())}: "
                 f"surface distance {rho[i]:.6g} m < robot_radius {robot_radius:.6g} m"
             )
-    options = _options(where, sensor, escape, robot_radius)
+    keep = _checks.non_negative(where, "keep", keep)
+    options = _options(where, sensor, escape, robot_radius, keep)
     table = check_levels(where, levels)
     pol = policy_array(where, policy, step)
     noise_row = noise_array(where, noise, sensor)
     index = use_index(where, index, obs.shape[0])
-    keep = _checks.non_negative(where, "keep", keep)
     grid = cached_index(obs, max(rho0, robot_radius) + keep) if index else _PLAIN
     path = np.empty((max_steps + 1, 2))
     clearance = np.empty(max_steps + 1)
@@ -537,7 +541,7 @@ def evaluate_batch(
     out_length = np.empty(shape)
     out_escapes = np.empty(shape, dtype=np.int64)
     out_turn = np.empty(shape)
-    options = _options(where, sensor, escape, robot_radius)
+    options = _options(where, sensor, escape, robot_radius, keep)
     tables = _batch_levels(where, levels, p.shape[0])
     pol = policy_array(where, policy, 0.0)
     travel = 0.0 if max_travel is None else _checks.positive(where, "max_travel", max_travel)
