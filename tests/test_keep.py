@@ -133,7 +133,9 @@ def test_a_study_file_gives_each_robot_its_margin_and_keep(tmp_path: Path) -> No
     plain = load_study(write(tmp_path, "a.toml", PARETO))
     assert all(r.margin == 0.0 and r.keep == 0.0 for r in plain.robots)
     assert "margin" not in plain.to_json()["rollout"]  # older study files keep their hashes
-    text = PARETO.replace("[figure_8]", """[[robot]]
+    text = PARETO.replace(
+        "[figure_8]",
+        """[[robot]]
 label = "r020"
 robot_diameter = 0.4
 margin = 0.05
@@ -145,10 +147,46 @@ margin = 0.1
 keep = 0.12
 escape_gap = 0.02
 
-[figure_8]""")
+[figure_8]""",
+    )
     study = load_study(write(tmp_path, "b.toml", text))
     assert [(r.label, r.margin, r.keep) for r in study.robots] == [
         ("r035", 0.1, 0.12),
         ("r020", 0.05, 0.06),
     ]
     assert study.rollout.escape_gap == 0.02 and study.sha256() != plain.sha256()
+
+
+@pytest.mark.parametrize("hug, target", [(False, 0.9), (True, 0.2 + 0.02)])
+def test_a_robot_that_keeps_a_clearance_follows_with_a_hand_on_the_wall(
+    hug: bool, target: float
+) -> None:
+    """Stuck 0.9 m from a wall: it follows at that distance, or at radius + gap with hug."""
+    from vopf_runtime import escape as esc  # the escape's own state machine
+
+    params = Escape(window=0.2, gap=0.02).params(robot_radius=0.2, hug=hug)
+    assert params[esc.HUG] == float(hug)
+    state = [0.0] * esc.STATE_SIZE
+    esc.reset(state, 5.0)
+    wall = [(1.1, 0.0, 0.0)]  # the field balanced 0.9 m short of it: no progress
+    for _ in range(5):
+        esc.steer(state, params, 0.0, 0.0, 5.0, 0.0, 1e-9, 0.0, -1.0, 0.0, 0.9, 0.05, wall, 1, 0.5)
+    assert state[esc.MODE] == esc.FOLLOWING and state[esc.TARGET] == pytest.approx(target)
+
+
+def test_the_batch_and_simulate_follow_the_wall_when_keeping() -> None:
+    """keep > 0 switches the hand on the wall on in the kernel as in the Controller."""
+    obs = u_trap()
+    a = simulate(START, GOAL, obs, 0.6, 1.0, 0.05, robot_radius=R, escape=Escape(gap=0.02),
+                 sensor=Sensor.disc(2.0), keep=0.05)  # fmt: skip
+    table = fixed_table(0.6, 1.0, Escape(gap=0.02).to_spec().to_json(), margin=0.05, keep=0.05)
+    c = Controller(table, R, sensing_range=2.0)
+    q, path = START, [START]
+    for _ in range(a.n_moves):
+        out = c.step(q, GOAL, [tuple(o) for o in obs], 0.05)
+        q = out.position
+        path.append(q)
+        if out.status != "moving":
+            break
+    assert a.status == "reached" and a.escapes == 2 and np.array_equal(np.array(path), a.path)
+    assert float(a.clearance.min()) - R == pytest.approx(0.0825, abs=1e-3)  # >= keep

@@ -6,11 +6,12 @@ family at each of --seeds, with disc and with lidar sensing, and prints the
 markdown tables. Each run's directory (metrics.json, scenes.csv, figures) is kept
 under --out.
 
-The first two tables count success as any collision-free arrival (`--margin 0`,
-the criterion before the margin existed); the third holds the shipped tables to
-the margin-and-noise issue's setting: margin 0.10 m, lidar range noise sigma
-0.02 m with 2 % dropout (disc sensing: the same on the disc centres), pose noise
-sigma 0.01 m, on the held-out BARN worlds.
+The first table holds the shipped tables to the margin-and-noise issue's
+setting, for every robot size: margin 0.10 m (0.05 m from 0.6 m up), lidar range
+noise sigma 0.02 m with 2 % dropout (disc sensing: the same on the disc
+centres), pose noise sigma 0.01 m, on the held-out BARN worlds (`--part margin`
+runs it alone). The others count success as any collision-free arrival
+(`--margin 0`) without noise.
 
 Run: python docs/scripts/validation_report.py [--out runs/validation] [--n 40]
      [--seeds 1,2,3] [--part all|margin]
@@ -62,28 +63,42 @@ def table(rows: list[tuple[str, str, dict]]) -> str:
 NOISE = ("--range-noise", "0.02", "--dropout", "0.02", "--pose-noise", "0.01", "--seed", "1")
 
 
-def safe_table(runs: list[tuple[str, Path]]) -> str:
-    """Success at the margin: reached and safe, unsafe, collisions, clearance percentiles."""
+DIAMETERS = (0.3, 0.4, 0.5, 0.6, 0.7, 0.8)
+
+
+def margin_of(diameter: float) -> float:
+    """The margin each robot is held to: 0.10 m, or 0.05 m from 0.6 m up (issue 12)."""
+    return 0.10 if diameter < 0.6 - 1e-9 else 0.05
+
+
+def safe_table(runs: list[tuple[str, float, Path]]) -> str:
+    """The primary at each size's margin: success, unsafe, collisions, clearances, room."""
     import json
 
-    lines = ["| scenes | planner | success | unsafe | collisions | max_steps / stuck | "
-             "clearance p1 / p10 / p50 [m] | success with room | path ratio |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
-    for label, d in runs:
-        for name, m in json.loads((d / "metrics.json").read_text())["planners"].items():
+    lines = ["| sensor | D [m] | margin / keep [m] | success | unsafe | collisions | "
+             "max_steps / stuck | clearance p1 / p10 / p50 [m] | worlds with room | "
+             "success with room | path ratio | nav metric |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]  # fmt: skip
+    for sensor, diameter, d in runs:
+        doc = json.loads((d / "metrics.json").read_text())
+        m = doc["planners"]["primary"]
+        keep = doc["keep"]
 
-            def pct(key: str, m: dict = m) -> str:
-                return "-" if m.get(key) is None else f"{100 * m[key]:.1f} %"
+        def pct(key: str, m: dict = m) -> str:
+            return "-" if m.get(key) is None else f"{100 * m[key]:.1f} %"
 
-            def num(key: str, m: dict = m) -> str:
-                return "-" if m.get(key) is None else f"{m[key]:.3f}"
+        def num(key: str, m: dict = m) -> str:
+            return "-" if m.get(key) is None else f"{m[key]:.3f}"
 
-            lines.append(
-                f"| {label} | {name} | {pct('success_rate')} | {pct('unsafe_rate')} | "
-                f"{pct('collision_rate')} | {pct('max_steps_rate')} / {pct('stuck_rate')} | "
-                f"{num('clearance_p1')} / {num('clearance_p10')} / {num('clearance_p50')} | "
-                f"{pct('success_rate_with_room')} | {num('mean_path_ratio')} |"
-            )
+        lines.append(
+            f"| {sensor} | {diameter:.1f} | {doc['margin']:.2f} / {keep:.2f} | "
+            f"{pct('success_rate')} | {pct('unsafe_rate')} | {pct('collision_rate')} | "
+            f"{pct('max_steps_rate')} / {pct('stuck_rate')} | "
+            f"{num('clearance_p1')} / {num('clearance_p10')} / {num('clearance_p50')} | "
+            f"{int(m['n_scenes_with_room'])} of {doc['n_scenes']} | "
+            f"{pct('success_rate_with_room')} | {num('mean_path_ratio')} | "
+            f"{num('mean_nav_metric')} |"
+        )
     return "\n".join(lines)
 
 
@@ -158,13 +173,14 @@ def main() -> None:
     held = out / "scenes" / "barn-held-out.json"
     held.parent.mkdir(parents=True, exist_ok=True)
     write_held_out(held)
-    safe: list[tuple[str, Path]] = []
+    safe: list[tuple[str, float, Path]] = []
     for sensor in ("lidar", "disc"):
-        d = out / f"barn-held-out-{sensor}-margin-noise"
-        vopf("validate", "--scenes", str(held), "--table", "default", "--sensor", sensor,
-             "--robot-diameter", str(args.diameter), "--margin", "0.10", *NOISE,
-             "--out", str(d), "--force")  # fmt: skip
-        safe.append((f"BARN held-out 60, {sensor}, margin 0.10 m, noise", d))
+        for diameter in DIAMETERS:
+            d = out / f"barn-held-out-{sensor}-d{round(100 * diameter):03d}-margin-noise"
+            vopf("validate", "--scenes", str(held), "--table", "default", "--sensor", sensor,
+                 "--robot-diameter", str(diameter), "--margin", str(margin_of(diameter)),
+                 *NOISE, "--out", str(d), "--force")  # fmt: skip
+            safe.append((sensor, diameter, d))
     if args.part == "margin":
         print(safe_table(safe))
         return

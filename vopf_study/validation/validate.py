@@ -282,6 +282,7 @@ def metrics(v: Validation, *, scenes_file: str, primary: str = "primary") -> dic
         "sensor": v.sensor.kind,
         "primary": primary,
         "margin": v.margin,
+        "keep": v.run(primary).planner.keep,
         "control_period": v.control_period,
         "planners": {run.planner.name: planner_metrics(v, run) for run in v.runs},
         "settings": {
