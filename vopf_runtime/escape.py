@@ -14,8 +14,9 @@ or away from the obstacles to hold its clearance at what it was when it got
 stuck (at least ``radius + gap``). A robot that keeps a clearance (``hug``:
 ``keep`` > 0, docs/model.md) holds ``radius + gap`` instead, beyond the grown
 obstacles: a hand on the nearest wall, which follows a pocket's wall out of it
-where holding the clearance of the pocket's middle orbits inside it. It leaves the boundary as soon as it is ``leave`` [m] closer to the goal
-than where it got stuck (the Bug2 leave rule), and the field of eqs. 1-4 takes
+where holding the clearance of the pocket's middle orbits inside it. It
+leaves the boundary as soon as it is ``leave`` [m] closer to the goal than
+where it got stuck (the Bug2 leave rule), and the field of eqs. 1-4 takes
 over again. A goal within ``reach`` [m] (max(rho0, radius): where the robot
 senses everything that can act on it) that a straight segment reaches freely
 (:func:`free`) is gone for straight (homing) when the robot gets stuck, at

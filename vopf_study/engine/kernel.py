@@ -184,7 +184,8 @@ def rollout(
     every sensed obstacle is grown by it before the law, the escape and the landing
     check see it (the robot plans in a world whose obstacles are ``keep`` larger),
     and the landing check also refuses the grown obstacles sensed at the move
-    before (a disc or beam lost for one step is not walked into); 0 is the plain law. ``clearance`` stays the true surface distance.
+    before (a disc or beam lost for one step is not walked into); 0 is the plain
+    law. ``clearance`` stays the true surface distance.
 
     ``watch`` = (progress, limit) [m]: the rollout ends ``STUCK`` once the robot has
     travelled ``limit`` without coming ``progress`` closer to the goal than its best
