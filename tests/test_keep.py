@@ -190,3 +190,23 @@ def test_the_batch_and_simulate_follow_the_wall_when_keeping() -> None:
             break
     assert a.status == "reached" and a.escapes == 2 and np.array_equal(np.array(path), a.path)
     assert float(a.clearance.min()) - R == pytest.approx(0.0825, abs=1e-3)  # >= keep
+
+
+def test_the_studys_constraint_counts_an_unsafe_arrival_as_a_failure() -> None:
+    """Through a gap that leaves 0.08 m: feasible at a success margin of 0.05 m, not 0.10."""
+    from helpers import ring_with_gap  # the tests' hand-made scenes
+
+    from vopf_study.optimize.problem import Setting
+
+    scene = ring_with_gap(0.56)
+    X = np.array([[0.6, 0.01, 0.05]])
+    scored = {}
+    for margin in (0.0, 0.05, 0.10):
+        setting = Setting([scene], 0.2, 0.2, sensor=Sensor.disc(2.0), max_steps=1500,
+                          success_margin=margin)  # fmt: skip
+        result = setting.evaluate(X)
+        assert result.status[0, 0] == 0  # reached, every time
+        scored[margin] = setting.score(result)
+    assert scored[0.0].violation[0] == 0.0 and scored[0.05].violation[0] == 0.0
+    assert scored[0.10].violation[0] == 1.0 and scored[0.10].failed[0] == 1.0
+    assert scored[0.05].d[0] == scored[0.0].d[0]  # the objectives are the reached runs'
