@@ -374,7 +374,7 @@ def test_lidar_controller_with_the_escape_leaves_the_u_trap_like_simulate(which:
     p = controller.params(0.05)
     sim = simulate(
         START, GOAL, obs, p.lam, p.eta, 0.05, robot_radius=0.2, max_steps=3000, sensor=sensor,
-        escape=True,
+        escape=controller.escape, keep=controller.keep,  # the entry's escape and kept clearance
     )  # fmt: skip
     assert sim.status == "reached" and sim.escapes >= 1
     sense = kernel_lidar(obs, sensor, controller.reach, via_scan=True)
@@ -389,11 +389,15 @@ def test_lidar_controller_homes_onto_a_goal_by_a_disc_like_simulate(bearing: flo
 
     start, goal, obs = goal_by_a_disc(0.35, 0.26, bearing)
     sensor = Sensor.lidar()
-    lidar_table = shipped_table("default-lidar")
-    controller = Controller(lidar_table, 0.2, sensing_range=sensor.range)  # the table's escape
+    # a lidar's gains (the shipped lidar table keeps 0.10 m: the goal lies 0.06 m from the
+    # disc, where a robot that keeps 0.10 m may not go)
+    lidar_table = fixed_table(0.7, 0.003)
+    # the escape's defaults (the tables' own gap is smaller)
+    controller = Controller(lidar_table, 0.2, sensing_range=sensor.range, escape=Escape())
     sim = simulate(
         start, goal, obs, 0.5, 1.0, 0.05, robot_radius=0.2, max_steps=4000, sensor=sensor,
         escape=controller.escape, levels=lidar_table.levels(0.4), index=True,
+        keep=controller.keep,
     )  # fmt: skip
     assert sim.status == "reached"
     sense = kernel_lidar(obs, sensor, controller.reach, via_scan=True)

@@ -126,7 +126,7 @@ def test_a_goal_next_to_a_disc_is_reached_not_orbited(sensor):
     within `leave` of the goal, the Bug2 leave rule could not fire.
     """
     table = shipped_table("default-lidar" if sensor == "lidar" else "default")
-    escape = esc.Escape.from_spec(table.robot(0.4).escape)
+    escape = esc.Escape()  # the defaults (the tables' gap is smaller: they keep a clearance)
     sensing = Sensor.lidar() if sensor == "lidar" else Sensor.disc(2.0)
     for radius, gap, bearing in product((0.2, 0.5), (0.22, 0.3), (-60.0, 0.0, 45.0)):
         start, goal, obs = goal_by_a_disc(radius, gap, bearing)

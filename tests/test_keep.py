@@ -172,10 +172,22 @@ def test_a_robot_that_keeps_a_clearance_follows_with_a_hand_on_the_wall(
     for _ in range(5):
         esc.steer(state, params, 0.0, 0.0, 5.0, 0.0, 1e-9, 0.0, -1.0, 0.0, 0.9, 0.05, wall, 1, 0.5)
     assert state[esc.MODE] == esc.FOLLOWING and state[esc.TARGET] == pytest.approx(target)
+    # with the hand on the wall, the Bug2 hit point is where it reaches the wall: until then
+    # it does not leave, however much closer to the goal it comes
+    assert state[esc.HIT] == (0.0 if hug else 1.0)
+    d = esc.steer(state, params, 0.5, 0.0, 5.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.6, 0.05, wall, 1, 0.5)
+    assert state[esc.MODE] == (esc.FOLLOWING if hug else esc.NORMAL), d
+    if hug:  # on the wall now (within leave of the target): the hit point, then leaving
+        esc.steer(state, params, 0.8, 0.0, 5.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.3, 0.05, wall, 1, 0.5)
+        assert state[esc.HIT] == 1.0 and state[esc.STUCK_DIST] == pytest.approx(4.2)
+        esc.steer(state, params, 0.95, 0.0, 5.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.15, 0.05, wall, 1,
+                  0.5)  # fmt: skip
+        assert state[esc.MODE] == esc.NORMAL  # 0.15 m closer than the hit point
 
 
 def test_the_batch_and_simulate_follow_the_wall_when_keeping() -> None:
-    """keep > 0 switches the hand on the wall on in the kernel as in the Controller."""
+    """keep > 0 switches the hand on the wall on in the kernel as in the Controller: out of
+    the U-trap with one stuck event (it leaves the wall only after it has reached it)."""
     obs = u_trap()
     a = simulate(START, GOAL, obs, 0.6, 1.0, 0.05, robot_radius=R, escape=Escape(gap=0.02),
                  sensor=Sensor.disc(2.0), keep=0.05)  # fmt: skip
@@ -188,8 +200,8 @@ def test_the_batch_and_simulate_follow_the_wall_when_keeping() -> None:
         path.append(q)
         if out.status != "moving":
             break
-    assert a.status == "reached" and a.escapes == 2 and np.array_equal(np.array(path), a.path)
-    assert float(a.clearance.min()) - R == pytest.approx(0.0825, abs=1e-3)  # >= keep
+    assert a.status == "reached" and a.escapes == 1 and np.array_equal(np.array(path), a.path)
+    assert float(a.clearance.min()) - R == pytest.approx(0.0777, abs=1e-3)  # >= keep
 
 
 def test_the_studys_constraint_counts_an_unsafe_arrival_as_a_failure() -> None:

@@ -47,8 +47,8 @@ from . import _checks
 from .errors import TableError, describe
 
 # Indices into the state.
-MODE, SIDE, BEST, SINCE, STUCK_DIST, FOLLOWED, TARGET, EVENTS = range(8)
-STATE_SIZE = 8
+MODE, SIDE, BEST, SINCE, STUCK_DIST, FOLLOWED, TARGET, EVENTS, HIT = range(9)
+STATE_SIZE = 9
 # Indices into the parameters.
 WINDOW, PROGRESS, LEAVE, GIVE_UP, RADIUS, GAP, HUG = range(7)
 PARAM_SIZE = 7
@@ -78,6 +78,7 @@ def reset(state: MutableSequence[float], goal_distance: float) -> None:
     state[FOLLOWED] = 0.0
     state[TARGET] = 0.0
     state[EVENTS] = 0.0
+    state[HIT] = 0.0
 
 
 def steer(
@@ -121,7 +122,11 @@ def steer(
         return _guard(fx, fy, rx, ry, rnorm, clearance, least)
     if state[MODE] == FOLLOWING:
         state[FOLLOWED] += step
-        if dist < state[STUCK_DIST] - params[LEAVE] or not rnorm > 0.0:
+        if state[HIT] == 0.0 and clearance <= state[TARGET] + params[LEAVE]:
+            state[HIT] = 1.0  # on the wall: Bug2's hit point, what leaving is measured from
+            state[STUCK_DIST] = dist
+        on_wall = state[HIT] != 0.0
+        if (on_wall and dist < state[STUCK_DIST] - params[LEAVE]) or not rnorm > 0.0:
             state[MODE] = NORMAL  # closer than where it got stuck, or nothing to follow
             state[BEST] = dist
             state[SINCE] = 0.0
@@ -163,6 +168,8 @@ def steer(
     # a robot that keeps a clearance puts a hand on the nearest wall; else it holds the
     # clearance it got stuck at
     state[TARGET] = least if params[HUG] > 0.0 or not clearance > least else clearance
+    # with a hand on the wall, it leaves only once it has reached the wall (the hit point)
+    state[HIT] = 0.0 if params[HUG] > 0.0 else 1.0
     return _along_boundary(
         state[SIDE], rx / rnorm, ry / rnorm, clearance, state[TARGET], params[RADIUS]
     )
