@@ -69,7 +69,9 @@ def time_numba(obs: np.ndarray, goal: tuple[float, float], repeat: int) -> tuple
         g.near_start,
         g.near_items,
         np.zeros(4),  # no noise
+        0.0,  # no keep
         np.array([0.1, np.inf]),  # no stuck rule
+        np.zeros(6),  # holonomic
         path,
         clearance,
     )  # fmt: skip: the kernel's arguments, plain loop, paper's law

@@ -19,9 +19,9 @@ directory serves instead.
 
 **In step.** numba keys a cached function on its own source file only. The
 kernels in :mod:`vopf_study.engine.kernel` inline functions of :mod:`vopf_runtime`
-(law, sensing, escape, policy), so an edit there would leave stale kernels in
-the cache. The folder's name carries a fingerprint of those sources (and the
-stamp file inside it the whole of it): an edit gives a new, empty folder.
+(law, sensing, escape, policy, noise, monitor, kinematics), so an edit there
+would leave stale kernels in the cache. The folder's name carries a fingerprint
+of those sources (and the stamp file inside it the whole of it): an edit gives a new, empty folder.
 Folders of other fingerprints left unused for :data:`PRUNE_AFTER_DAYS` days are
 removed when a new folder is made.
 """
@@ -44,7 +44,15 @@ import vopf_runtime
 from vopf_runtime._atomic import atomic_write_text
 
 ENV = "NUMBA_CACHE_DIR"
-_SOURCES = ("law.py", "sensing.py", "escape.py", "policy.py", "noise.py", "monitor.py")
+_SOURCES = (
+    "law.py",
+    "sensing.py",
+    "escape.py",
+    "policy.py",
+    "noise.py",
+    "monitor.py",
+    "kinematics.py",
+)
 _STAMP = "vopf-runtime-sources.sha256"
 _PREFIX = "vopf-"
 PRUNE_AFTER_DAYS = 30

@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit, prange
 
 from vopf_runtime.escape import EVENTS, STATE_SIZE
+from vopf_runtime.kinematics import STEP_FLOOR, UNICYCLE
 from vopf_runtime.law import ARRIVED, MOVED
 from vopf_runtime.law import STALLED as STALLED_MOVE
 from vopf_runtime.policy import CLEARANCE
@@ -27,9 +28,11 @@ from vopf_study.engine.law import (
     advance,
     beam_directions,
     clearance_step,
+    cruise,
     disc_missed,
     escape_reset,
     field,
+    integrate,
     interpolate,
     land,
     lidar_ranges,
@@ -38,9 +41,11 @@ from vopf_study.engine.law import (
     noisy_centre,
     noisy_pose,
     noisy_range,
+    pace,
     scan_start,
     steer,
     surface_distance,
+    track,
 )
 
 invalidate_stale_kernels()
@@ -160,7 +165,7 @@ def rollout(
     sx, sy, gx, gy, obstacles, lam, eta, step, robot_radius, zeta, rho0, virtual, max_steps,
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
     use_index, grid_meta, nb_start, nb_items, near_start, near_items, noise, keep, watch,
-    path, clearance,
+    kinematics, path, clearance,
 ):  # fmt: skip
     """Fill ``path[:n]`` and ``clearance[:n]``; return ``(n, status, escapes)``.
 
@@ -190,6 +195,13 @@ def rollout(
     ``watch`` = (progress, limit) [m]: the rollout ends ``STUCK`` once the robot has
     travelled ``limit`` without coming ``progress`` closer to the goal than its best
     (:mod:`vopf_runtime.monitor`; an infinite limit never stops it).
+
+    ``kinematics`` = (kind, v_max, omega_max, a_max, alpha_max, dt)
+    (:mod:`vopf_runtime.kinematics`): HOLONOMIC moves the robot onto each target, the
+    loop above; UNICYCLE tracks the target with a command (v, omega) and moves the
+    true pose along its arc (docs/model.md, "The unicycle"): the step size is the
+    travel of one period at the current speed (at least the table's smallest level),
+    the commanded speed ``v_max`` or the policy's step per period.
     """
     n_obs = obstacles.shape[0]
     sigma = noise[0]
@@ -225,6 +237,17 @@ def rollout(
     n = 0
     arrived = False
     by_clearance = policy[0] == CLEARANCE
+    unicycle = kinematics[0] == UNICYCLE
+    v_max = kinematics[1]
+    w_max = kinematics[2]
+    a_max = kinematics[3]
+    alpha_max = kinematics[4]
+    dt = kinematics[5]
+    floor = levels[0, 0] if n_levels > 0 else STEP_FLOOR
+    theta = math.atan2(gy - sy, gx - sx)  # the unicycle starts facing the goal, at rest
+    v = 0.0
+    omega = 0.0
+    speed = 0.0
     for moves in range(max_steps + 1):
         lam_k = lam
         eta_k = eta
@@ -232,7 +255,13 @@ def rollout(
         bx = qx
         by = qy
         if plain:
-            if by_clearance or n_levels > 0:
+            if unicycle:
+                sensed_clear = nearest_surface(qx, qy, obstacles)
+                step_k, lam_k, eta_k, speed = _pace(
+                    sensed_clear, robot_radius, lam, eta, policy, levels, n_levels, v, floor,
+                    kinematics,
+                )  # fmt: skip
+            elif by_clearance or n_levels > 0:
                 true_clear = nearest_surface(qx, qy, obstacles)
                 sensed_clear = true_clear
                 step_k, lam_k, eta_k = _schedule(
@@ -318,9 +347,15 @@ def rollout(
                         if c < sensed_clear:
                             sensed_clear = c
                 src = sensed
-            step_k, lam_k, eta_k = _schedule(
-                sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels
-            )
+            if unicycle:
+                step_k, lam_k, eta_k, speed = _pace(
+                    sensed_clear, robot_radius, lam, eta, policy, levels, n_levels, v, floor,
+                    kinematics,
+                )  # fmt: skip
+            else:
+                step_k, lam_k, eta_k = _schedule(
+                    sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels
+                )
             fx, fy, rx, ry, _ = field(bx, by, gx, gy, src[:m], lam_k, eta_k, zeta, rho0, virtual)
         path[n, 0] = qx
         path[n, 1] = qy
@@ -354,7 +389,12 @@ def rollout(
                 last[i, 1] = src[i, 1]
                 last[i, 2] = src[i, 2]
             m_last = m
-        if pose_sigma > 0.0:  # the move it computed where it believes it is, made where it is
+        if unicycle:  # the target tracked from the pose it believes; the true pose moves
+            v, omega = track(
+                bx, by, theta, tx, ty, gx, gy, v, omega, speed, v_max, w_max, a_max, alpha_max, dt
+            )
+            qx, qy, theta = integrate(qx, qy, theta, v, omega, dt)
+        elif pose_sigma > 0.0:  # the move it computed where it believes it is, made where it is
             qx = qx + (tx - bx)
             qy = qy + (ty - by)
         else:
@@ -365,7 +405,10 @@ def rollout(
             hopeless = monitor_watch(
                 progress_state, math.hypot(gx - tx, gy - ty), step_k, watch[0], watch[1]
             )
-        if qx != px or qy != py:
+        if unicycle:  # the lidar's scan is centred on the heading
+            hx = math.cos(theta)
+            hy = math.sin(theta)
+        elif qx != px or qy != py:
             hx = qx - px
             hy = qy - py
     return n, MAX_STEPS, int(state[EVENTS])  # unreachable: the loop returns at moves == max_steps
@@ -379,6 +422,22 @@ def _schedule(sensed_clear, robot_radius, step, lam, eta, policy, levels, n_leve
     if n_levels > 0:
         lam, eta, _ = interpolate(levels, n_levels, step)
     return step, lam, eta
+
+
+@njit(cache=True)
+def _pace(sensed_clear, robot_radius, lam, eta, policy, levels, n_levels, v, floor, kinematics):
+    """(step, lam, eta, speed) of one period of the unicycle: the step its speed covers
+    (:func:`vopf_runtime.kinematics.pace`), the table's (lam, eta) there, and the commanded
+    speed (:func:`vopf_runtime.kinematics.cruise`)."""
+    dt = kinematics[5]
+    step = pace(v, dt, floor)
+    if n_levels > 0:
+        lam, eta, _ = interpolate(levels, n_levels, step)
+    speed = cruise(
+        sensed_clear, robot_radius, kinematics[1], dt, int(policy[0]), policy[1], policy[2],
+        policy[3],
+    )  # fmt: skip
+    return step, lam, eta, speed
 
 
 @njit(cache=True)
@@ -457,7 +516,7 @@ def evaluate_batch(
     penalty, scale, window, turn, sharp_factor, inside_tolerance, inside_gain,
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
     use_index, grid_meta, nb_start, start_offsets, nb_items, nb_offsets, near_start,
-    near_items, near_offsets, noise, keep, watch,
+    near_items, near_offsets, noise, keep, watch, kinematics,
     out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes, out_turn,
 ):  # fmt: skip
     """Roll out every (candidate, scene) pair in parallel; fill the ``out_*`` arrays.
@@ -491,8 +550,8 @@ def evaluate_batch(
             policy, use_index, grid_meta[j], nb_start[start_offsets[j]:start_offsets[j + 1]],
             nb_items[nb_offsets[j]:nb_offsets[j + 1]],
             near_start[start_offsets[j]:start_offsets[j + 1]],
-            near_items[near_offsets[j]:near_offsets[j + 1]], noise[j], keep, watch, path,
-            clearance,
+            near_items[near_offsets[j]:near_offsets[j + 1]], noise[j], keep, watch, kinematics,
+            path, clearance,
         )  # fmt: skip
         d, alpha, min_safe = objectives(
             path, clearance, n, robot_radius, margin, rho0, penalty, scale, window, turn,

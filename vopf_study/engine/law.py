@@ -1,4 +1,4 @@
-"""The runtime's force law, sensing, escape and noise, compiled with numba: one law, two speeds.
+"""The runtime's law, sensing, escape, noise and kinematics, compiled: one law, two speeds.
 
 Nothing here restates an equation. Each function is the very function of
 :mod:`vopf_runtime.law`, compiled with ``numba.njit(cache=True)``; the
@@ -15,6 +15,7 @@ from typing import Any
 from numba import njit
 
 from vopf_runtime import escape as _escape
+from vopf_runtime import kinematics as _kinematics
 from vopf_runtime import law as _law
 from vopf_runtime import monitor as _monitor
 from vopf_runtime import noise as _noise
@@ -29,8 +30,10 @@ __all__ = [
     "attraction",
     "beam_directions",
     "clearance_step",
+    "cruise",
     "escape_reset",
     "field",
+    "integrate",
     "interpolate",
     "land",
     "lidar_ranges",
@@ -42,11 +45,13 @@ __all__ = [
     "noisy_centre",
     "noisy_pose",
     "noisy_range",
+    "pace",
     "ray_disc",
     "repulsion",
     "scan_start",
     "steer",
     "surface_distance",
+    "track",
     "virtual_force",
 ]
 
@@ -97,3 +102,9 @@ noisy_centre = _compile_with(_noise.noisy_centre, gaussian=noise_gaussian)
 noisy_pose = _compile_with(_noise.noisy_pose, gaussian=noise_gaussian)
 monitor_start = njit(cache=True)(_monitor.start)
 monitor_watch = njit(cache=True)(_monitor.watch)
+_wrap = njit(cache=True)(_kinematics.wrap)
+_clip = njit(cache=True)(_kinematics._clip)
+pace = njit(cache=True)(_kinematics.pace)
+cruise = _compile_with(_kinematics.cruise, clearance_step=clearance_step)
+track = _compile_with(_kinematics.track, wrap=_wrap, _clip=_clip)
+integrate = _compile_with(_kinematics.integrate, wrap=_wrap)

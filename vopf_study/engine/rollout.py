@@ -16,6 +16,7 @@ import numpy as np
 
 from vopf_runtime import _checks, monitor
 from vopf_runtime.escape import GIVE_UP, PROGRESS, WINDOW, Escape
+from vopf_runtime.kinematics import HOLONOMIC_ROW, Unicycle
 from vopf_runtime.law import RHO0_DEFAULT, ZETA_DEFAULT
 from vopf_runtime.noise import Noise, scene_seed
 from vopf_runtime.policy import StepPolicy
@@ -248,6 +249,18 @@ def policy_array(where: str, policy: StepPolicy | None, step: float) -> np.ndarr
     return np.array([float(policy.code), policy.slowest, policy.fastest, policy.slow_within])
 
 
+def kinematics_array(where: str, kinematics: Unicycle | None) -> np.ndarray:
+    """(kind, v_max, omega_max, a_max, alpha_max, dt) for the kernel; None is holonomic."""
+    if kinematics is None or kinematics == "holonomic":
+        return np.array(HOLONOMIC_ROW)
+    if not isinstance(kinematics, Unicycle):
+        raise ValueError(
+            f"{where}: `kinematics` must be a vopf_runtime.kinematics.Unicycle or None "
+            f"(holonomic); got {kinematics!r:.80}"
+        )
+    return np.array(kinematics.array())
+
+
 def simulate(
     start: Sequence[float],
     goal: Sequence[float],
@@ -269,6 +282,7 @@ def simulate(
     noise: Noise | None = None,
     keep: float = 0.0,
     stop_stuck: bool = True,
+    kinematics: Unicycle | None = None,
 ) -> Rollout:
     """Roll the robot from ``start`` toward ``goal`` under the virtual-obstacle field.
 
@@ -298,6 +312,14 @@ def simulate(
     its best ends ``"stuck"``, unless ``stop_stuck`` is False. ``keep`` [m] is the
     clearance the controller keeps (docs/model.md): it plans with every
     sensed obstacle grown by ``keep`` (0: the plain law).
+
+    ``kinematics`` (:class:`vopf_runtime.kinematics.Unicycle`; ``None``: holonomic)
+    makes the robot a unicycle that tracks the field's targets within its limits,
+    one command per control period (docs/model.md, "The unicycle"): the path is
+    its true positions, one per period; the step size is the travel of one period
+    at its speed (at least ``levels``' smallest step, or 0.01 m without levels),
+    and its commanded speed is ``v_max`` or, with a clearance ``policy``, the
+    policy's step per period. ``step`` then serves for nothing but validation.
     """
     where = "simulate()"
     sx, sy = _checks.point(where, "start", start)
@@ -320,6 +342,7 @@ def simulate(
     table = check_levels(where, levels)
     pol = policy_array(where, policy, step)
     noise_row = noise_array(where, noise, sensor)
+    kin = kinematics_array(where, kinematics)
     index = use_index(where, index, obs.shape[0])
     grid = cached_index(obs, max(rho0, robot_radius) + keep) if index else _PLAIN
     path = np.empty((max_steps + 1, 2))
@@ -328,7 +351,8 @@ def simulate(
         sx, sy, gx, gy, obs, lam, eta, step, robot_radius, zeta, rho0, bool(virtual), max_steps,
         *options, table, table.shape[0], pol, bool(index), grid.meta, grid.start, grid.items,
         grid.near_start,
-        grid.near_items, noise_row, keep, watch_array(options, stop_stuck), path, clearance,
+        grid.near_items, noise_row, keep, watch_array(options, stop_stuck), kin, path,
+        clearance,
     )  # fmt: skip
     return Rollout(path[:n].copy(), clearance[:n].copy(), STATUS_NAMES[status], int(escapes))
 
@@ -490,6 +514,7 @@ def evaluate_batch(
     noise: Noise | None = None,
     keep: float = 0.0,
     stop_stuck: bool = True,
+    kinematics: Unicycle | None = None,
 ) -> BatchResult:
     """Roll out every row (lam, eta, step) of ``params`` on every scene, in parallel.
 
@@ -503,8 +528,9 @@ def evaluate_batch(
     ``noise`` is as in :func:`simulate`, scene j's seed being
     :func:`vopf_runtime.noise.scene_seed` of ``noise.seed`` and j (its number in the
     packing it was taken from, :attr:`PackedScenes.ids`, also in a subset): every
-    candidate meets the same noise in a scene (common random numbers). ``keep`` is as
-    in :func:`simulate`.
+    candidate meets the same noise in a scene (common random numbers). ``keep`` and
+    ``kinematics`` are as in :func:`simulate` (with a unicycle, ``moves`` counts control
+    periods and a candidate's step column sets only the ``max_travel`` budget).
     """
     where = "evaluate_batch()"
     p = _writeable(np.asarray(params, dtype=np.float64))
@@ -546,6 +572,7 @@ def evaluate_batch(
     pol = policy_array(where, policy, 0.0)
     travel = 0.0 if max_travel is None else _checks.positive(where, "max_travel", max_travel)
     row = noise_array(where, noise, sensor)
+    kin = kinematics_array(where, kinematics)
     noise_rows = np.repeat(row.reshape(1, 4), packed.n_scenes, axis=0)
     if noise is not None:
         ids = np.asarray(packed.ids)
@@ -559,7 +586,7 @@ def evaluate_batch(
         p, packed.obstacles, packed.offsets, packed.starts, packed.goals, robot_radius, margin,
         zeta, rho0, bool(virtual), max_steps, travel, *spec.kernel_args(), *options, tables,
         tables.shape[1], pol, bool(index), *grids, noise_rows, keep,
-        watch_array(options, stop_stuck),
+        watch_array(options, stop_stuck), kin,
         out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
         out_turn,
     )  # fmt: skip
