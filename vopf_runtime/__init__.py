@@ -25,9 +25,10 @@ from .codec import (
     shipped_table,
     table_schema,
 )
-from .controller import Controller, StepResult
+from .controller import Command, Controller, StepResult
 from .errors import TableError
 from .escape import Escape
+from .kinematics import Unicycle
 from .law import RHO0_DEFAULT, RHO_FLOOR, ZETA_DEFAULT, net_force
 from .sensing import scan_to_points
 from .table import SCHEMA_VERSION, ParameterTable, Params
@@ -39,12 +40,14 @@ __all__ = [
     "RHO_FLOOR",
     "SCHEMA_VERSION",
     "ZETA_DEFAULT",
+    "Command",
     "Controller",
     "Escape",
     "ParameterTable",
     "Params",
     "StepResult",
     "TableError",
+    "Unicycle",
     "__version__",
     "default_table",
     "dump_table",

@@ -28,6 +28,7 @@ from typing import Any, NoReturn
 from .errors import TableError
 from .errors import describe as _describe
 from .escape import ESCAPE_KIND, EscapeSpec, JSONScalar, option_problem
+from .kinematics import Unicycle
 from .noise import SEED_LIMIT, Noise
 from .table import (
     PARAMETERS,
@@ -127,7 +128,7 @@ def dump_table(table: ParameterTable) -> str:
         lines.append("    {")
         lines.append(f'      "robot_diameter": {_dumps_compact(robot["robot_diameter"])},')
         lines.append(f'      "safety_margin": {_dumps_compact(robot["safety_margin"])},')
-        for key in ("escape", "margin", "keep", "noise"):
+        for key in ("escape", "margin", "keep", "noise", "kinematics"):
             if key in robot:
                 lines.append(f'      "{key}": {_dumps_compact(robot[key])},')
         lines.append('      "steps": [')
@@ -351,7 +352,7 @@ def _escape(ck: _Checker, path: str, value: Any) -> EscapeSpec:
 
 
 def _robot(ck: _Checker, path: str, value: Any) -> RobotEntry:
-    r = ck.obj(path, value, _ROBOT, ("escape", "margin", "keep", "noise"))
+    r = ck.obj(path, value, _ROBOT, ("escape", "margin", "keep", "noise", "kinematics"))
     diameter = ck.positive(_join(path, "robot_diameter"), r["robot_diameter"], "a diameter > 0 [m]")
     margin = ck.non_negative(_join(path, "safety_margin"), r["safety_margin"])
     raw = ck.array(_join(path, "steps"), r["steps"])
@@ -374,7 +375,34 @@ def _robot(ck: _Checker, path: str, value: Any) -> RobotEntry:
     noise = None
     if "noise" in r and r["noise"] is not None:
         noise = _noise(ck, _join(path, "noise"), r["noise"])
-    return RobotEntry(diameter, margin, steps, escape, keeps[0], keeps[1], noise)
+    kinematics = None
+    if "kinematics" in r and r["kinematics"] is not None:
+        kinematics = _kinematics(ck, _join(path, "kinematics"), r["kinematics"])
+    return RobotEntry(diameter, margin, steps, escape, keeps[0], keeps[1], noise, kinematics)
+
+
+_UNICYCLE = ("max_speed", "max_turn_rate", "max_accel", "max_turn_accel", "control_period")
+_UNITS = ("[m/s]", "[rad/s]", "[m/s^2]", "[rad/s^2]", "[s]")
+
+
+def _kinematics(ck: _Checker, path: str, value: Any) -> Unicycle:
+    """An entry's robot model, a unicycle's limits (an entry without one is holonomic)."""
+    if not isinstance(value, Mapping):
+        ck.fail(path, 'an object with `model` "unicycle"', _describe(value))
+    if "model" not in value:
+        ck.fail(_join(path, "model"), "the field to be present", "it absent")
+    if value["model"] != "unicycle":
+        ck.fail(
+            _join(path, "model"),
+            '"unicycle" (an entry without `kinematics` is holonomic)',
+            _describe(value["model"]),
+        )
+    k = ck.obj(path, value, ("model", *_UNICYCLE))
+    limits = [
+        ck.positive(_join(path, key), k[key], f"a number > 0 {unit}")
+        for key, unit in zip(_UNICYCLE, _UNITS, strict=True)
+    ]
+    return Unicycle(*limits)
 
 
 _NOISE = ("range_sigma", "dropout", "pose_sigma", "seed")

@@ -31,12 +31,13 @@ from .escape import (
     reset,
     steer,
 )
+from .kinematics import Unicycle, cruise, pace, track
 from .law import ARRIVED, MOVED, RHO0_DEFAULT, STALLED, ZETA_DEFAULT, advance, field
-from .policy import StepPolicy
+from .policy import CONSTANT, StepPolicy
 from .sensing import SENSING_RANGE_DEFAULT, surface_distance
 from .table import ParameterTable, Params, RobotEntry, _interpolate
 
-__all__ = ["SENSING_RANGE_DEFAULT", "Controller", "Mode", "Status", "StepResult"]
+__all__ = ["SENSING_RANGE_DEFAULT", "Command", "Controller", "Mode", "Status", "StepResult"]
 
 Status = Literal["moving", "reached", "stalled", "stuck"]
 Mode = Literal["normal", "following", "homing"]
@@ -79,6 +80,21 @@ class StepResult(NamedTuple):
 
 
 _new_result = tuple.__new__
+
+
+class Command(NamedTuple):
+    """The outcome of one :meth:`Controller.command`: the unicycle's command for the
+    next control period, ``v`` [m/s] and ``omega`` [rad/s], and the field's move it
+    tracks (``result.position`` is the target)."""
+
+    v: float
+    omega: float
+    result: StepResult
+
+
+def _model(kinematics: Unicycle | None) -> str:
+    """The robot model in words, for messages."""
+    return "the holonomic model" if kinematics is None else f"the unicycle {kinematics!r}"
 
 
 def _mode(code: float) -> Mode:
@@ -133,16 +149,29 @@ class Controller:
     on :meth:`reset`. Everything is validated here, once; a bad argument raises
     ``ValueError`` naming it, a table without a large enough entry
     :class:`~vopf_runtime.TableError`.
+
+    ``kinematics``: the robot model. ``None`` (the default) takes the entry's
+    (:attr:`RobotEntry.kinematics`: a :class:`~vopf_runtime.kinematics.Unicycle`,
+    or holonomic when it has none); ``"holonomic"`` or a ``Unicycle`` overrides it,
+    and one other than the entry's raises :class:`~vopf_runtime.TableError` (the
+    entry's gains were tuned for its own model) unless ``accept_kinematics`` is
+    True. A unicycle controller is driven by :meth:`command`, which keeps the
+    command ``(v, omega)`` as state for the rate limits; that state starts at rest
+    when the escape's does (first command, after ``"reached"``, a new goal,
+    :meth:`reset`).
     """
 
     __slots__ = (
+        "_driving",
         "_entry",
         "_escape",
         "_goal",
         "_keep",
+        "_kinematics",
         "_last",
         "_levels",
         "_margin",
+        "_omega",
         "_params",
         "_progress",
         "_radius",
@@ -151,6 +180,7 @@ class Controller:
         "_state",
         "_stuck_after",
         "_table",
+        "_v",
         "_watch",
         "_watching",
         "_zeta",
@@ -166,6 +196,8 @@ class Controller:
         rho0: float = RHO0_DEFAULT,
         escape: Escape | bool | None = None,
         margin: float | None = None,
+        kinematics: Unicycle | Literal["holonomic"] | None = None,
+        accept_kinematics: bool = False,
     ) -> None:
         where = "Controller()"
         if not isinstance(table, ParameterTable):
@@ -202,6 +234,29 @@ class Controller:
                 )
         self._margin = entry.margin
         self._keep = entry.keep
+        trained = entry.kinematics
+        model = trained
+        if kinematics == "holonomic":
+            model = None
+        elif isinstance(kinematics, Unicycle):
+            model = kinematics
+        elif kinematics is not None:
+            raise ValueError(
+                f"{where}: `kinematics` must be a vopf_runtime.kinematics.Unicycle, "
+                f"'holonomic' or None (as the table says); got {kinematics!r:.80}"
+            )
+        if model != trained and accept_kinematics is not True:
+            raise TableError(
+                f"{where}: `kinematics`: the table's entry for diameter {entry.robot_diameter!r} "
+                f"m (robots[{index}]) was trained for {_model(trained)}, not {_model(model)} "
+                f"(omit kinematics to take the entry's, pass accept_kinematics=True to drive "
+                f"it anyway, or use a table trained for this model)",
+                field=f"robots[{index}].kinematics",
+            )
+        self._kinematics = model
+        self._v = 0.0  # [m/s] the unicycle's command: state for the rate limits
+        self._omega = 0.0  # [rad/s]
+        self._driving: tuple[float, float] | None = None  # the goal the command is for
         self._last: list[Sequence[float]] = []  # the last move's grown obstacles (keep > 0)
         chosen: Escape | None = None
         if isinstance(escape, Escape):
@@ -277,6 +332,17 @@ class Controller:
         return (self._rho0 if self._rho0 > self._radius else self._radius) + self._keep
 
     @property
+    def kinematics(self) -> Unicycle | None:
+        """The robot model: a :class:`~vopf_runtime.kinematics.Unicycle`, or ``None``
+        (holonomic: :meth:`step` moves the robot onto each target)."""
+        return self._kinematics
+
+    @property
+    def velocity(self) -> tuple[float, float]:
+        """The unicycle's last command ``(v, omega)`` [m/s, rad/s] ((0, 0) at rest)."""
+        return self._v, self._omega
+
+    @property
     def escape(self) -> Escape | None:
         """The escape's parameters, or ``None`` when it is off."""
         return self._escape
@@ -299,13 +365,16 @@ class Controller:
         self._state = [0.0] * STATE_SIZE
         self._watching = None
         self._last = []
+        self._driving = None
+        self._v = 0.0
+        self._omega = 0.0
 
     def __repr__(self) -> str:
         return (
             f"Controller(robot_radius={self._radius!r}, entry diameter "
             f"{self._entry.robot_diameter!r} m, sensing_range={self._range!r}, "
             f"zeta={self._zeta!r}, rho0={self._rho0!r}, escape={self._escape!r}, "
-            f"margin={self._margin!r}, keep={self._keep!r}, "
+            f"margin={self._margin!r}, keep={self._keep!r}, kinematics={self._kinematics!r}, "
             f"table {self._table.content_sha256[:12]})"
         )
 
@@ -476,6 +545,13 @@ class Controller:
             sensed = self._sense(where, qx, qy, obstacles)
             if keep > 0.0:
                 sensed = [(row[0], row[1], row[2] + keep) for row in sensed]
+        return self._move(qx, qy, gx, gy, sensed, p)
+
+    def _move(
+        self, qx: float, qy: float, gx: float, gy: float, sensed: list[Sequence[float]], p: Params
+    ) -> StepResult:
+        """The field's move from ``(qx, qy)`` among the (grown) ``sensed`` obstacles."""
+        keep = self._keep
         lam = p[0]
         eta = p[1]
         step = p[2]
@@ -518,6 +594,84 @@ class Controller:
         mode = _mode(state[MODE])
         out = ((x, y), lam, eta, (fx, fy), status, clear, p[4], step, mode)
         return _new_result(StepResult, (*out, int(state[EVENTS])))
+
+    def command(
+        self,
+        pose: Sequence[float],
+        goal: Sequence[float],
+        obstacles: Iterable[Sequence[float]],
+        speed: StepPolicy | None = None,
+    ) -> Command:
+        """The unicycle's command ``(v, omega)`` for the next control period, and the move
+        of the field it tracks.
+
+        ``pose`` is ``(x, y, theta)`` [m, m, rad]; ``goal`` and ``obstacles`` are as in
+        :meth:`step`. The field's target is the move :meth:`step` would make (escape
+        and landing check included) at the step size the robot covers in one period at
+        its current speed (:func:`vopf_runtime.kinematics.pace`, at least the table's
+        smallest step level); :func:`vopf_runtime.kinematics.track` turns it into the
+        command, within the limits of :attr:`kinematics`, at the commanded speed
+        (``speed``: ``None`` is ``v_max``; a clearance :class:`StepPolicy` gives its step
+        at the clearance sensed now, per period, at most ``v_max``: the study's
+        ``simulate(..., kinematics=..., policy=...)``). Move the robot by the command
+        for one period (:func:`vopf_runtime.kinematics.integrate` is the exact arc) and
+        call again. Raises ``ValueError`` for a holonomic controller or a bad argument.
+        """
+        where = "Controller.command()"
+        kin = self._kinematics
+        if kin is None:
+            raise ValueError(
+                f"{where}: this controller is holonomic (its table entry has no unicycle "
+                f"`kinematics`): move it with step(), or pass kinematics=Unicycle(...)"
+            )
+        try:
+            x, y, theta = pose
+        except Exception:
+            raise ValueError(
+                f"{where}: `pose` must be (x, y, theta) [m, m, rad]; got {pose!r:.80}"
+            ) from None
+        qx, qy = _point(where, "pose", (x, y))
+        heading = _checks.finite(where, "pose[2]", theta)
+        gx, gy = _point(where, "goal", goal)
+        if speed is not None and not isinstance(speed, StepPolicy):
+            raise ValueError(
+                f"{where}: `speed` must be a vopf_runtime.policy.StepPolicy or None (v_max); "
+                f"got {speed!r:.80}"
+            )
+        driving = self._driving
+        if driving is None or driving[0] != gx or driving[1] != gy:
+            self._v = 0.0  # as a rollout starts: at rest
+            self._omega = 0.0
+            self._driving = (gx, gy)
+        sensed = self._sense(where, qx, qy, obstacles)
+        keep = self._keep
+        if keep > 0.0:
+            sensed = [(row[0], row[1], row[2] + keep) for row in sensed]
+        kind = CONSTANT
+        nearest = _INF
+        slowest = fastest = within = 0.0
+        if speed is not None and speed.kind != "constant":
+            kind = speed.code
+            slowest, fastest, within = speed.slowest, speed.fastest, speed.slow_within
+            for row in sensed:
+                c = surface_distance(qx, qy, row[0], row[1], row[2])
+                if c < nearest:
+                    nearest = c
+        dt = kin.dt
+        target_speed = cruise(nearest, self._radius, kin.v_max, dt, kind, slowest, fastest, within)
+        step = pace(self._v, dt, self._levels[0][0])
+        result = self._move(qx, qy, gx, gy, sensed, _interpolate(self._levels, step))
+        tx, ty = result.position
+        v, omega = track(
+            qx, qy, heading, tx, ty, gx, gy, self._v, self._omega, target_speed, kin.v_max,
+            kin.omega_max, kin.a_max, kin.alpha_max, dt,
+        )  # fmt: skip
+        if result.status == "reached":
+            self._driving = None  # the next command starts afresh, at rest
+        else:
+            self._v = v
+            self._omega = omega
+        return Command(v, omega, result)
 
     def _status(
         self, outcome: int, x: float, y: float, gx: float, gy: float, step: float

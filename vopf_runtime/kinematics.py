@@ -46,7 +46,9 @@ _SERIES = 1e-4  # [rad] below this half-turn per period, sin(u)/u is its series
 
 
 def wrap(angle: float) -> float:
-    """``angle`` [rad] wrapped into [-pi, pi)."""
+    """``angle`` [rad] wrapped into [-pi, pi) (an angle there comes back unchanged)."""
+    if -math.pi <= angle < math.pi:
+        return angle
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 

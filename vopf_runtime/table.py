@@ -22,6 +22,7 @@ from typing import Any, NamedTuple
 
 from .errors import TableError
 from .escape import EscapeSpec
+from .kinematics import Unicycle
 from .noise import Noise
 
 __all__ = [
@@ -45,7 +46,8 @@ SCHEMA_VERSION = "1.2.0"
 
 1.2 added the optional ``robots[i].margin``, ``robots[i].keep`` and
 ``robots[i].noise`` (the clearance an entry was trained to keep, the clearance
-its controller keeps, and the noise it was trained under), the ``smoothing``
+its controller keeps, and the noise it was trained under), ``robots[i].kinematics``
+(the robot model it was trained for: a unicycle's limits), the ``smoothing``
 record and ``steps[j].undetermined``. 1.1 gave ``robots[i].escape`` of kind
 ``"boundary-following"`` its options (:mod:`vopf_runtime.escape`); 1.0 had
 reserved the object.
@@ -125,6 +127,8 @@ class RobotEntry:
     controller keeps: it plans with every sensed obstacle grown by ``keep``
     (docs/model.md); ``noise`` the sensing and pose noise it was trained under
     (``None``: exact sensing). All three are schema 1.2; a 1.1 entry has 0, 0, None.
+    ``kinematics`` (schema 1.2) the robot model it was trained for: a
+    :class:`~vopf_runtime.kinematics.Unicycle`, or ``None`` for the holonomic point.
     """
 
     robot_diameter: float
@@ -134,6 +138,7 @@ class RobotEntry:
     margin: float = 0.0
     keep: float = 0.0
     noise: Noise | None = None
+    kinematics: Unicycle | None = None
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -148,6 +153,8 @@ class RobotEntry:
             out["keep"] = self.keep
         if self.noise is not None:
             out["noise"] = noise_to_json(self.noise)
+        if self.kinematics is not None:
+            out["kinematics"] = self.kinematics.to_json()
         return out
 
 

@@ -300,7 +300,7 @@ class VopfBehavior:
                 table = resolve_table(self.options.get("table", "default"))
             except (TableError, OSError) as exc:
                 raise ValueError(f"{where}: `table`: {exc}") from None
-        kw: dict[str, float] = {}
+        kw: dict[str, Any] = {}  # zeta, rho0
         for key in ("zeta", "rho0"):
             if key in self.options:
                 kw[key] = _number(where, key, self.options[key], positive=key == "rho0")

@@ -1,0 +1,275 @@
+"""The unicycle (issue 13): a robot with a heading that tracks the field's targets.
+
+The integrator is the exact arc; every command keeps the limits; the kernel and a
+plain-Python loop around ``Controller.command`` give the same paths bit for bit,
+with disc and lidar sensing, the escape, noise and ``keep``; bad limits are refused
+with one clear message each. The holonomic default is the existing suites'.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+from test_controller_escape import fixed_table
+from test_escape import u_trap
+from test_noise_rollout import GOAL, START, R, field_scene
+
+from vopf_runtime import Controller, TableError, dump_table, load_table, noise
+from vopf_runtime.escape import Escape
+from vopf_runtime.kinematics import Unicycle, integrate, track, wrap
+from vopf_runtime.noise import Noise
+from vopf_runtime.policy import StepPolicy
+from vopf_runtime.sensing import Sensor, beam_directions, lidar_ranges, surface_distance
+from vopf_study import Scene, evaluate_batch, simulate
+
+LIDAR = Sensor.lidar(beams=120, resolution=math.radians(3.0), range=4.0)
+ROBOT = Unicycle()  # issue 13's limits: 2 m/s, 3 rad/s, 2 m/s^2, 6 rad/s^2, 0.1 s
+SLOW = StepPolicy.by_clearance(0.02, 0.2, 1.0)  # [m] per period: 0.2 to 2 m/s
+ESCAPE = Escape().to_spec().to_json()
+
+
+def drive_unicycle(
+    controller: Controller,
+    obstacles: Any,
+    sensor: Sensor,
+    model: Noise,
+    moves: int,
+    speed: StepPolicy | None = None,
+) -> tuple[np.ndarray, list[tuple[float, float]]]:
+    """The kernel's unicycle loop in plain Python around ``Controller.command``: the true
+    path (start first, one position per period) and the commands."""
+    kin = controller.kinematics
+    assert kin is not None
+    obs = [(float(x), float(y), float(r)) for x, y, r in obstacles]
+    q, g = START, GOAL
+    theta = math.atan2(g[1] - q[1], g[0] - q[0])  # the kernel's: facing the goal, at rest
+    path = [q]
+    commands = []
+    cast = min(sensor.range, controller.reach)
+    beams, res = sensor.beams, sensor.resolution
+    ux, uy = [0.0] * beams, [0.0] * beams
+    beam_directions(0.0, res, ux, uy)  # a full circle starts at angle 0
+    for k in range(moves):
+        b = noise.noisy_pose(q[0], q[1], model.pose_sigma, model.seed, k)
+        if sensor.kind == "disc":
+            sensed = []
+            for i, (x, y, r) in enumerate(obs):
+                if surface_distance(q[0], q[1], x, y, r) > sensor.range:
+                    continue
+                if noise.disc_missed(model.dropout, model.seed, k, i):
+                    continue
+                ox, oy = noise.noisy_centre(x, y, model.range_sigma, model.seed, k, i)
+                sensed.append((ox + (b[0] - q[0]), oy + (b[1] - q[1]), r))
+        else:
+            ranges = [0.0] * beams
+            lidar_ranges(q[0], q[1], obs, len(obs), 0.0, res, cast, ux, uy, ranges)
+            sensed = []
+            for j in range(beams):
+                t = noise.noisy_range(ranges[j], cast, model.range_sigma, model.dropout,
+                                      model.seed, k, j)  # fmt: skip
+                if t <= cast:
+                    sensed.append((b[0] + t * ux[j], b[1] + t * uy[j]))
+        out = controller.command((b[0], b[1], theta), g, sensed, speed)
+        if out.result.status == "stalled":
+            break
+        commands.append((out.v, out.omega))
+        x, y, theta = integrate(q[0], q[1], theta, out.v, out.omega, kin.dt)
+        q = (x, y)
+        path.append(q)
+        if out.result.status == "reached":
+            break
+    return np.array(path), commands
+
+
+def exact_arc(x: float, y: float, theta: float, v: float, omega: float, dt: float) -> Any:
+    """The textbook closed form of the unicycle's arc (omega != 0)."""
+    return (
+        x + v / omega * (math.sin(theta + omega * dt) - math.sin(theta)),
+        y - v / omega * (math.cos(theta + omega * dt) - math.cos(theta)),
+        theta + omega * dt,
+    )
+
+
+@pytest.mark.parametrize("omega", [3.0, -2.5, 0.7, -0.01, 1e-3])
+@pytest.mark.parametrize("theta", [0.0, 1.2, -2.9, math.pi - 1e-3])
+def test_the_integrator_is_the_exact_arc(omega: float, theta: float) -> None:
+    x, y, th = integrate(0.3, -1.1, theta, 1.7, omega, 0.1)
+    ex, ey, eth = exact_arc(0.3, -1.1, theta, 1.7, omega, 0.1)
+    assert x == pytest.approx(ex, abs=1e-12) and y == pytest.approx(ey, abs=1e-12)
+    assert th == pytest.approx(wrap(eth), abs=1e-12) and -math.pi <= th < math.pi
+    # the arc keeps its chord: |displacement| = 2 v/omega sin(omega dt / 2)
+    chord = 2.0 * 1.7 / abs(omega) * math.sin(abs(omega) * 0.05)
+    assert math.hypot(x - 0.3, y + 1.1) == pytest.approx(chord, rel=1e-12)
+
+
+def test_the_integrator_is_continuous_into_the_straight_line() -> None:
+    straight = integrate(0.3, -1.1, 0.8, 1.7, 0.0, 0.1)
+    assert straight == (0.3 + 0.17 * math.cos(0.8), -1.1 + 0.17 * math.sin(0.8), 0.8)
+    for omega in (1e-12, -1e-9, 1e-6, 1.9e-3, 2.1e-3):  # either side of the series' switch
+        x, y, _ = integrate(0.3, -1.1, 0.8, 1.7, omega, 0.1)
+        # the arc bends by v dt^2 omega / 2 sideways from the straight line
+        bend = 0.17 * 0.1 * abs(omega) / 2.0
+        assert math.hypot(x - straight[0], y - straight[1]) == pytest.approx(bend, rel=1e-3)
+        if omega >= 1e-3:  # below, the textbook form loses digits to cancellation
+            ex, ey, _ = exact_arc(0.3, -1.1, 0.8, 1.7, omega, 0.1)
+            assert x == pytest.approx(ex, abs=1e-11) and y == pytest.approx(ey, abs=1e-11)
+
+
+def test_the_tracking_rule() -> None:
+    kin = (ROBOT.v_max, ROBOT.omega_max, ROBOT.a_max, ROBOT.alpha_max, ROBOT.dt)
+    # ahead, at rest: full acceleration, no turn
+    assert track(0, 0, 0.0, 1, 0, 5, 0, 0.0, 0.0, 2.0, *kin) == (0.2, 0.0)
+    # behind: turn in place, at the turn acceleration's rate
+    v, w = track(0, 0, 0.0, -1, 0.001, 5, 0, 0.0, 0.0, 2.0, *kin)
+    assert v == 0.0 and w == pytest.approx(0.6)
+    # braking for the goal: no faster than sqrt(2 a_max d)
+    v, _ = track(0, 0, 0.0, 0.1, 0, 0.1, 0, 2.0, 0.0, 2.0, *kin)
+    assert v == pytest.approx(max(2.0 - 0.2, math.sqrt(0.4)))
+    # the turn rate never overshoots: at most half the error per period
+    v, w = track(0, 0, 0.0, 1, 0.01, 5, 0, 1.0, 0.5, 2.0, *kin)
+    assert 0.0 < w <= 0.5 * math.atan2(0.01, 1) / 0.1 + 1e-12 or w == pytest.approx(0.5 - 0.6)
+
+
+def assert_within_limits(commands: list[tuple[float, float]], kin: Unicycle) -> None:
+    v = np.array([0.0] + [c[0] for c in commands])
+    w = np.array([0.0] + [c[1] for c in commands])
+    tol = 1e-12
+    assert np.all(v >= 0.0) and np.all(v <= kin.v_max)
+    assert np.all(np.abs(w) <= kin.omega_max)
+    assert np.all(np.abs(np.diff(v)) / kin.dt <= kin.a_max * (1 + tol))
+    assert np.all(np.abs(np.diff(w)) / kin.dt <= kin.alpha_max * (1 + tol))
+
+
+CASES = [
+    ("field", "disc", False, Noise(), None),
+    ("field", "lidar", False, Noise(), SLOW),
+    ("u", "disc", True, Noise(), SLOW),
+    ("u", "lidar", True, Noise(), None),
+    ("u", "disc", True, Noise(range_sigma=0.02, dropout=0.02, pose_sigma=0.01, seed=11), SLOW),
+    ("field", "lidar", True, Noise(range_sigma=0.02, dropout=0.02, pose_sigma=0.01, seed=11), None),
+]
+
+
+@pytest.mark.parametrize(("scene", "sensor", "escape", "model", "speed"), CASES, ids=str)
+def test_the_controller_commanding_a_unicycle_follows_the_kernel(
+    scene: str, sensor: str, escape: bool, model: Noise, speed: StepPolicy | None
+) -> None:
+    obs = u_trap() if scene == "u" else field_scene()
+    sense = LIDAR if sensor == "lidar" else Sensor.disc(2.0)
+    eta = 0.1 if sensor == "lidar" else 1.0
+    sim = simulate(START, GOAL, obs, 0.6, eta, 0.05, robot_radius=R, max_steps=1500,
+                   sensor=sense, escape=escape, noise=model, kinematics=ROBOT,
+                   levels=[(0.05, 0.6, eta)], policy=speed)  # fmt: skip
+    # the table's entry says the model: the controller takes it
+    table = fixed_table(0.6, eta, ESCAPE if escape else None, kinematics=ROBOT.to_json())
+    controller = Controller(table, R, sensing_range=math.inf)
+    assert controller.kinematics == ROBOT
+    moves = sim.path.shape[0] - 1 + (sim.status == "stalled")
+    path, commands = drive_unicycle(controller, obs, sense, model, max(moves, 1), speed)
+    assert path.shape == sim.path.shape and np.array_equal(path, sim.path)
+    assert_within_limits(commands, ROBOT)
+    steps = np.hypot(*np.diff(path, axis=0).T)
+    assert np.all(steps <= ROBOT.v_max * ROBOT.dt * (1 + 1e-12))
+
+
+def test_the_unicycle_reaches_the_goal_past_a_cylinder_within_its_limits() -> None:
+    obs = [(1.5, 0.05, 0.3)]
+    sim = simulate(START, GOAL, obs, 0.6, 1.0, 0.05, robot_radius=R, sensor=Sensor.disc(2.0),
+                   escape=True, kinematics=ROBOT, levels=[(0.05, 0.6, 1.0)], policy=SLOW)  # fmt: skip
+    assert sim.status == "reached" and float(sim.clearance.min()) > R
+    table = fixed_table(0.6, 1.0, ESCAPE)
+    controller = Controller(table, R, sensing_range=math.inf, kinematics=ROBOT,
+                            accept_kinematics=True)  # fmt: skip
+    path, commands = drive_unicycle(controller, obs, Sensor.disc(2.0), Noise(), 500, SLOW)
+    assert np.array_equal(path, sim.path)
+    assert_within_limits(commands, ROBOT)
+    assert math.hypot(path[-1, 0] - GOAL[0], path[-1, 1] - GOAL[1]) <= 0.05 + 1e-9
+    # the speed never jumps: one period's travel changes by a_max dt^2 at most, and by
+    # the arc's chord shortening 1 - sinc(omega dt / 2) <= 0.4 % of it
+    steps = np.hypot(*np.diff(path, axis=0).T)
+    assert np.all(np.abs(np.diff(steps)) <= ROBOT.a_max * ROBOT.dt**2 + 0.004 * 0.2)
+
+
+def test_the_batch_rolls_out_the_unicycle_as_simulate_does() -> None:
+    obs = field_scene()
+    scene = Scene("field", START, GOAL, tuple(obs))
+    kw: dict[str, Any] = dict(robot_radius=R, sensor=Sensor.disc(2.0), escape=True,
+                              kinematics=ROBOT, policy=SLOW, max_steps=800)  # fmt: skip
+    sim = simulate(START, GOAL, obs, 0.6, 1.0, 0.05, **kw)
+    res = evaluate_batch([(0.6, 1.0, 0.05)], [scene], margin=0.0, **kw)
+    assert int(res.moves[0, 0]) == sim.n_moves
+    assert res.length[0, 0] == pytest.approx(sim.length, rel=1e-12)
+    assert res.min_safe[0, 0] == pytest.approx(float(sim.clearance.min()) - R, abs=1e-12)
+    plain = simulate(START, GOAL, obs, 0.6, 1.0, 0.05, robot_radius=R, kinematics=None)
+    assert np.array_equal(plain.path, simulate(START, GOAL, obs, 0.6, 1.0, 0.05,
+                                               robot_radius=R).path)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "unit"),
+    [
+        ("v_max", 0.0, "m/s"),
+        ("omega_max", -3.0, "rad/s"),
+        ("a_max", math.inf, "m/s^2"),
+        ("alpha_max", math.nan, "rad/s^2"),
+        ("dt", "0.1", "s"),
+    ],
+)
+def test_bad_limits_are_refused_naming_them(name: str, value: Any, unit: str) -> None:
+    with pytest.raises(ValueError) as info:
+        Unicycle(**{name: value})
+    assert (
+        str(info.value) == f"Unicycle: `{name}` must be a finite number > 0 [{unit}]; got {value!r}"
+    )
+
+
+def test_a_table_entry_records_its_kinematics() -> None:
+    table = fixed_table(0.6, 1.0, kinematics=ROBOT.to_json())
+    assert table.robots[0].kinematics == ROBOT
+    again = load_table(dump_table(table).encode())
+    assert again == table and again.robots[0].to_json()["kinematics"] == ROBOT.to_json()
+    assert "kinematics" not in fixed_table(0.6, 1.0).robots[0].to_json()
+    bad = {**ROBOT.to_json(), "max_turn_rate": 0}
+    with pytest.raises(TableError, match=r"robots\[0\]\.kinematics\.max_turn_rate: expected a "
+                       r"number > 0 \[rad/s\]; found 0.0 \(a number\)"):  # fmt: skip
+        fixed_table(0.6, 1.0, kinematics=bad)
+    with pytest.raises(TableError, match=r"robots\[0\]\.kinematics\.model: expected \"unicycle\""):
+        fixed_table(0.6, 1.0, kinematics={**ROBOT.to_json(), "model": "car"})
+    with pytest.raises(TableError, match=r"robots\[0\]\.kinematics\.dt: expected only the fields"):
+        fixed_table(0.6, 1.0, kinematics={**ROBOT.to_json(), "dt": 0.1})
+
+
+def test_a_controller_refuses_an_entry_trained_for_another_model() -> None:
+    holonomic = fixed_table(0.6, 1.0)
+    with pytest.raises(TableError) as info:
+        Controller(holonomic, R, kinematics=ROBOT)
+    assert str(info.value) == (
+        "Controller(): `kinematics`: the table's entry for diameter 0.4 m (robots[0]) was trained "
+        f"for the holonomic model, not the unicycle {ROBOT!r} (omit kinematics to take the "
+        "entry's, pass accept_kinematics=True to drive it anyway, or use a table trained for "
+        "this model)"
+    )
+    assert info.value.field == "robots[0].kinematics"
+    trained = fixed_table(0.6, 1.0, kinematics=ROBOT.to_json())
+    with pytest.raises(TableError, match="was trained for the unicycle Unicycle"):
+        Controller(trained, R, kinematics="holonomic")
+    with pytest.raises(TableError, match=r"not the unicycle Unicycle\(v_max=1.0"):
+        Controller(trained, R, kinematics=Unicycle(v_max=1.0))
+    assert Controller(trained, R, kinematics="holonomic", accept_kinematics=True).kinematics is None
+    with pytest.raises(ValueError, match=r"command\(\): this controller is holonomic"):
+        Controller(holonomic, R).command((0.0, 0.0, 0.0), GOAL, [])
+    with pytest.raises(ValueError, match=r"`pose` must be \(x, y, theta\)"):
+        Controller(trained, R).command((0.0, 0.0), GOAL, [])
+
+
+def test_the_command_state_starts_at_rest_on_a_new_goal_and_after_reset() -> None:
+    controller = Controller(fixed_table(0.6, 1.0, kinematics=ROBOT.to_json()), R)
+    first = controller.command((0.0, 0.0, 0.0), GOAL, [])
+    assert (first.v, first.omega) == (0.2, 0.0) and first.result.status == "moving"
+    assert controller.command((0.02, 0.0, 0.0), GOAL, []).v == pytest.approx(0.4)
+    assert controller.command((0.06, 0.0, 0.0), (5.0, 0.0), []).v == 0.2  # a new goal
+    controller.reset()
+    assert controller.velocity == (0.0, 0.0)
