@@ -480,7 +480,7 @@ MESSAGES: dict[str, str] = {
     'table-nan': '{D}/table.json: table: expected finite numbers only; found NaN (not a JSON number)',
     'table-infinite': '{D}/table.json: table: expected finite numbers only; found 1e999 (beyond the range of a float)',
     'table-missing-field': '{D}/table.json: robots[0].safety_margin: expected the field to be present; found it absent',
-    'table-unknown-field': '{D}/table.json: robots[0].colour: expected only the fields robot_diameter, safety_margin, steps, escape, margin, keep, noise in robots[0]; found an unknown field',
+    'table-unknown-field': '{D}/table.json: robots[0].colour: expected only the fields robot_diameter, safety_margin, steps, escape, margin, keep, noise, kinematics in robots[0]; found an unknown field',
     'table-wrong-type': "{D}/table.json: robots[0].robot_diameter: expected a number; found '0.3' (a string)",
     'table-lambda-range': '{D}/table.json: robots[0].steps[0].lambda: expected a number in (0, 1]; found 1.5 (a number)',
     'table-eta-range': '{D}/table.json: robots[0].steps[0].eta: expected a number > 0; found 0.0 (a number)',

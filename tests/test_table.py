@@ -235,7 +235,7 @@ MESSAGES = [
         "robots[0].colour",
         "red",
         "<mapping>: robots[0].colour: expected only the fields robot_diameter, safety_margin, "
-        "steps, escape, margin, keep, noise in robots[0]; found an unknown field",
+        "steps, escape, margin, keep, noise, kinematics in robots[0]; found an unknown field",
     ),
     (
         "schema_version",

@@ -18,6 +18,7 @@ from typing import Any
 import vopf_runtime
 from vopf_runtime._atomic import atomic_write_text
 from vopf_runtime.escape import Escape
+from vopf_runtime.kinematics import Unicycle
 from vopf_runtime.noise import Noise
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
@@ -77,7 +78,8 @@ def register(sub: Any) -> None:
         help="drive every scene of a scene file with a controller and the baselines",
         description="Drive every scene of a vopf-scenes/1 file with the controller under test "
         "(primary) and, always, the baselines classical and paper-fixed; write metrics.json, "
-        "scenes.csv and figures into --out. Kinematic: no robot dynamics.",
+        "scenes.csv and figures into --out. Kinematic: no robot dynamics (a --kinematics "
+        "unicycle robot has its speed and turn limits, not its masses).",
     )
     p.add_argument("--scenes", required=True, metavar="NAME|FILE",
                    help="a bundled scene set (barn: the 200 BARN worlds) or a "
@@ -129,7 +131,19 @@ def register(sub: Any) -> None:
                    help="seed of the noise (0); the same seed, the same runs")  # fmt: skip
     p.add_argument("--control-period", type=positive_float, default=0.1, metavar="SECONDS",
                    help="time per move [s], for the BARN navigation metric (0.1: 0.05 m moves "
-                        "are 0.5 m/s)")  # fmt: skip
+                        "are 0.5 m/s); the unicycle's control period")  # fmt: skip
+    p.add_argument("--kinematics", choices=["holonomic", "unicycle"], default=None,
+                   help="the robot model: holonomic (moves onto each target) or unicycle "
+                        "(tracks it with a command within the limits below, one per control "
+                        "period) (default: the entry's; holonomic with --params)")  # fmt: skip
+    p.add_argument("--max-speed", type=positive_float, default=2.0, metavar="V",
+                   help="unicycle: largest speed [m/s] (2)")  # fmt: skip
+    p.add_argument("--max-turn-rate", type=positive_float, default=3.0, metavar="OMEGA",
+                   help="unicycle: largest turn rate [rad/s] (3)")  # fmt: skip
+    p.add_argument("--max-accel", type=positive_float, default=2.0, metavar="A",
+                   help="unicycle: largest acceleration [m/s^2] (2)")  # fmt: skip
+    p.add_argument("--max-turn-accel", type=positive_float, default=6.0, metavar="ALPHA",
+                   help="unicycle: largest turn acceleration [rad/s^2] (6)")  # fmt: skip
     p.add_argument("--no-widest", dest="widest", action="store_false",
                    help="skip the scenes' widest clearances (computed once per scene and "
                         "robot, then cached)")  # fmt: skip
@@ -140,7 +154,7 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _primary(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
+def _primary(args: argparse.Namespace) -> tuple[Any, dict[str, Any], Unicycle | None]:
     # numpy and numba load when the command runs, not for `vopf --help`
     import numpy as np
 
@@ -152,7 +166,7 @@ def _primary(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
         planner = Planner("primary", fixed_levels(lam, eta), escape=escape,
                           description=f"fixed lam = {lam}, eta = {eta}",
                           keep=0.0 if args.keep is None else args.keep)  # fmt: skip
-        return planner, {"params": [lam, eta]}
+        return planner, {"params": [lam, eta]}, None
     table, label = load_named_table(args.table, sensor=args.sensor)
     entry = table.robot(args.robot_diameter)
     levels = np.array([[s.step_size, s.lam, s.eta] for s in entry.steps])
@@ -167,7 +181,17 @@ def _primary(args: argparse.Namespace) -> tuple[Any, dict[str, Any]]:
                       description=f"table {label}, entry for {entry.robot_diameter} m",
                       keep=entry.keep if args.keep is None else args.keep)  # fmt: skip
     return planner, {"table": label, "table_sha256": table.content_sha256,
-                     "table_entry_diameter": entry.robot_diameter}  # fmt: skip
+                     "table_entry_diameter": entry.robot_diameter}, entry.kinematics  # fmt: skip
+
+
+def _kinematics(args: argparse.Namespace, trained: Unicycle | None) -> Unicycle | None:
+    """The robot model of ``--kinematics`` and its limits; without it, the entry's."""
+    if args.kinematics == "unicycle":
+        return Unicycle(args.max_speed, args.max_turn_rate, args.max_accel,
+                        args.max_turn_accel, args.control_period)  # fmt: skip
+    if args.kinematics == "holonomic":
+        return None
+    return trained
 
 
 def load_named_table(name: str, *, sensor: str = "disc") -> tuple[Any, str]:
@@ -202,7 +226,8 @@ def run(args: argparse.Namespace) -> int:
 
     scenes_path, _ = resolve_scenes(args.scenes)
     scenes = load_scenes(scenes_path)
-    primary, source = _primary(args)
+    primary, source, trained = _primary(args)
+    kinematics = _kinematics(args, trained)
     if args.sensor == "disc":
         sensor = Sensor.disc(args.sensing_range or 2.0)
     else:
@@ -238,7 +263,7 @@ def run(args: argparse.Namespace) -> int:
         v = validate(scenes, primary, robot_diameter=args.robot_diameter, sensor=sensor,
                      policy=policy, max_steps=args.max_steps, margin=args.margin,
                      widest=widest, control_period=args.control_period,
-                     noise=noise, progress=track)  # fmt: skip
+                     noise=noise, progress=track, kinematics=kinematics)  # fmt: skip
     elapsed = time.perf_counter() - t0
     v.settings.update(source)
     v.settings["scenes_sha256"] = file_sha256(scenes_path)

@@ -21,6 +21,7 @@ import numpy as np
 from vopf_runtime import _checks
 from vopf_runtime.escape import ESCAPE_KIND as ESCAPE_KIND  # re-exported: the runtime's name
 from vopf_runtime.escape import Escape, EscapeSpec
+from vopf_runtime.kinematics import Unicycle
 from vopf_runtime.noise import Noise, scene_seed
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
@@ -132,6 +133,7 @@ class Validation:
     widest: np.ndarray | None = None  # [m] per scene: the best path's clearance, if known
     control_period: float = CONTROL_PERIOD_DEFAULT  # [s] time per move
     noise: Noise | None = None  # sensing and pose noise; scene j's seed is scene_seed(seed, j)
+    kinematics: Unicycle | None = None  # the robot model of every planner; None: holonomic
 
     def run(self, name: str) -> PlannerRun:
         return next(r for r in self.runs if r.planner.name == name)
@@ -150,6 +152,7 @@ def validate(
     control_period: float = CONTROL_PERIOD_DEFAULT,
     noise: Noise | None = None,
     progress: Callable[[Sequence[Planner]], Iterable[Planner]] | None = None,
+    kinematics: Unicycle | None = None,
 ) -> Validation:
     """Drive every scene with the primary planner and the baselines.
 
@@ -163,9 +166,17 @@ def validate(
     measured against the true world.
     ``progress`` wraps the loop over the planners (e.g. ``Progress.track``); it
     sees each planner's whole batch as one step, never a single rollout.
+    ``kinematics`` (:class:`vopf_runtime.kinematics.Unicycle`; ``None``: holonomic) is
+    the robot model every planner drives (docs/model.md, "The unicycle"); its control
+    period must be ``control_period``, each move being one period.
     """
     margin = _checks.non_negative("validate()", "margin", margin)
     control_period = _checks.positive("validate()", "control_period", control_period)
+    if kinematics is not None and kinematics.dt != control_period:
+        raise ValueError(
+            f"validate(): `kinematics` has the control period {kinematics.dt!r} s, but "
+            f"`control_period` is {control_period!r} s: a unicycle's move is one period"
+        )
     radius = robot_diameter / 2.0
     packed = PackedScenes.of(scenes)
     runs = []
@@ -175,12 +186,12 @@ def validate(
             np.array([[0.5, 1.0, policy.fastest]]), packed, robot_radius=radius, margin=radius,
             sensor=sensor, escape=planner.escape, index=True, levels=planner.levels,
             policy=policy, virtual=planner.virtual, max_steps=max_steps, noise=noise,
-            keep=planner.keep,
+            keep=planner.keep, kinematics=kinematics,
         )  # fmt: skip
         runs.append(PlannerRun(planner, result))
     return Validation(
         scenes, runs, robot_diameter, sensor, policy, max_steps, margin=margin, widest=widest,
-        control_period=control_period, noise=noise,
+        control_period=control_period, noise=noise, kinematics=kinematics,
     )  # fmt: skip
 
 
@@ -275,7 +286,7 @@ def planner_metrics(v: Validation, run: PlannerRun) -> dict[str, float | None]:
 
 def metrics(v: Validation, *, scenes_file: str, primary: str = "primary") -> dict[str, Any]:
     """The ``metrics.json`` document."""
-    return {
+    out: dict[str, Any] = {
         "scenes_file": scenes_file,
         "n_scenes": len(v.scenes),
         "robot_diameter": v.robot_diameter,
@@ -310,6 +321,9 @@ def metrics(v: Validation, *, scenes_file: str, primary: str = "primary") -> dic
             **v.settings,
         },
     }
+    if v.kinematics is not None:  # a holonomic run's metrics.json stays as it was
+        out["kinematics"] = v.kinematics.to_json()
+    return out
 
 
 def per_scene_rows(v: Validation) -> list[dict[str, Any]]:
@@ -379,6 +393,7 @@ def paths_for(v: Validation, run: PlannerRun, indices: Sequence[int]) -> list[An
                 if v.noise is None
                 else dataclasses.replace(v.noise, seed=scene_seed(v.noise.seed, j)),
                 keep=run.planner.keep,
+                kinematics=v.kinematics,
             )
         )
     return out
