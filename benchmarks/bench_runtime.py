@@ -93,7 +93,13 @@ def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
         out[key] = statistics.median(values)
 
     q, goal, obstacles = scene(n_obstacles)
-    controller = Controller(table, diameter / 2)
+    # the shipped entry without its escape and kept clearance: the bare controller
+    plain_doc = table.to_json()
+    for robot in plain_doc["robots"]:
+        for key in ("escape", "margin", "keep", "noise"):
+            robot.pop(key, None)
+    plain = load_table(seal_table(plain_doc))
+    controller = Controller(plain, diameter / 2)
     step = 0.1
     p = table.lookup(step, diameter)
     lam, eta = p.lam, p.eta
@@ -123,8 +129,11 @@ def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
     # normal mode), and one held in boundary-following mode (window 1e-9 m: stuck at
     # once; leave and give_up 1e9 m: it never leaves nor turns). The state would
     # change between calls, so each call starts from a copy of the state.
-    normal = Controller(table, diameter / 2, escape=Escape(window=1e9))
-    following = Controller(table, diameter / 2, escape=Escape(window=1e-9, leave=1e9, give_up=1e9))
+    normal = Controller(plain, diameter / 2, escape=Escape(window=1e9))
+    following = Controller(plain, diameter / 2, escape=Escape(window=1e-9, leave=1e9, give_up=1e9))
+    # the shipped entry as it is: the escape in normal mode, keeping its clearance (issue 12)
+    keeping = Controller(table, diameter / 2, escape=Escape(window=1e9))
+    assert keeping.keep > 0.0 and keeping.step(q, goal, obstacles, step).mode == "normal"
     assert normal.step(q, goal, obstacles, step).mode == "normal"
     assert following.step(q, goal, obstacles, step).mode == "following"
     following_state = list(following._state)
@@ -132,6 +141,9 @@ def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
 
     def controller_step_escape() -> None:
         normal.step(q, goal, obstacles, step)
+
+    def controller_step_keep() -> None:
+        keeping.step(q, goal, obstacles, step)
 
     def controller_step_following() -> None:
         following._state[:] = following_state
@@ -157,6 +169,7 @@ def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
         "controller_step_points_ns": controller_step_points,
         "controller_step_escape_ns": controller_step_escape,
         "controller_step_following_ns": controller_step_following,
+        "controller_step_keep_ns": controller_step_keep,
         "scan_to_points_360_ns": scan,
     }
     samples: dict[str, list[float]] = {key: [] for key in runs}
@@ -173,6 +186,8 @@ def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
     out["ratio_following"] = out["controller_step_following_ns"] / out["law_ns"]
     out["ratio_escape_to_step"] = out["controller_step_escape_ns"] / out["controller_step_ns"]
     out["ratio_following_to_step"] = out["controller_step_following_ns"] / out["controller_step_ns"]
+    out["keep"] = keeping.keep
+    out["ratio_keep_to_escape"] = out["controller_step_keep_ns"] / out["controller_step_escape_ns"]
     return out
 
 
@@ -221,6 +236,11 @@ def main(argv: list[str] | None = None) -> int:
         f"  Controller.step, escape on, following       "
         f"{res['controller_step_following_ns']:8.0f} ns  ({res['ratio_following']:.2f}x, "
         f"{res['ratio_following_to_step']:.2f}x)"
+    )
+    print(
+        f"  Controller.step, escape on, keep {res['keep']:.2f} m    "
+        f"{res['controller_step_keep_ns']:8.0f} ns  ({res['ratio_keep_to_escape']:.2f}x the "
+        f"escape's normal mode without keep)"
     )
     returns = f"360 beams ({res['scan_returns']} returns)"
     print(f"  scan_to_points, {returns:27} {res['scan_to_points_360_ns']:8.0f} ns")

@@ -397,9 +397,15 @@ class Controller:
         return [(float(r[0]), float(r[1]), float(r[2])) for r in rows]
 
     def _sense(
-        self, where: str, qx: float, qy: float, obstacles: Iterable[Sequence[float]]
+        self,
+        where: str,
+        qx: float,
+        qy: float,
+        obstacles: Iterable[Sequence[float]],
+        grow: float = 0.0,
     ) -> list[Sequence[float]]:
-        """The sensed rows; a fast pass, and on any anomaly the careful one that names it."""
+        """The sensed rows, each grown by ``grow`` [m] (the kept clearance); a fast pass, and
+        on any anomaly the careful one that names it."""
         if type(obstacles) is not list and type(obstacles) is not tuple:
             try:
                 obstacles = list(obstacles)
@@ -424,23 +430,28 @@ class Controller:
                     if r < 0.0:
                         negative = True
                     if rho <= reach:
-                        append(row)
+                        append(row if grow == 0.0 else (x, y, r + grow))
                 else:
                     x, y = row
                     dx = qx - x
                     dy = qy - y
                     rho = sqrt(dx * dx + dy * dy)
                     if rho <= reach:
-                        append((x, y, 0.0))
+                        append((x, y, grow))
                 total += rho
         except Exception:  # a malformed row: let the careful pass name it
-            return self._sense_checked(where, qx, qy, obstacles)
+            return self._sense_checked(where, qx, qy, obstacles, grow)
         if negative or total - total != 0.0:
-            return list(self._sense_checked(where, qx, qy, obstacles))
+            return list(self._sense_checked(where, qx, qy, obstacles, grow))
         return sensed
 
     def _sense_checked(
-        self, where: str, qx: float, qy: float, obstacles: Iterable[Sequence[float]]
+        self,
+        where: str,
+        qx: float,
+        qy: float,
+        obstacles: Iterable[Sequence[float]],
+        grow: float = 0.0,
     ) -> list[Sequence[float]]:
         reach = self._range
         sensed: list[Sequence[float]] = []
@@ -470,7 +481,7 @@ class Controller:
             if not (math.isfinite(rho) and r >= 0.0):
                 self._bad_obstacle(where, i, x, y, r)
             if rho <= reach:
-                sensed.append((x, y, r))
+                sensed.append((x, y, r + grow))
         return sensed
 
     @staticmethod
@@ -525,9 +536,7 @@ class Controller:
             _point(where, "goal", (gx, gy))
         keep = self._keep
         if type(step_size) is not float and isinstance(step_size, StepPolicy):
-            sensed = self._sense(where, qx, qy, obstacles)
-            if keep > 0.0:
-                sensed = [(row[0], row[1], row[2] + keep) for row in sensed]
+            sensed = self._sense(where, qx, qy, obstacles, keep)
             nearest = _INF
             for row in sensed:
                 c = surface_distance(qx, qy, row[0], row[1], row[2])
@@ -542,9 +551,7 @@ class Controller:
                     f"{where}: `step_size` must be a finite number > 0 [m] or a StepPolicy; "
                     f"got {step_size!r}"
                 ) from None
-            sensed = self._sense(where, qx, qy, obstacles)
-            if keep > 0.0:
-                sensed = [(row[0], row[1], row[2] + keep) for row in sensed]
+            sensed = self._sense(where, qx, qy, obstacles, keep)
         return self._move(qx, qy, gx, gy, sensed, p)
 
     def _move(
@@ -643,10 +650,7 @@ class Controller:
             self._v = 0.0  # as a rollout starts: at rest
             self._omega = 0.0
             self._driving = (gx, gy)
-        sensed = self._sense(where, qx, qy, obstacles)
-        keep = self._keep
-        if keep > 0.0:
-            sensed = [(row[0], row[1], row[2] + keep) for row in sensed]
+        sensed = self._sense(where, qx, qy, obstacles, self._keep)
         kind = CONSTANT
         nearest = _INF
         slowest = fastest = within = 0.0
