@@ -36,8 +36,9 @@ WORLDS = ["u_trap", "barn-000", "barn-036", "barn-068", "barn-102", "barn-158"]
 # The differential-drive robot turns before it moves, the kernel's robot does not: their
 # paths agree within this Hausdorff distance [m] (measured at most 0.088 m; docs/ros.md).
 DIFF_TOLERANCE = 0.15
-# An omnidirectional robot makes the kernel's very moves: position by position [m].
-OMNI_TOLERANCE = 1e-6
+# An omnidirectional robot fed the scan's 32-bit ranges stays this close to the kernel's
+# moves [m] (fed 64-bit ranges it makes them exactly; test_an_omni_robot_makes_the_kernels_moves)
+OMNI_TOLERANCE = 0.1
 
 
 def _results() -> Any:
@@ -271,16 +272,32 @@ def test_the_jackal_reaches_the_goal_as_the_kernel(
 def test_an_omni_robot_makes_the_kernels_moves(
     master: Any, scenes: Path, kernel: dict[str, Any], name: str
 ) -> None:
+    """The node's logic makes the kernel's very moves; ROS adds the scan's 32-bit rounding.
+
+    Fed 64-bit ranges, the node (offline, without ROS) makes the kernel's moves to 1e-6 m.
+    Through ROS a LaserScan carries 32-bit ranges (1e-7 m apart from the kernel's): the
+    robot then makes the offline node's moves on those ranges, to 1e-9 m. The rounding's
+    own effect is small but can grow along a boundary the escape follows: 0.085 m by the
+    end of the u_trap with the shipped lidar table, which keeps 0.10 m (docs/ros.md).
+    """
     rec = _play(master, scenes, name, node={"drive": "omni"}, kinematics="omni",
                 max_steps=1000)  # fmt: skip
     _each_tick_saw_its_own_data(rec)
     ref = kernel[name]
     path = np.array([[r[1], r[2]] for r in rec["rows"]])
     assert rec["outcome"] == "reached" and ref.status == "reached"
-    assert rec["steps"] == ref.n_moves - 2  # the simulator's goal tolerance: 0.1 m, 2 steps
-    deviation = float(np.max(np.hypot(*(path - ref.path[: len(path)]).T)))
-    assert deviation <= OMNI_TOLERANCE, deviation
-    assert rec["min_clearance"] == pytest.approx(float(ref.clearance.min()) - 0.2, abs=1e-6)
+    scene = next(s for s in load_scenes(scenes) if s.name == name)
+    exact = _results().replay(scene, drive="omni", bits=64)
+    # the kernel's moves, to the velocity command's rounding (move / period * period)
+    assert np.allclose(exact, ref.path[: len(exact)], rtol=0.0, atol=1e-6)
+    # the simulator's referee stops within 0.1 m of the goal
+    far = np.hypot(*(ref.path - np.asarray(ref.path[-1])).T) > 0.1
+    assert len(exact) == int(np.argmin(far))
+    rounded = _results().replay(scene, drive="omni", bits=32)
+    assert path.shape == rounded.shape and np.allclose(path, rounded, rtol=0.0, atol=1e-9)
+    n = min(len(path), len(ref.path))
+    assert float(np.max(np.hypot(*(path[:n] - ref.path[:n]).T))) <= OMNI_TOLERANCE
+    assert rec["min_clearance"] > 0.0
 
 
 def test_a_270_degree_laser_ahead_of_the_centre(master: Any, scenes: Path) -> None:
@@ -384,7 +401,7 @@ def test_vopf_ros_sim_plays_one_barn_world(master: Any, scenes: Path) -> None:
     cmd = [sys.executable, "-m", "vopf_study.cli", "ros-sim"]
     r = subprocess.run([*cmd, str(world)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
-    assert r.stdout == "reached steps=199 time=19.9 s min_clearance=0.252 m\n"
+    assert r.stdout == "reached steps=200 time=20.0 s min_clearance=0.311 m\n"
     bad = subprocess.run([*cmd, str(scenes), "--scene", "nowhere"], capture_output=True,
                          text=True)  # fmt: skip
     assert bad.returncode == 2 and bad.stderr.startswith("vopf: error: --scene 'nowhere'")

@@ -51,7 +51,8 @@ def write_scenes(folder: Path) -> Path:
 
 
 def kernel(scene: Any, *, max_steps: int, robot_diameter: float = 0.4, step: float = 0.05) -> Any:
-    """``vopf_study.simulate`` with the shipped lidar table and its escape, 360 beams."""
+    """``vopf_study.simulate`` with the shipped lidar table, its escape and its kept
+    clearance, 360 beams."""
     from vopf_runtime import shipped_table
     from vopf_runtime.escape import Escape
     from vopf_runtime.sensing import Sensor
@@ -63,7 +64,7 @@ def kernel(scene: Any, *, max_steps: int, robot_diameter: float = 0.4, step: flo
     sensor = Sensor.lidar(beams=360, resolution=2.0 * math.pi / 360)
     return simulate(scene.start, scene.goal, scene.obstacles, 0.5, 0.01, step,
                     robot_radius=robot_diameter / 2.0, sensor=sensor, escape=escape,
-                    levels=levels, max_steps=max_steps)  # fmt: skip
+                    levels=levels, max_steps=max_steps, keep=entry.keep)  # fmt: skip
 
 
 def replay(
@@ -100,7 +101,7 @@ def replay(
         t = 1.0 + 0.1 * k
         scan = SimpleNamespace(
             angle_min=f32(sim.angle_min), angle_max=f32(sim.angle_max),
-            angle_increment=f32(sim.increment), range_min=0.0, range_max=f32(2.05),
+            angle_increment=f32(sim.increment), range_min=0.0, range_max=f32(2.5),
             ranges=[f32(r) for r in sim.ranges()], intensities=[],
         )  # fmt: skip
         path.append(sim.state[:2])

@@ -164,7 +164,7 @@ def read_params(get: Any) -> dict[str, Any]:
     p["kinematics"] = kin
     for name, default, unit in (("robot_radius", 0.2, "[m]"), ("rate", 10.0, "[Hz]"),
                                 ("max_speed", 2.0, "[m/s]"), ("max_turn_rate", 4.0, "[rad/s]"),
-                                ("fov", 2.0 * math.pi, "[rad]"), ("range_max", 2.05, "[m]"),
+                                ("fov", 2.0 * math.pi, "[rad]"), ("range_max", 2.5, "[m]"),
                                 ("goal_tolerance", 0.1, "[m]"), ("cmd_timeout", 2.0, "[s]"),
                                 ("startup_timeout", 60.0, "[s]")):  # fmt: skip
         p[name] = _param_number(name, raw(name, default), unit=unit)
