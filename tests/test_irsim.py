@@ -132,7 +132,7 @@ obstacle:
     state: [3, 2.1, 0]
 """
 LIDAR = """    sensors:
-      - {name: lidar2d, range_max: 2.05, angle_range: 6.265732, number: 360}"""
+      - {name: lidar2d, range_max: 2.5, angle_range: 6.265732, number: 360}"""
 
 
 def _world(

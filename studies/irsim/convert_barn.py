@@ -26,7 +26,7 @@ from typing import Any
 LIDAR_BEAMS = 360  # a full circle, 1 degree apart
 # [m] The controller uses the hits within its reach (max(rho0, R) = 2 m) only, as the study's
 # lidar casts no farther than that; a longer range costs ir-sim ray casting and changes nothing.
-LIDAR_RANGE = 2.05
+LIDAR_RANGE = 2.5
 
 
 def _fmt(x: float) -> str:
@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--speed", type=float, default=0.5, help="robot top speed [m/s] (0.5)")
     p.add_argument("--step-time", type=float, default=0.1, help="ir-sim step time [s] (0.1)")
     p.add_argument("--lidar-beams", type=int, default=LIDAR_BEAMS, help="lidar beams (360)")
-    p.add_argument("--lidar-range", type=float, default=LIDAR_RANGE, help="lidar range [m] (2.05)")
+    p.add_argument("--lidar-range", type=float, default=LIDAR_RANGE, help="lidar range [m] (2.5)")
     p.add_argument("--out", required=True, type=Path, help="output directory")
     args = p.parse_args(argv)
     from vopf_study.scenes.bundled import load_scene_ref

@@ -18,7 +18,7 @@ robot:
     sensors:
       - name: lidar2d
         range_min: 0
-        range_max: 2.05
+        range_max: 2.5
         angle_range: 6.265732
         number: 360
         alpha: 0.1
