@@ -34,7 +34,7 @@ REPO = Path(__file__).resolve().parents[1]
 # five of the ten bundled BARN worlds (studies/irsim/barn/); docs/ros.md has all ten.
 WORLDS = ["u_trap", "barn-000", "barn-036", "barn-068", "barn-102", "barn-158"]
 # The differential-drive robot turns before it moves, the kernel's robot does not: their
-# paths agree within this Hausdorff distance [m] (measured at most 0.088 m; docs/ros.md).
+# paths agree within this Hausdorff distance [m] (measured at most 0.070 m; docs/ros.md).
 DIFF_TOLERANCE = 0.15
 # An omnidirectional robot fed the scan's 32-bit ranges stays this close to the kernel's
 # moves [m] (fed 64-bit ranges it makes them exactly; test_an_omni_robot_makes_the_kernels_moves)
