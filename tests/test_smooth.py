@@ -55,7 +55,10 @@ def sets_of(doc: dict[str, Any]) -> list[dict[str, Any]]:
     ]
 
 
-SHIPPED = json.loads(dump_table(vopf_runtime.default_table()))
+# The default table as it was shipped before it was retrained for the margin-and-noise
+# issue (schema 1.2, not smoothed): a fixed table to smooth (tests/data/).
+BEFORE = Path(__file__).parent / "data" / "default-table-before-issue-12.json"
+SHIPPED = json.loads(dump_table(load_table(BEFORE.read_bytes())))
 
 # Two flat levels between two single-point ones: the policy's choice (least F) jumps
 # to lam 0.9, a point 3-4 % worse in F sits next to its neighbours' lam 0.2.
@@ -76,8 +79,8 @@ def test_tolerance_zero_reexports_the_shipped_table_bit_for_bit() -> None:
         smooth=0,
     )  # fmt: skip
     assert doc == SHIPPED
-    assert doc["content_sha256"] == vopf_runtime.default_table().content_sha256
-    assert dump_table(load_table(doc)) == dump_table(vopf_runtime.default_table())
+    assert doc["content_sha256"] == load_table(BEFORE.read_bytes()).content_sha256
+    assert dump_table(load_table(doc)) == BEFORE.read_text(encoding="utf-8")
 
 
 @pytest.mark.parametrize("policy", ["min-F", "knee", "safest"])

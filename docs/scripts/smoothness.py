@@ -19,7 +19,7 @@ import json
 import math
 from typing import Any
 
-from vopf_runtime import dump_table, shipped_table
+from vopf_runtime import dump_table, load_table, shipped_table
 from vopf_study.deploy.export import SMOOTH_DEFAULT, export_table
 
 
@@ -43,15 +43,18 @@ def pareto_sets(doc: dict[str, Any]) -> list[dict[str, Any]]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--table", default="default", help="a shipped table (default: default)")
+    ap.add_argument("--file", default=None, help="a table file instead of a shipped table")
     ap.add_argument("--smooth", type=float, default=SMOOTH_DEFAULT, help="relative tolerance")
     ap.add_argument("--diameter", type=float, default=0.4, help="entry whose lambdas to list [m]")
     args = ap.parse_args()
-    shipped = json.loads(dump_table(shipped_table(args.table)))
+    table = load_table(args.file) if args.file else shipped_table(args.table)
+    shipped = json.loads(dump_table(table))
     sets, policy, gen = pareto_sets(shipped), shipped["policy"], shipped["generator"]
     before = export_table(sets, policy, gen, created=shipped["created"], smooth=0.0)
-    assert before["content_sha256"] == shipped["content_sha256"]  # tolerance 0: as shipped
+    if "smoothing" not in shipped:  # tolerance 0 re-exports an unsmoothed table as it is
+        assert before["content_sha256"] == shipped["content_sha256"]
     after = export_table(sets, policy, gen, created=shipped["created"], smooth=args.smooth)
-    print(f"table {args.table!r}, policy {policy}, smooth {args.smooth:g}")
+    print(f"table {args.file or args.table!r}, policy {policy}, smooth {args.smooth:g}")
     print("| D [m] | points/level | TV lambda before | after | TV ln eta before | after "
           "| levels with undetermined |")  # fmt: skip
     print("|---:|---:|---:|---:|---:|---:|---:|")
