@@ -4,7 +4,7 @@ The shipped tables (0.4 m robot, step 0.05 m, at most 4000 moves) over the 200
 bundled BARN worlds, with disc and with lidar sensing, the escape on (the
 primary) and off (as the classical baseline runs); the same batches with
 ``stop_stuck=False``. Runs that reach the goal are identical either way
-(tests/test_stuck.py); the failures stop after 122 m without progress instead
+(tests/test_stuck.py); the failures stop after 182 m without progress instead
 of 4000 moves.
 
 Run: python benchmarks/bench_stuck.py [--repeat 3]

@@ -25,11 +25,11 @@ def u_trap(radius=0.1, spacing=0.15):
 def test_escape_frees_a_u_trap_that_holds_the_plain_law(eta):
     obs = u_trap()
     args = ((0.0, 0.0), (3.0, 0.0), obs, 0.6, eta, 0.05)
-    held = simulate(*args, robot_radius=0.2, max_steps=3000)
-    assert held.status == "stuck"  # 122 m without coming closer: it ends, 28 m short of 150
-    assert 122.0 < 0.05 * held.n_moves < 122.0 + 5.0 + 0.05
+    held = simulate(*args, robot_radius=0.2, max_steps=4000)
+    assert held.status == "stuck"  # 182 m without coming closer: it ends, 18 m short of 200
+    assert 182.0 <= 0.05 * held.n_moves < 182.0 + 5.0 + 0.05
     assert held.path[:, 0].max() < 1.0  # never got past the back wall
-    forever = simulate(*args, robot_radius=0.2, max_steps=3000, stop_stuck=False)
+    forever = simulate(*args, robot_radius=0.2, max_steps=4000, stop_stuck=False)
     assert forever.status == "max_steps"
     assert np.array_equal(forever.path[: held.path.shape[0]], held.path)
     freed = simulate(*args, robot_radius=0.2, max_steps=3000, escape=True)

@@ -27,11 +27,15 @@ def families() -> list:
 
 
 def both(scenes: list, sensor: Sensor, table: str, *, escape: bool) -> tuple:
+    """The shipped entry as a robot runs it (its escape and kept clearance), or without the
+    escape (as the classical baseline runs, keeping nothing), with and without the rule."""
     entry = shipped_table(table).robot(0.4)
     levels = np.array([[s.step_size, s.lam, s.eta] for s in entry.steps])
     packed = PackedScenes.of(scenes)
-    kw = {"robot_radius": 0.2, "margin": 0.2, "sensor": sensor, "escape": escape, "index": True,
-          "levels": levels, "max_steps": 4000}  # fmt: skip
+    kw = {"robot_radius": 0.2, "margin": 0.2, "sensor": sensor, "index": True,
+          "levels": levels, "max_steps": 4000,
+          "escape": Escape.from_spec(entry.escape) if escape else None,
+          "keep": entry.keep if escape else 0.0}  # fmt: skip
     on = evaluate_batch([[0.5, 1.0, 0.05]], packed, **kw)
     off = evaluate_batch([[0.5, 1.0, 0.05]], packed, stop_stuck=False, **kw)
     return on, off
@@ -62,9 +66,12 @@ def test_a_failing_run_stops_after_the_budget_not_the_step_limit() -> None:
     on, off = both(scenes, *SENSORS["disc"], escape=True)
     looping = off.status[0] == MAX_STEPS
     assert looping.any()
-    limit = monitor.budget(Escape().window, Escape().give_up)  # 122 m
-    assert limit == pytest.approx(122.0)
-    # a looping run ends once it has gone the budget without progress: well before 200 m
-    assert np.all(on.status[0][looping] == STUCK)
-    assert np.all(on.length[0][looping] < off.length[0][looping])
-    assert np.all(on.length[0][looping] > limit)
+    limit = monitor.budget(Escape().window, Escape().give_up)  # 182 m
+    assert limit == pytest.approx(182.0)
+    # a looping run ends once it has gone the budget without progress, before the 200 m of
+    # the step limit; one that made progress late enough reaches the step limit first
+    stopped = looping & (on.status[0] == STUCK)
+    assert stopped.sum() >= looping.sum() // 2
+    assert np.all(on.status[0][looping & ~stopped] == MAX_STEPS)
+    assert np.all(on.length[0][stopped] < off.length[0][stopped])
+    assert np.all(on.length[0][stopped] > limit)

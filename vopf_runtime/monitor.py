@@ -2,13 +2,13 @@
 
 The robot is *stuck* when it has travelled :func:`budget` [m] since it last came
 ``progress`` [m] closer to the goal than it had ever been in this run. With the
-local-minimum escape (:mod:`vopf_runtime.escape`) the budget is ``window + 4
+local-minimum escape (:mod:`vopf_runtime.escape`) the budget is ``window + 6
 give_up``: time for the escape to notice it is stuck and then to follow the
-boundary all the way round both ways, twice, without coming any closer. On the
-bundled BARN worlds with the shipped tables, the longest such stretch of a run
-that still reached its goal was 93 m (disc sensing) and 45 m (lidar), against
-the default budget of 122 m (docs/model.md); the runs that fail spend all their
-moves (about 195 m of the 200 m that 4000 moves of 0.05 m allow).
+boundary all the way round both ways, three times, without coming any closer. On
+the bundled BARN worlds with the shipped tables (which keep a clearance and
+follow walls with a hand on them), the longest such stretch of a run that still
+reached its goal within 4000 moves was 163 m (disc sensing, barn-190) and 146 m
+(lidar, barn-114), against the default budget of 182 m (docs/model.md).
 
 A rollout (:mod:`vopf_study`) ends there as ``stuck``; a
 :class:`~vopf_runtime.Controller` reports the status, for a supervisor to act on
@@ -22,7 +22,7 @@ from collections.abc import MutableSequence
 
 BEST, SINCE = 0, 1  # the state: best goal distance this run [m], travel since [m]
 STATE_SIZE = 2
-GIVE_UPS = 4.0  # boundary follows of give_up each that the budget allows after the window
+GIVE_UPS = 6.0  # boundary follows of give_up each that the budget allows after the window
 
 
 def budget(window: float, give_up: float) -> float:
