@@ -19,6 +19,7 @@ import time
 import numpy as np
 
 from vopf_runtime import shipped_table
+from vopf_runtime.escape import Escape
 from vopf_runtime.sensing import Sensor
 from vopf_study import PackedScenes, evaluate_batch, load_barn
 
@@ -34,8 +35,11 @@ def main() -> None:
         entry = shipped_table(table).robot(0.4)
         levels = np.array([[s.step_size, s.lam, s.eta] for s in entry.steps])
         for escape in (True, False):
-            kw = {"robot_radius": 0.2, "margin": 0.2, "sensor": sensor, "escape": escape,
-                  "index": True, "levels": levels, "max_steps": 4000}  # fmt: skip
+            # the entry as a robot runs it (its escape and kept clearance), or no escape
+            kw = {"robot_radius": 0.2, "margin": 0.2, "sensor": sensor, "index": True,
+                  "levels": levels, "max_steps": 4000,
+                  "escape": Escape.from_spec(entry.escape) if escape else None,
+                  "keep": entry.keep if escape else 0.0}  # fmt: skip
             times: dict[bool, list[float]] = {True: [], False: []}
             moves = {}
             for _ in range(args.repeat + 1):  # the first round compiles and warms
