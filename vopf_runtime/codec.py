@@ -128,7 +128,7 @@ def dump_table(table: ParameterTable) -> str:
         lines.append("    {")
         lines.append(f'      "robot_diameter": {_dumps_compact(robot["robot_diameter"])},')
         lines.append(f'      "safety_margin": {_dumps_compact(robot["safety_margin"])},')
-        for key in ("escape", "margin", "keep", "noise", "kinematics"):
+        for key in ROBOT_OPTIONAL:
             if key in robot:
                 lines.append(f'      "{key}": {_dumps_compact(robot[key])},')
         lines.append('      "steps": [')
@@ -265,6 +265,8 @@ _TOP = ("schema_version", "generator", "created", "content_sha256", "policy", "r
 _TOP_OPTIONAL = ("smoothing",)  # 1.2
 _GEN = ("package", "version", "config_sha256", "seed", "description")
 _ROBOT = ("robot_diameter", "safety_margin", "steps")
+ROBOT_OPTIONAL = ("escape", "margin", "keep", "noise", "kinematics")
+"""A robot entry's optional fields, in the order a table is written (1.1: escape; 1.2 the rest)."""
 _STEP = ("step_size", "lambda", "eta", "d", "alphapath", "pareto")
 _STEP_OPTIONAL = ("undetermined",)  # 1.2
 _SMOOTHING = ("tolerance", "undetermined_span")  # 1.2
@@ -352,7 +354,7 @@ def _escape(ck: _Checker, path: str, value: Any) -> EscapeSpec:
 
 
 def _robot(ck: _Checker, path: str, value: Any) -> RobotEntry:
-    r = ck.obj(path, value, _ROBOT, ("escape", "margin", "keep", "noise", "kinematics"))
+    r = ck.obj(path, value, _ROBOT, ROBOT_OPTIONAL)
     diameter = ck.positive(_join(path, "robot_diameter"), r["robot_diameter"], "a diameter > 0 [m]")
     margin = ck.non_negative(_join(path, "safety_margin"), r["safety_margin"])
     raw = ck.array(_join(path, "steps"), r["steps"])

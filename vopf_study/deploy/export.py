@@ -67,7 +67,7 @@ from typing import Any
 
 from vopf_runtime import __version__, dump_table, load_table
 from vopf_runtime._atomic import atomic_write_text
-from vopf_runtime.codec import seal_table
+from vopf_runtime.codec import ROBOT_OPTIONAL, seal_table
 from vopf_runtime.table import SCHEMA_VERSION
 from vopf_study.studies.formats import PARETO_FORMAT
 
@@ -365,9 +365,10 @@ def export_table(
 
     ``pareto_sets``: one mapping per robot, ``{"robot_diameter": D, "safety_margin": M,
     "steps": [{"step_size": S, "pareto": [{"lambda", "eta", "d", "alphapath"}, ...]},
-    ...], "escape"?: {...}, "margin"?, "keep"?, "noise"?}`` [m]; robots and step levels
-    in any order (they are sorted); ``escape``, ``margin``, ``keep`` and ``noise`` are
-    carried into the robot's entry as they are (schema 1.2). Only the
+    ...], "escape"?: {...}, "margin"?, "keep"?, "noise"?, "kinematics"?}`` [m]; robots and
+    step levels in any order (they are sorted); the optional fields
+    (:data:`vopf_runtime.codec.ROBOT_OPTIONAL`) are carried into the robot's entry as
+    they are. Only the
     non-dominated points of each set are kept (:func:`non_dominated`); ``policy``
     (:data:`POLICIES`) picks the chosen one. ``generator_info``: ``config_sha256``
     (required), ``seed``, ``description``, ``package``, ``version`` (default: this
@@ -440,11 +441,10 @@ def export_table(
             "safety_margin": _number(f"{where}.safety_margin", robot["safety_margin"]),
             "steps": steps,
         }
-        if robot.get("escape") is not None:
-            entry["escape"] = dict(robot["escape"])  # validated by seal_table
-        for key in ("margin", "keep", "noise"):  # schema 1.2; validated by seal_table
+        for key in ROBOT_OPTIONAL:  # carried as they are; validated by seal_table
             if robot.get(key) is not None:
-                entry[key] = robot[key]
+                value = robot[key]
+                entry[key] = dict(value) if isinstance(value, Mapping) else value
         robots.append(entry)
     robots.sort(key=lambda r: r["robot_diameter"])
     if created is None:
@@ -516,7 +516,7 @@ def pareto_sets_of(pareto: Mapping[str, Any]) -> list[dict[str, Any]]:
                 for level in robot["steps"]
             ],
         }
-        for key in ("escape", "margin", "keep", "noise"):
+        for key in ROBOT_OPTIONAL:
             if robot.get(key) is not None:
                 entry[key] = robot[key]
         out.append(entry)
