@@ -32,38 +32,54 @@ def field_scene() -> list[tuple[float, float, float]]:
     return [(float(x), float(y), 0.12) for x, y in pts if math.hypot(x, y) > 0.6]
 
 
+class NoisySensor:
+    """The kernel's noisy sensing in plain Python: what the robot at true position ``q``,
+    believing it is at ``b``, senses at move ``k`` (disc centres or lidar hits, placed from
+    ``b``), drawn with the runtime's own noise functions."""
+
+    def __init__(self, obstacles: Any, sensor: Sensor, model: Noise, reach: float) -> None:
+        self.obs = [(float(x), float(y), float(r)) for x, y, r in obstacles]
+        self.sensor, self.model = sensor, model
+        self.cast = min(sensor.range, reach)
+        self.ux, self.uy = [0.0] * sensor.beams, [0.0] * sensor.beams
+        beam_directions(0.0, sensor.resolution, self.ux, self.uy)  # a full circle: from 0
+
+    def believed(self, q: tuple[float, float], k: int) -> tuple[float, float]:
+        m = self.model
+        return noise.noisy_pose(q[0], q[1], m.pose_sigma, m.seed, k)
+
+    def sense(self, q: tuple[float, float], b: tuple[float, float], k: int) -> list[Any]:
+        m, sensor, cast, ux, uy = self.model, self.sensor, self.cast, self.ux, self.uy
+        sensed: list[Any] = []
+        if sensor.kind == "disc":
+            for i, (x, y, r) in enumerate(self.obs):  # the kernel's order: by obstacle index
+                if surface_distance(q[0], q[1], x, y, r) > sensor.range:
+                    continue
+                if noise.disc_missed(m.dropout, m.seed, k, i):
+                    continue
+                ox, oy = noise.noisy_centre(x, y, m.range_sigma, m.seed, k, i)
+                sensed.append((ox + (b[0] - q[0]), oy + (b[1] - q[1]), r))
+            return sensed
+        ranges = [0.0] * sensor.beams
+        lidar_ranges(q[0], q[1], self.obs, len(self.obs), 0.0, sensor.resolution, cast, ux, uy,
+                     ranges)  # fmt: skip
+        for j in range(sensor.beams):
+            t = noise.noisy_range(ranges[j], cast, m.range_sigma, m.dropout, m.seed, k, j)
+            if t <= cast:
+                sensed.append((b[0] + t * ux[j], b[1] + t * uy[j]))
+        return sensed
+
+
 def drive_with_noise(
     controller: Controller, obstacles: Any, sensor: Sensor, model: Noise, moves: int
 ) -> np.ndarray:
     """The kernel's noisy loop in plain Python around ``Controller.step``; the true path."""
-    obs = [(float(x), float(y), float(r)) for x, y, r in obstacles]
+    eyes = NoisySensor(obstacles, sensor, model, controller.reach)
     q, g = START, GOAL
     path = [q]
-    cast = min(sensor.range, controller.reach)
-    beams, res = sensor.beams, sensor.resolution
-    ux, uy = [0.0] * beams, [0.0] * beams
-    beam_directions(0.0, res, ux, uy)  # a full circle starts at angle 0
     for k in range(moves):
-        b = noise.noisy_pose(q[0], q[1], model.pose_sigma, model.seed, k)
-        if sensor.kind == "disc":
-            sensed = []
-            for i, (x, y, r) in enumerate(obs):  # the kernel's order: by obstacle index
-                if surface_distance(q[0], q[1], x, y, r) > sensor.range:
-                    continue
-                if noise.disc_missed(model.dropout, model.seed, k, i):
-                    continue
-                ox, oy = noise.noisy_centre(x, y, model.range_sigma, model.seed, k, i)
-                sensed.append((ox + (b[0] - q[0]), oy + (b[1] - q[1]), r))
-        else:
-            ranges = [0.0] * beams
-            lidar_ranges(q[0], q[1], obs, len(obs), 0.0, res, cast, ux, uy, ranges)
-            sensed = []
-            for j in range(beams):
-                t = noise.noisy_range(ranges[j], cast, model.range_sigma, model.dropout,
-                                      model.seed, k, j)  # fmt: skip
-                if t <= cast:
-                    sensed.append((b[0] + t * ux[j], b[1] + t * uy[j]))
-        out = controller.step(b, g, sensed, 0.05)
+        b = eyes.believed(q, k)
+        out = controller.step(b, g, eyes.sense(q, b, k), 0.05)
         if out.status == "stalled":
             break
         q = (q[0] + (out.position[0] - b[0]), q[1] + (out.position[1] - b[1]))

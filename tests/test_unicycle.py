@@ -15,14 +15,14 @@ import numpy as np
 import pytest
 from test_controller_escape import fixed_table
 from test_escape import u_trap
-from test_noise_rollout import GOAL, START, R, field_scene
+from test_noise_rollout import GOAL, START, NoisySensor, R, field_scene
 
-from vopf_runtime import Controller, TableError, dump_table, load_table, noise
+from vopf_runtime import Controller, TableError, dump_table, load_table
 from vopf_runtime.escape import Escape
 from vopf_runtime.kinematics import Unicycle, integrate, track, wrap
 from vopf_runtime.noise import Noise
 from vopf_runtime.policy import StepPolicy
-from vopf_runtime.sensing import Sensor, beam_directions, lidar_ranges, surface_distance
+from vopf_runtime.sensing import Sensor
 from vopf_study import Scene, evaluate_batch, simulate
 
 LIDAR = Sensor.lidar(beams=120, resolution=math.radians(3.0), range=4.0)
@@ -43,36 +43,14 @@ def drive_unicycle(
     path (start first, one position per period) and the commands."""
     kin = controller.kinematics
     assert kin is not None
-    obs = [(float(x), float(y), float(r)) for x, y, r in obstacles]
+    eyes = NoisySensor(obstacles, sensor, model, controller.reach)
     q, g = START, GOAL
     theta = math.atan2(g[1] - q[1], g[0] - q[0])  # the kernel's: facing the goal, at rest
     path = [q]
     commands = []
-    cast = min(sensor.range, controller.reach)
-    beams, res = sensor.beams, sensor.resolution
-    ux, uy = [0.0] * beams, [0.0] * beams
-    beam_directions(0.0, res, ux, uy)  # a full circle starts at angle 0
     for k in range(moves):
-        b = noise.noisy_pose(q[0], q[1], model.pose_sigma, model.seed, k)
-        if sensor.kind == "disc":
-            sensed = []
-            for i, (x, y, r) in enumerate(obs):
-                if surface_distance(q[0], q[1], x, y, r) > sensor.range:
-                    continue
-                if noise.disc_missed(model.dropout, model.seed, k, i):
-                    continue
-                ox, oy = noise.noisy_centre(x, y, model.range_sigma, model.seed, k, i)
-                sensed.append((ox + (b[0] - q[0]), oy + (b[1] - q[1]), r))
-        else:
-            ranges = [0.0] * beams
-            lidar_ranges(q[0], q[1], obs, len(obs), 0.0, res, cast, ux, uy, ranges)
-            sensed = []
-            for j in range(beams):
-                t = noise.noisy_range(ranges[j], cast, model.range_sigma, model.dropout,
-                                      model.seed, k, j)  # fmt: skip
-                if t <= cast:
-                    sensed.append((b[0] + t * ux[j], b[1] + t * uy[j]))
-        out = controller.command((b[0], b[1], theta), g, sensed, speed)
+        b = eyes.believed(q, k)
+        out = controller.command((b[0], b[1], theta), g, eyes.sense(q, b, k), speed)
         if out.result.status == "stalled":
             break
         commands.append((out.v, out.omega))
