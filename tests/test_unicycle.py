@@ -9,6 +9,7 @@ with one clear message each. The holonomic default is the existing suites'.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -19,7 +20,16 @@ from test_noise_rollout import GOAL, START, NoisySensor, R, field_scene
 
 from vopf_runtime import Controller, TableError, dump_table, load_table
 from vopf_runtime.escape import Escape
-from vopf_runtime.kinematics import Unicycle, integrate, track, wrap
+from vopf_runtime.kinematics import (
+    SWEEP,
+    Unicycle,
+    headway,
+    integrate,
+    stopping_distance,
+    stopping_speed,
+    track,
+    wrap,
+)
 from vopf_runtime.noise import Noise
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
@@ -96,19 +106,110 @@ def test_the_integrator_is_continuous_into_the_straight_line() -> None:
             assert x == pytest.approx(ex, abs=1e-11) and y == pytest.approx(ey, abs=1e-11)
 
 
+NOTHING: list[tuple[float, float, float]] = []
+
+
 def test_the_tracking_rule() -> None:
     kin = (ROBOT.v_max, ROBOT.omega_max, ROBOT.a_max, ROBOT.alpha_max, ROBOT.dt)
+    free = (math.inf, NOTHING, 0, 0.2)  # nothing sensed
     # ahead, at rest: full acceleration, no turn
-    assert track(0, 0, 0.0, 1, 0, 5, 0, 0.0, 0.0, 2.0, *kin) == (0.2, 0.0)
+    assert track(0, 0, 0.0, 1, 0, 5, 0, 0.0, 0.0, 2.0, *kin, *free) == (0.2, 0.0)
     # behind: turn in place, at the turn acceleration's rate
-    v, w = track(0, 0, 0.0, -1, 0.001, 5, 0, 0.0, 0.0, 2.0, *kin)
+    v, w = track(0, 0, 0.0, -1, 0.001, 5, 0, 0.0, 0.0, 2.0, *kin, *free)
     assert v == 0.0 and w == pytest.approx(0.6)
     # braking for the goal: no faster than sqrt(2 a_max d)
-    v, _ = track(0, 0, 0.0, 0.1, 0, 0.1, 0, 2.0, 0.0, 2.0, *kin)
+    v, _ = track(0, 0, 0.0, 0.1, 0, 0.1, 0, 2.0, 0.0, 2.0, *kin, *free)
     assert v == pytest.approx(max(2.0 - 0.2, math.sqrt(0.4)))
     # the turn rate never overshoots: at most half the error per period
-    v, w = track(0, 0, 0.0, 1, 0.01, 5, 0, 1.0, 0.5, 2.0, *kin)
+    v, w = track(0, 0, 0.0, 1, 0.01, 5, 0, 1.0, 0.5, 2.0, *kin, *free)
     assert 0.0 < w <= 0.5 * math.atan2(0.01, 1) / 0.1 + 1e-12 or w == pytest.approx(0.5 - 0.6)
+
+
+def test_stopping_speed_stops_within_the_room() -> None:
+    for room in (0.004, 0.01, 0.3, 0.77, 1.0, 4.0):
+        v = stopping_speed(room, 2.0, 0.1)
+        assert stopping_distance(v, 2.0, 0.1) == pytest.approx(room, rel=1e-12)
+        # the discrete stop (v for one period, then v - a dt, ...) fits in the room
+        travel, u = 0.0, v
+        while u > 0.0:
+            travel += u * 0.1
+            u -= 0.2
+        assert travel <= room + 1e-12
+        assert travel >= room - 0.2 * 0.1 / 8 - 1e-12  # and wastes at most a dt^2 / 8
+    assert stopping_speed(0.0, 2.0, 0.1) == 0.0 and stopping_speed(-1.0, 2.0, 0.1) == 0.0
+    assert stopping_speed(math.inf, 2.0, 0.1) == math.inf
+
+
+def _sampled_headway(theta: float, kappa: float, obstacles: list, radius: float) -> float:
+    """The first arc length, on a 1e-4 m grid, where the disc overlaps an obstacle."""
+    for k in range(1, 40001):
+        s = k * 1e-4
+        if abs(kappa) < 1e-12:
+            fx, fy = s, 0.0
+        else:
+            fx, fy = math.sin(kappa * s) / kappa, (1 - math.cos(kappa * s)) / kappa
+        x = fx * math.cos(theta) - fy * math.sin(theta)
+        y = fx * math.sin(theta) + fy * math.cos(theta)
+        if any(math.hypot(x - ox, y - oy) - r < radius for ox, oy, r in obstacles):
+            return s
+    return math.inf
+
+
+@pytest.mark.parametrize("kappa", [0.0, 0.5, -0.5, 2.0, -3.0])
+@pytest.mark.parametrize("theta", [0.0, 1.0, -2.5])
+def test_headway_is_the_first_contact_along_the_arc(kappa: float, theta: float) -> None:
+    rng = np.random.default_rng(int(10 * kappa + theta * 7) % 2**32)
+    obstacles = [
+        (float(x), float(y), float(r))
+        for x, y, r in zip(
+            rng.uniform(-2, 2, 12), rng.uniform(-2, 2, 12), rng.uniform(0.0, 0.3, 12), strict=True
+        )
+        if math.hypot(x, y) - r > 0.25
+    ]
+    got = headway(0.0, 0.0, theta, kappa, obstacles, len(obstacles), 0.2, 4.0)
+    want = min(_sampled_headway(theta, kappa, obstacles, 0.2), 4.0)
+    assert got == pytest.approx(want, abs=2e-4)
+
+
+def test_headway_of_an_obstacle_overlapped_already() -> None:
+    inside = [(0.1, 0.0, 0.05)]  # 0.05 m from the centre of a 0.2 m disc
+    assert headway(0.0, 0.0, 0.0, 0.0, inside, 1, 0.2, 3.0) == 0.0  # heading into it
+    assert headway(0.0, 0.0, math.pi, 0.0, inside, 1, 0.2, 3.0) == 3.0  # heading away
+
+
+def test_track_brakes_for_what_lies_ahead() -> None:
+    kin = (ROBOT.v_max, ROBOT.omega_max, ROBOT.a_max, ROBOT.alpha_max, ROBOT.dt)
+    wall = [(1.0 + 0.2, 0.0, 0.0)]  # a point 1.2 m ahead: 1.0 m of room for a 0.2 m disc
+    # at 2 m/s toward it: needs 0.1 + 1.0 m to stop, so the speed drops to what stops in
+    # the larger of the gap (1.0 m) and the arc's room with its sweep (1.0 - SWEEP)
+    v, _ = track(0, 0, 0.0, 5, 0, 5, 0, 2.0, 0.0, 2.0, *kin, 1.2, wall, 1, 0.2)
+    assert v == pytest.approx(stopping_speed(1.0, 2.0, 0.1)) and v < 2.0
+    # from afar, the gap small but the arc clear: the arc's room counts
+    two = [(0.0, 0.5, 0.0), (1.0, 0.0, 0.0)]  # beside (gap 0.3 m), ahead (arc room 0.6 m)
+    v, _ = track(0, 0, 0.0, 5, 0, 5, 0, 1.5, 0.0, 2.0, *kin, 0.5, two, 2, 0.2)
+    assert headway(0, 0, 0, 0, two, 2, 0.2 + SWEEP, 9) == pytest.approx(1.0 - 0.2 - SWEEP)
+    assert v == pytest.approx(stopping_speed(1.0 - 0.2 - SWEEP, 2.0, 0.1))
+    # slow already: no faster than the stopping speed of the room
+    v, _ = track(0, 0, 0.0, 5, 0, 5, 0, 0.5, 0.0, 2.0, *kin, 0.25, [(0.45, 0.0, 0.0)], 1, 0.2)
+    assert v == pytest.approx(max(stopping_speed(0.05, 2.0, 0.1), 0.5 - 0.2))
+    # beside it, heading past: the gap to it counts; the speed is free to rise
+    v, _ = track(0, 0, 0.0, 5, 0, 5, 0, 1.0, 0.0, 2.0, *kin, 1.0, [(0.0, 1.2, 0.0)], 1, 0.2)
+    assert v == pytest.approx(1.2)
+
+
+def test_the_robot_can_always_brake_before_what_it_senses() -> None:
+    """Driving straight at a wall from rest at full throttle, on the kernel's rule alone:
+    it stops clear of it, and the stop is at most a period's travel short of contact."""
+    kin = ROBOT
+    wall = [(3.0, y / 10, 0.05) for y in range(-10, 11)]
+    x, y, th, v, w = 0.0, 0.0, 0.0, 0.0, 0.0
+    for _ in range(200):
+        clear = min(math.hypot(ox - x, oy - y) - r for ox, oy, r in wall)
+        v, w = track(x, y, th, 10.0, 0.0, 10.0, 0.0, v, w, 2.0, kin.v_max, kin.omega_max,
+                     kin.a_max, kin.alpha_max, kin.dt, clear, wall, len(wall), 0.2)  # fmt: skip
+        x, y, th = integrate(x, y, th, v, w, kin.dt)
+        assert min(math.hypot(ox - x, oy - y) - r for ox, oy, r in wall) >= 0.2
+    assert v == 0.0 and 3.0 - 0.05 - 0.2 - x < 0.25
 
 
 def assert_within_limits(commands: list[tuple[float, float]], kin: Unicycle) -> None:
@@ -126,6 +227,7 @@ CASES = [
     ("field", "lidar", False, Noise(), SLOW),
     ("u", "disc", True, Noise(), SLOW),
     ("u", "lidar", True, Noise(), None),
+    ("u", "lidar", True, Noise(), StepPolicy.constant(0.1)),
     ("u", "disc", True, Noise(range_sigma=0.02, dropout=0.02, pose_sigma=0.01, seed=11), SLOW),
     ("field", "lidar", True, Noise(range_sigma=0.02, dropout=0.02, pose_sigma=0.01, seed=11), None),
 ]
@@ -138,7 +240,8 @@ def test_the_controller_commanding_a_unicycle_follows_the_kernel(
     obs = u_trap() if scene == "u" else field_scene()
     sense = LIDAR if sensor == "lidar" else Sensor.disc(2.0)
     eta = 0.1 if sensor == "lidar" else 1.0
-    sim = simulate(START, GOAL, obs, 0.6, eta, 0.05, robot_radius=R, max_steps=1500,
+    cruising = ROBOT.v_max * ROBOT.dt if speed is None else speed.fastest  # None: at v_max
+    sim = simulate(START, GOAL, obs, 0.6, eta, cruising, robot_radius=R, max_steps=1500,
                    sensor=sense, escape=escape, noise=model, kinematics=ROBOT,
                    levels=[(0.05, 0.6, eta)], policy=speed)  # fmt: skip
     # the table's entry says the model: the controller takes it
@@ -251,3 +354,37 @@ def test_the_command_state_starts_at_rest_on_a_new_goal_and_after_reset() -> Non
     assert controller.command((0.06, 0.0, 0.0), (5.0, 0.0), []).v == 0.2  # a new goal
     controller.reset()
     assert controller.velocity == (0.0, 0.0)
+
+
+def test_a_study_file_names_the_robot_model(tmp_path: Path) -> None:
+    from _study_files import PARETO, write  # the tests' small study files
+
+    from vopf_study.studies.config import StudyError, load_study
+    from vopf_study.studies.results import deployed_fields
+
+    plain = load_study(write(tmp_path, "a.toml", PARETO))
+    assert plain.rollout.kinematics is None
+    assert "kinematics" not in plain.to_json()["rollout"]  # holonomic files keep their hashes
+    text = PARETO.replace(
+        "[figure_8]",
+        '[rollout]\nkinematics = "unicycle"\nmax_speed = 1.5\ncontrol_period = 0.05\n\n[figure_8]',
+    )
+    study = load_study(write(tmp_path, "b.toml", text))
+    assert study.rollout.kinematics == Unicycle(v_max=1.5, dt=0.05)
+    assert study.sha256() != plain.sha256()
+    robot = study.robots[0]
+    assert deployed_fields(study, robot)["kinematics"] == Unicycle(v_max=1.5, dt=0.05).to_json()
+    for bad, fragment in (
+        ('kinematics = "tank"', "`rollout.kinematics` must be one of ['holonomic', 'unicycle']"),
+        (
+            'kinematics = "unicycle"\nmax_accel = 0',
+            "`rollout.max_accel` must be a finite number > 0",
+        ),
+        ("max_speed = 2.0", "`rollout.max_speed` must be no unicycle limit for a holonomic robot"),
+    ):
+        path = write(
+            tmp_path, "c.toml", PARETO.replace("[figure_8]", f"[rollout]\n{bad}\n\n[figure_8]")
+        )
+        with pytest.raises(StudyError) as err:
+            load_study(path)
+        assert fragment in str(err.value), str(err.value)

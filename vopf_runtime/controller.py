@@ -618,9 +618,10 @@ class Controller:
         its current speed (:func:`vopf_runtime.kinematics.pace`, at least the table's
         smallest step level); :func:`vopf_runtime.kinematics.track` turns it into the
         command, within the limits of :attr:`kinematics`, at the commanded speed
-        (``speed``: ``None`` is ``v_max``; a clearance :class:`StepPolicy` gives its step
-        at the clearance sensed now, per period, at most ``v_max``: the study's
-        ``simulate(..., kinematics=..., policy=...)``). Move the robot by the command
+        (``speed``: ``None`` is ``v_max``; a :class:`StepPolicy` gives its step per
+        period, a clearance one at the clearance sensed now, at most ``v_max``: the
+        study's ``simulate(..., kinematics=..., policy=...)``), slower wherever the robot
+        could not brake, on its arc, before what it senses. Move the robot by the command
         for one period (:func:`vopf_runtime.kinematics.integrate` is the exact arc) and
         call again. Raises ``ValueError`` for a holonomic controller or a bad argument.
         """
@@ -653,14 +654,15 @@ class Controller:
         sensed = self._sense(where, qx, qy, obstacles, self._keep)
         kind = CONSTANT
         nearest = _INF
-        slowest = fastest = within = 0.0
+        slowest = within = 0.0
+        fastest = kin.v_max * kin.dt if speed is None else speed.fastest
         if speed is not None and speed.kind != "constant":
             kind = speed.code
             slowest, fastest, within = speed.slowest, speed.fastest, speed.slow_within
-            for row in sensed:
-                c = surface_distance(qx, qy, row[0], row[1], row[2])
-                if c < nearest:
-                    nearest = c
+        for row in sensed:
+            c = surface_distance(qx, qy, row[0], row[1], row[2])
+            if c < nearest:
+                nearest = c
         dt = kin.dt
         target_speed = cruise(nearest, self._radius, kin.v_max, dt, kind, slowest, fastest, within)
         step = pace(self._v, dt, self._levels[0][0])
@@ -668,7 +670,8 @@ class Controller:
         tx, ty = result.position
         v, omega = track(
             qx, qy, heading, tx, ty, gx, gy, self._v, self._omega, target_speed, kin.v_max,
-            kin.omega_max, kin.a_max, kin.alpha_max, dt,
+            kin.omega_max, kin.a_max, kin.alpha_max, dt, nearest, sensed, len(sensed),
+            self._radius,
         )  # fmt: skip
         if result.status == "reached":
             self._driving = None  # the next command starts afresh, at rest

@@ -18,6 +18,7 @@ Units: metres, radians, seconds; ``v`` [m/s], ``omega`` [rad/s].
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from . import _checks
@@ -29,11 +30,15 @@ __all__ = [
     "HOLONOMIC_ROW",
     "KINEMATICS_NAMES",
     "STEP_FLOOR",
+    "SWEEP",
     "UNICYCLE",
     "Unicycle",
     "cruise",
+    "headway",
     "integrate",
     "pace",
+    "stopping_distance",
+    "stopping_speed",
     "track",
     "wrap",
 ]
@@ -42,6 +47,7 @@ HOLONOMIC, UNICYCLE = 0, 1
 KINEMATICS_NAMES = ("holonomic", "unicycle")
 HEADING_GAIN = 0.5  # share of the heading error the turn rate asks to remove in one period
 STEP_FLOOR = 0.01  # [m] the smallest step size without a table's levels (see :func:`pace`)
+SWEEP = 0.2  # [m] the arc the speed may count on is clear by this much on either side
 _SERIES = 1e-4  # [rad] below this half-turn per period, sin(u)/u is its series
 
 
@@ -79,13 +85,103 @@ def cruise(
     fastest: float,
     slow_within: float,
 ) -> float:
-    """The commanded speed [m/s]: ``v_max`` (a constant policy), or with a clearance
-    policy the policy's step at ``clearance`` [m] (:func:`vopf_runtime.policy.clearance_step`,
-    from ``slowest`` to ``fastest`` [m]) covered in one period ``dt`` [s], at most ``v_max``."""
+    """The commanded speed [m/s]: the step ``fastest`` [m] covered in one period ``dt`` [s]
+    (a constant policy), or with a clearance policy the policy's step at ``clearance`` [m]
+    (:func:`vopf_runtime.policy.clearance_step`, from ``slowest`` to ``fastest`` [m]) per
+    period; at most ``v_max`` [m/s] either way."""
     if kind != CLEARANCE:
-        return v_max
-    speed = clearance_step(clearance, robot_radius, slowest, fastest, slow_within) / dt
+        speed = fastest / dt
+    else:
+        speed = clearance_step(clearance, robot_radius, slowest, fastest, slow_within) / dt
     return speed if speed < v_max else v_max
+
+
+def headway(
+    qx: float,
+    qy: float,
+    theta: float,
+    kappa: float,
+    obstacles: Sequence[Sequence[float]],
+    n_obstacles: int,
+    radius: float,
+    horizon: float,
+) -> float:
+    """The room ahead [m]: the arc length the robot's disc of ``radius`` [m] at
+    ``(qx, qy)``, heading ``theta`` [rad], can run along the arc of curvature ``kappa``
+    [1/m] (> 0 turning left; 0 straight) before it overlaps one of
+    ``obstacles[:n_obstacles]`` (rows ``(x, y, r)``: sensed discs, or lidar hits with
+    the kept clearance as radius); ``horizon`` [m] if none within it.
+
+    The arc is ``(sin(kappa s) / kappa, (1 - cos(kappa s)) / kappa)`` in the robot's
+    frame, ``s`` its length. An obstacle the disc overlaps already counts as 0 ahead
+    if the heading points toward its centre, and not at all if it points away.
+    """
+    c = math.cos(theta)
+    sn = math.sin(theta)
+    straight = abs(kappa) < 1e-9
+    rho = 0.0 if straight else 1.0 / kappa  # signed radius: the centre at (0, rho)
+    big = abs(rho)
+    start = -0.5 * math.pi if rho > 0.0 else 0.5 * math.pi  # the pose, seen from the centre
+    room = horizon
+    for i in range(n_obstacles):
+        row = obstacles[i]
+        dx = row[0] - qx
+        dy = row[1] - qy
+        reach = row[2] + radius
+        d2 = dx * dx + dy * dy
+        if math.sqrt(d2) - reach >= room:  # no arc shorter than the room gets there
+            continue
+        f = c * dx + sn * dy  # the obstacle in the robot's frame: ahead, to the left
+        left = c * dy - sn * dx
+        if d2 <= reach * reach:  # overlapping already
+            if f > 0.0:
+                return 0.0
+            continue
+        if straight:
+            if f <= 0.0:
+                continue
+            disc = f * f - (d2 - reach * reach)
+            if disc < 0.0:
+                continue
+            t = f - math.sqrt(disc)
+        else:
+            ly = left - rho
+            gap = math.sqrt(f * f + ly * ly)  # centre to centre
+            if gap >= big + reach or gap <= big - reach or gap <= reach - big:
+                continue  # the arc's circle misses the grown disc
+            cosine = (big * big + gap * gap - reach * reach) / (2.0 * big * gap)
+            half = math.acos(cosine if cosine < 1.0 else 1.0)
+            mid = math.atan2(ly, f)
+            t = math.inf
+            for a in (mid - half, mid + half):
+                turned = (a - start) if kappa > 0.0 else (start - a)
+                turned = turned % (2.0 * math.pi)
+                if big * turned < t:
+                    t = big * turned
+        if t < room:
+            room = t
+    return room
+
+
+def stopping_distance(v: float, a_max: float, dt: float) -> float:
+    """An upper bound [m] on the travel of a robot at ``v`` [m/s] that holds it for one
+    period ``dt`` [s] and then brakes by ``a_max dt`` [m/s] each period: ``v dt / 2 +
+    v**2 / (2 a_max) + a_max dt**2 / 8`` (the staircase's sum, ``v dt + (v - a_max dt)
+    dt + ...``, exceeds the first two terms by at most the third)."""
+    return 0.5 * v * dt + v * v / (2.0 * a_max) + 0.125 * a_max * dt * dt
+
+
+def stopping_speed(room: float, a_max: float, dt: float) -> float:
+    """The largest speed [m/s] whose :func:`stopping_distance` is ``room`` [m]: ``(sqrt((a_max
+    dt)**2 + 8 a_max r) - a_max dt) / 2`` with ``r = room - a_max dt**2 / 8`` (0 if that is
+    not positive; ``inf`` for an infinite room)."""
+    if not room < math.inf:
+        return math.inf
+    h = a_max * dt
+    r = room - 0.125 * h * dt
+    if not r > 0.0:
+        return 0.0
+    return 0.5 * (math.sqrt(h * h + 8.0 * a_max * r) - h)
 
 
 def track(
@@ -104,12 +200,18 @@ def track(
     a_max: float,
     alpha_max: float,
     dt: float,
+    clearance: float,
+    obstacles: Sequence[Sequence[float]],
+    n_obstacles: int,
+    radius: float,
 ) -> tuple[float, float]:
     """The tracking rule: the command ``(v, omega)`` that steers the pose toward the target.
 
     From the pose ``(qx, qy, theta)``, the current command ``(v, omega)``, the target
     ``(tx, ty)`` [m] and the goal ``(gx, gy)`` [m], with ``speed`` [m/s] the commanded
-    speed (:func:`cruise`):
+    speed (:func:`cruise`), the sensed ``obstacles[:n_obstacles]`` (as the field sees
+    them, grown by the kept clearance) around the robot's disc of ``radius`` [m] and
+    ``clearance`` [m], the distance to the nearest of their surfaces:
 
     * heading error ``e = wrap(atan2(ty - qy, tx - qx) - theta)`` (0 on the target);
     * desired turn rate ``sign(e) * min(HEADING_GAIN |e| / dt, omega_max,
@@ -119,7 +221,12 @@ def track(
       ``d_goal`` the distance to the goal: slower as the heading errs, turning in place
       when the target is abeam or behind, and no faster than it can stop at the goal;
     * each changes by at most ``a_max dt`` and ``alpha_max dt`` from the current
-      command, then is clipped to ``[0, v_max]`` and ``[-omega_max, omega_max]``.
+      command, then is clipped to ``[0, v_max]`` and ``[-omega_max, omega_max]``;
+    * the room caps the speed at :func:`stopping_speed` (no lower than ``v - a_max dt``,
+      the most it can brake): the larger of the gap ``clearance - radius`` (a path no
+      longer than that cannot touch anything, however it turns) and the room ahead
+      along the arc of the command (:func:`headway`, curvature ``omega / v``, with the
+      disc widened by :data:`SWEEP` for the turns the arc does not foresee).
     """
     dx = tx - qx
     dy = ty - qy
@@ -149,6 +256,18 @@ def track(
     if v_new < 0.0:
         v_new = 0.0
     w_new = _clip(omega + _clip(want_w - omega, alpha_max * dt), omega_max)
+    if v_new > 0.0 and n_obstacles > 0:
+        need = stopping_distance(v_new, a_max, dt)
+        room = headway(qx, qy, theta, w_new / v_new, obstacles, n_obstacles, radius + SWEEP, need)
+        gap = clearance - radius  # any path this short stays clear, whatever it turns
+        if gap > room:
+            room = gap
+        if room < need:
+            safe = stopping_speed(room, a_max, dt)
+            least = v - a_max * dt
+            v_new = safe if safe > least else least
+            if v_new < 0.0:
+                v_new = 0.0
     return v_new, w_new
 
 

@@ -87,14 +87,20 @@ def register(sub: Any) -> None:
     which = p.add_mutually_exclusive_group()
     which.add_argument("--table", default="default",
                        help="a table file, or 'default' (shipped, BARN-trained; with "
-                            "--sensor lidar its lidar twin) or 'paper' (shipped, the paper's "
-                            "test case) (default: default)")  # fmt: skip
+                            "--sensor lidar its lidar twin, with --kinematics unicycle as well "
+                            "the unicycle table) or 'paper' (shipped, the paper's test case) "
+                            "(default: default)")  # fmt: skip
     which.add_argument("--params", type=_params, metavar="LAM,ETA",
                        help="fixed lam and eta instead of a table")  # fmt: skip
     p.add_argument("--robot-diameter", required=True, type=positive_float, metavar="D",
                    help="robot diameter [m]")  # fmt: skip
     step = p.add_mutually_exclusive_group()
-    step.add_argument("--step", type=positive_float, help="constant step size [m] (default 0.05)")
+    step.add_argument(
+        "--step",
+        type=positive_float,
+        help="constant step size [m] (default 0.05); a unicycle cruises at this step per "
+        "control period (default: --max-speed for one --control-period)",
+    )
     step.add_argument("--step-policy", type=_step_policy, metavar="clearance:SLOW,FAST[,WITHIN]",
                       help="step from SLOW at contact to FAST at a gap of WITHIN m "
                            "(1) or more")  # fmt: skip
@@ -167,7 +173,7 @@ def _primary(args: argparse.Namespace) -> tuple[Any, dict[str, Any], Unicycle | 
                           description=f"fixed lam = {lam}, eta = {eta}",
                           keep=0.0 if args.keep is None else args.keep)  # fmt: skip
         return planner, {"params": [lam, eta]}, None
-    table, label = load_named_table(args.table, sensor=args.sensor)
+    table, label = load_named_table(args.table, sensor=args.sensor, kinematics=args.kinematics)
     entry = table.robot(args.robot_diameter)
     levels = np.array([[s.step_size, s.lam, s.eta] for s in entry.steps])
     escape = None
@@ -194,16 +200,21 @@ def _kinematics(args: argparse.Namespace, trained: Unicycle | None) -> Unicycle 
     return trained
 
 
-def load_named_table(name: str, *, sensor: str = "disc") -> tuple[Any, str]:
+def load_named_table(
+    name: str, *, sensor: str = "disc", kinematics: str | None = None
+) -> tuple[Any, str]:
     """A table by name (``default``, ``paper``) or path; returns (table, label).
 
     ``default`` with lidar sensing is the shipped ``default-lidar`` table, trained
-    the same way with the lidar in the loop.
+    the same way with the lidar in the loop; with ``kinematics="unicycle"`` as well,
+    the shipped ``default-unicycle`` table, trained with a differential-drive robot.
     """
     if name == "default":
         shipped = "default-lidar" if sensor == "lidar" else "default"
+        if kinematics == "unicycle":
+            shipped = "default-unicycle"
         return vopf_runtime.shipped_table(shipped), shipped
-    if name in ("paper", "default-lidar"):
+    if name in ("paper", "default-lidar", "default-unicycle"):
         return vopf_runtime.shipped_table(name), name
     return vopf_runtime.load_table(Path(name)), str(name)
 
@@ -239,6 +250,8 @@ def run(args: argparse.Namespace) -> int:
     if args.step_policy is not None:
         _, values = args.step_policy
         policy = StepPolicy.by_clearance(*values)
+    elif args.step is None and kinematics is not None:
+        policy = StepPolicy.constant(kinematics.v_max * kinematics.dt)  # cruising at v_max
     else:
         policy = StepPolicy.constant(args.step or 0.05)
     if args.seed >= 2**32:

@@ -201,7 +201,8 @@ def rollout(
     loop above; UNICYCLE tracks the target with a command (v, omega) and moves the
     true pose along its arc (docs/model.md, "The unicycle"): the step size is the
     travel of one period at the current speed (at least the table's smallest level),
-    the commanded speed ``v_max`` or the policy's step per period.
+    the commanded speed ``step`` (a constant policy) or the policy's step per period, at
+    most ``v_max``.
     """
     n_obs = obstacles.shape[0]
     sigma = noise[0]
@@ -258,8 +259,8 @@ def rollout(
             if unicycle:
                 sensed_clear = nearest_surface(qx, qy, obstacles)
                 step_k, lam_k, eta_k, speed = _pace(
-                    sensed_clear, robot_radius, lam, eta, policy, levels, n_levels, v, floor,
-                    kinematics,
+                    sensed_clear, robot_radius, lam, eta, step, policy, levels, n_levels, v,
+                    floor, kinematics,
                 )  # fmt: skip
             elif by_clearance or n_levels > 0:
                 true_clear = nearest_surface(qx, qy, obstacles)
@@ -349,8 +350,8 @@ def rollout(
                 src = sensed
             if unicycle:
                 step_k, lam_k, eta_k, speed = _pace(
-                    sensed_clear, robot_radius, lam, eta, policy, levels, n_levels, v, floor,
-                    kinematics,
+                    sensed_clear, robot_radius, lam, eta, step, policy, levels, n_levels, v,
+                    floor, kinematics,
                 )  # fmt: skip
             else:
                 step_k, lam_k, eta_k = _schedule(
@@ -391,8 +392,9 @@ def rollout(
             m_last = m
         if unicycle:  # the target tracked from the pose it believes; the true pose moves
             v, omega = track(
-                bx, by, theta, tx, ty, gx, gy, v, omega, speed, v_max, w_max, a_max, alpha_max, dt
-            )
+                bx, by, theta, tx, ty, gx, gy, v, omega, speed, v_max, w_max, a_max, alpha_max,
+                dt, sensed_clear, src, m, robot_radius,
+            )  # fmt: skip
             qx, qy, theta = integrate(qx, qy, theta, v, omega, dt)
         elif pose_sigma > 0.0:  # the move it computed where it believes it is, made where it is
             qx = qx + (tx - bx)
@@ -425,19 +427,23 @@ def _schedule(sensed_clear, robot_radius, step, lam, eta, policy, levels, n_leve
 
 
 @njit(cache=True)
-def _pace(sensed_clear, robot_radius, lam, eta, policy, levels, n_levels, v, floor, kinematics):
+def _pace(
+    sensed_clear, robot_radius, lam, eta, step, policy, levels, n_levels, v, floor, kinematics
+):
     """(step, lam, eta, speed) of one period of the unicycle: the step its speed covers
     (:func:`vopf_runtime.kinematics.pace`), the table's (lam, eta) there, and the commanded
-    speed (:func:`vopf_runtime.kinematics.cruise`)."""
+    speed (:func:`vopf_runtime.kinematics.cruise`: ``step`` [m] per period, or the
+    clearance policy's)."""
     dt = kinematics[5]
-    step = pace(v, dt, floor)
+    covered = pace(v, dt, floor)
     if n_levels > 0:
-        lam, eta, _ = interpolate(levels, n_levels, step)
+        lam, eta, _ = interpolate(levels, n_levels, covered)
+    kind = int(policy[0])
+    fastest = policy[2] if kind == CLEARANCE else step  # a constant policy: the move's step
     speed = cruise(
-        sensed_clear, robot_radius, kinematics[1], dt, int(policy[0]), policy[1], policy[2],
-        policy[3],
-    )  # fmt: skip
-    return step, lam, eta, speed
+        sensed_clear, robot_radius, kinematics[1], dt, kind, policy[1], fastest, policy[3]
+    )
+    return covered, lam, eta, speed
 
 
 @njit(cache=True)

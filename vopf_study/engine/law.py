@@ -33,6 +33,7 @@ __all__ = [
     "cruise",
     "escape_reset",
     "field",
+    "headway",
     "integrate",
     "interpolate",
     "land",
@@ -50,6 +51,8 @@ __all__ = [
     "repulsion",
     "scan_start",
     "steer",
+    "stopping_distance",
+    "stopping_speed",
     "surface_distance",
     "track",
     "virtual_force",
@@ -106,5 +109,15 @@ _wrap = njit(cache=True)(_kinematics.wrap)
 _clip = njit(cache=True)(_kinematics._clip)
 pace = njit(cache=True)(_kinematics.pace)
 cruise = _compile_with(_kinematics.cruise, clearance_step=clearance_step)
-track = _compile_with(_kinematics.track, wrap=_wrap, _clip=_clip)
+headway = njit(cache=True)(_kinematics.headway)
+stopping_speed = njit(cache=True)(_kinematics.stopping_speed)
+stopping_distance = njit(cache=True)(_kinematics.stopping_distance)
+track = _compile_with(
+    _kinematics.track,
+    wrap=_wrap,
+    _clip=_clip,
+    headway=headway,
+    stopping_speed=stopping_speed,
+    stopping_distance=stopping_distance,
+)
 integrate = _compile_with(_kinematics.integrate, wrap=_wrap)

@@ -318,8 +318,9 @@ def simulate(
     one command per control period (docs/model.md, "The unicycle"): the path is
     its true positions, one per period; the step size is the travel of one period
     at its speed (at least ``levels``' smallest step, or 0.01 m without levels),
-    and its commanded speed is ``v_max`` or, with a clearance ``policy``, the
-    policy's step per period. ``step`` then serves for nothing but validation.
+    and its commanded speed is ``step`` (or a constant ``policy``'s) per period or, with
+    a clearance ``policy``, that policy's step per period, at most ``v_max``. It slows
+    further wherever it could not brake before what it senses (docs/model.md).
     """
     where = "simulate()"
     sx, sy = _checks.point(where, "start", start)
@@ -530,7 +531,7 @@ def evaluate_batch(
     packing it was taken from, :attr:`PackedScenes.ids`, also in a subset): every
     candidate meets the same noise in a scene (common random numbers). ``keep`` and
     ``kinematics`` are as in :func:`simulate` (with a unicycle, ``moves`` counts control
-    periods and a candidate's step column sets only the ``max_travel`` budget).
+    periods and a candidate's step column is its commanded speed, per period).
     """
     where = "evaluate_batch()"
     p = _writeable(np.asarray(params, dtype=np.float64))

@@ -46,6 +46,7 @@ from pymoo.core.sampling import Sampling
 
 from vopf_runtime import _checks
 from vopf_runtime.escape import Escape
+from vopf_runtime.kinematics import Unicycle
 from vopf_runtime.noise import Noise
 from vopf_runtime.sensing import Sensor
 from vopf_study.engine.kernel import COLLISION
@@ -87,6 +88,7 @@ class Setting:
     racing: bool = False  # NSGA-II populations: drop candidates infeasible for certain (race)
     keep: float = 0.0  # [m] clearance the controller keeps (sensed obstacles grown by it)
     success_margin: float = 0.0  # [m] a reached run closer than this is a failure (unsafe)
+    kinematics: Unicycle | None = None  # the robot model; None: holonomic
     packed: PackedScenes = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -227,6 +229,7 @@ class Setting:
             max_travel=self.max_travel,
             noise=self.noise,
             keep=self.keep,
+            kinematics=self.kinematics,
         )
 
     def successes(self, result: BatchResult) -> np.ndarray:

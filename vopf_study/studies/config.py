@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from vopf_runtime.escape import GAP_DEFAULT
+from vopf_runtime.kinematics import Unicycle
 from vopf_study.scenes.bundled import bundled_name_of, bundled_names, bundled_sha256
 
 SCHEMA = "vopf-study/1"
@@ -139,6 +140,30 @@ class ParetoConfig:
     eta_bounds: tuple[float, float] = (0.0, 6.0)
 
 
+UNICYCLE_KEYS = ("max_speed", "max_turn_rate", "max_accel", "max_turn_accel", "control_period")
+
+
+def _kinematics(r: _Reader) -> Unicycle | None:
+    """``[rollout] kinematics`` ("holonomic" or "unicycle") and a unicycle's limits:
+    ``max_speed`` [m/s], ``max_turn_rate`` [rad/s], ``max_accel`` [m/s^2],
+    ``max_turn_accel`` [rad/s^2], ``control_period`` [s] (issue 13's defaults)."""
+    kind = r.string("kinematics", "holonomic", choices=("holonomic", "unicycle"))
+    d = Unicycle()
+    limits = [
+        r.number(key, default, low=0.0)
+        for key, default in zip(
+            UNICYCLE_KEYS, (d.v_max, d.omega_max, d.a_max, d.alpha_max, d.dt), strict=True
+        )
+    ]
+    if kind == "holonomic":
+        given = [key for key in UNICYCLE_KEYS if r.has(key)]
+        if given:
+            raise r.fail(given[0], "no unicycle limit for a holonomic robot (kinematics = "
+                         '"unicycle" takes them)', r.raw(given[0]))  # fmt: skip
+        return None
+    return Unicycle(*limits)
+
+
 NOISE_KEYS = ("range_noise", "dropout", "pose_noise", "noise_seed")
 
 
@@ -163,6 +188,9 @@ class RolloutConfig:
     margin: float = 0.0  # [m] every robot's success margin unless its [[robot]] gives one
     keep: float = 0.0  # [m] every robot's kept clearance unless its [[robot]] gives one
     escape_gap: float = GAP_DEFAULT  # [m] the escape's gap beyond the grown disc
+    # the robot model: None is holonomic; a unicycle's limits (issue 13); with it a
+    # candidate's step column is its cruising speed, per control period
+    kinematics: Unicycle | None = None
 
     @property
     def noisy(self) -> bool:
@@ -280,6 +308,8 @@ class Study:
                     data["rollout"].pop(key)
             if not self.rollout.race:  # the configuration of every study before racing
                 data["rollout"].pop("race")
+            if self.rollout.kinematics is None:  # holonomic study files keep their hashes
+                data["rollout"].pop("kinematics")
             # studies without a margin, a kept clearance or a gap of their own keep their hashes
             for key, default in (("margin", 0.0), ("keep", 0.0), ("escape_gap", GAP_DEFAULT)):
                 if getattr(self.rollout, key) == default:
@@ -700,6 +730,7 @@ def _parse_pareto(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str
         margin=r.number("margin", 0.0, low=0.0, strict=False),
         keep=r.number("keep", 0.0, low=0.0, strict=False),
         escape_gap=r.number("escape_gap", GAP_DEFAULT, low=0.0),
+        kinematics=_kinematics(r),
     )
     robots = [
         dataclasses.replace(

@@ -216,7 +216,8 @@ def pareto_json(res: ParetoStudyResult) -> dict[str, Any]:
 
 def deployed_fields(study: Study, robot: Robot) -> dict[str, Any]:
     """What a robot's table entry carries besides its steps: the escape its rollouts ran
-    with, the margin it was trained to keep, the clearance kept, the noise trained under."""
+    with, the margin it was trained to keep, the clearance kept, the noise trained under,
+    the robot model (a unicycle's limits)."""
     out: dict[str, Any] = {}
     escape = escape_of(study)
     if escape is not None:
@@ -227,6 +228,8 @@ def deployed_fields(study: Study, robot: Robot) -> dict[str, Any]:
     r = study.rollout
     if r.noisy:
         out["noise"] = noise_to_json(Noise(r.range_noise, r.dropout, r.pose_noise, r.noise_seed))
+    if r.kinematics is not None:
+        out["kinematics"] = r.kinematics.to_json()
     return out
 
 
