@@ -21,10 +21,11 @@ from test_noise_rollout import GOAL, START, NoisySensor, R, field_scene
 from vopf_runtime import Controller, TableError, dump_table, load_table
 from vopf_runtime.escape import Escape
 from vopf_runtime.kinematics import (
-    SWEEP,
+    CREEP,
     Unicycle,
     headway,
     integrate,
+    leash,
     stopping_distance,
     stopping_speed,
     track,
@@ -181,20 +182,27 @@ def test_track_brakes_for_what_lies_ahead() -> None:
     kin = (ROBOT.v_max, ROBOT.omega_max, ROBOT.a_max, ROBOT.alpha_max, ROBOT.dt)
     wall = [(1.0 + 0.2, 0.0, 0.0)]  # a point 1.2 m ahead: 1.0 m of room for a 0.2 m disc
     # at 2 m/s toward it: needs 0.1 + 1.0 m to stop, so the speed drops to what stops in
-    # the larger of the gap (1.0 m) and the arc's room with its sweep (1.0 - SWEEP)
-    v, _ = track(0, 0, 0.0, 5, 0, 5, 0, 2.0, 0.0, 2.0, *kin, 1.2, wall, 1, 0.2)
-    assert v == pytest.approx(stopping_speed(1.0, 2.0, 0.1)) and v < 2.0
-    # from afar, the gap small but the arc clear: the arc's room counts
-    two = [(0.0, 0.5, 0.0), (1.0, 0.0, 0.0)]  # beside (gap 0.3 m), ahead (arc room 0.6 m)
-    v, _ = track(0, 0, 0.0, 5, 0, 5, 0, 1.5, 0.0, 2.0, *kin, 0.5, two, 2, 0.2)
-    assert headway(0, 0, 0, 0, two, 2, 0.2 + SWEEP, 9) == pytest.approx(1.0 - 0.2 - SWEEP)
-    assert v == pytest.approx(stopping_speed(1.0 - 0.2 - SWEEP, 2.0, 0.1))
-    # slow already: no faster than the stopping speed of the room
-    v, _ = track(0, 0, 0.0, 5, 0, 5, 0, 0.5, 0.0, 2.0, *kin, 0.25, [(0.45, 0.0, 0.0)], 1, 0.2)
-    assert v == pytest.approx(max(stopping_speed(0.05, 2.0, 0.1), 0.5 - 0.2))
-    # beside it, heading past: the gap to it counts; the speed is free to rise
-    v, _ = track(0, 0, 0.0, 5, 0, 5, 0, 1.0, 0.0, 2.0, *kin, 1.0, [(0.0, 1.2, 0.0)], 1, 0.2)
-    assert v == pytest.approx(1.2)
+    # the gap (1.0 m), by at most a dt
+    v, _ = track(0, 0, 0.0, 0.2, 0, 5, 0, 2.0, 0.0, 2.0, *kin, 1.2, wall, 1, 0.2)
+    assert v == pytest.approx(stopping_speed(1.0, 2.0, 0.1)) and 1.8 < v < 2.0
+    # beside a wall 0.05 m off, the target 0.2 m ahead along it: the gap allows 0.35
+    # m/s; creeping on the clear arc, CREEP of room: faster than the gap, no faster than that
+    side = [(x / 20, 0.25, 0.0) for x in range(-10, 40)]
+    v, _ = track(0, 0, 0.0, 0.2, 0, 5, 0, 1.0, 0.0, 2.0, *kin, 0.25, side, len(side), 0.2)
+    assert v == pytest.approx(max(stopping_speed(CREEP, 2.0, 0.1), 1.0 - 0.2))
+    v, _ = track(0, 0, 0.0, 0.2, 0, 5, 0, 0.5, 0.0, 2.0, *kin, 0.25, side, len(side), 0.2)
+    assert v == pytest.approx(stopping_speed(CREEP, 2.0, 0.1)) and v > stopping_speed(0.05, 2, 0.1)
+    # a tight passage, 1 mm each side: no gap; it creeps toward its target (0.02 m ahead)
+    # no faster than it can stop short of it, and never stands
+    lane = [(x / 10, side * 0.201, 0.0) for x in range(-5, 20) for side in (-1, 1)]
+    v, _ = track(0, 0, 0.0, 0.02, 0, 5, 0, 0.0, 0.0, 2.0, *kin, 0.201, lane, len(lane), 0.2)
+    assert v == pytest.approx(stopping_speed(0.02, 2.0, 0.1)) and v > 0.1
+
+
+def test_the_leash_grows_with_the_speed() -> None:
+    assert leash(0.02, 0.0) == 0.1  # at rest: 0.1 m
+    assert leash(0.02, 1.0) == pytest.approx(0.4)  # 0.4 s at 1 m/s
+    assert leash(0.5, 1.0) == 0.5  # never shorter than the step
 
 
 def test_the_robot_can_always_brake_before_what_it_senses() -> None:

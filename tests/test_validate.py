@@ -177,3 +177,34 @@ def test_mean_nav_metric_counts_moves_at_the_control_period():
     p = metrics(v, scenes_file="hand-made")["planners"]["primary"]
     # 100 moves of 0.05 m at 0.1 s: AT = 10 s, OT = 2.5 s, 8 OT = 20 s: 2.5 / 10
     assert p["mean_nav_metric"] == pytest.approx(0.25, rel=1e-12)
+
+
+def test_vopf_validate_drives_the_shipped_unicycle_table(barn_path, tmp_path):
+    """`--kinematics unicycle` takes the shipped unicycle table and its limits: the
+    settings say so, the moves are control periods, and no move beats v_max."""
+    from vopf_study.scenes.bundled import load_barn
+
+    scenes = [s for i, s in enumerate(load_barn()) if i % 10 >= 7][:4]  # held-out worlds
+    small = tmp_path / "held4.json"
+    save_scenes(small, scenes, source="four held-out BARN worlds")
+    out = tmp_path / "uni"
+    proc = subprocess.run(
+        [sys.executable, "-m", "vopf_study.cli.main", "validate", "--scenes", str(small),
+         "--table", "default", "--kinematics", "unicycle", "--sensor", "lidar",
+         "--robot-diameter", "0.4", "--range-noise", "0.02", "--dropout", "0.02",
+         "--pose-noise", "0.01", "--seed", "1", "--no-widest", "--out", str(out)],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["settings"]["table"] == "default-unicycle"
+    assert m["kinematics"]["model"] == "unicycle" and m["kinematics"]["max_speed"] == 2.0
+    assert m["settings"]["step_policy"]["fastest"] == pytest.approx(0.2)  # v_max dt: cruising
+    p = m["planners"]["primary"]
+    assert p["collision_rate"] == 0.0 and p["success_rate"] >= 0.75
+    assert 0.0 < p["mean_nav_metric"] <= 0.5
+    rows = [r.split(",") for r in (out / "scenes.csv").read_text().splitlines()[1:]]
+    for r in rows:
+        if r[1] == "primary" and r[2] == "reached":
+            moves, length = int(r[3]), float(r[4])
+            assert length <= 2.0 * 0.1 * moves + 1e-9  # v_max 2 m/s, 0.1 s periods

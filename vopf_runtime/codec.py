@@ -624,17 +624,21 @@ def table_schema() -> dict[str, Any]:
 SHIPPED_TABLES = {
     "default": "default-table.json",
     "default-lidar": "default-lidar-table.json",
+    "default-unicycle": "default-unicycle-table.json",
     "paper": "paper-table.json",
 }
 
 
 @lru_cache(maxsize=4)
 def shipped_table(name: str) -> ParameterTable:
-    """A table shipped in the package by name: ``"default"``, ``"default-lidar"`` or ``"paper"``.
+    """A table shipped in the package by name: ``"default"``, ``"default-lidar"``,
+    ``"default-unicycle"`` or ``"paper"``.
 
     ``default`` is trained on BARN with disc sensing, ``default-lidar`` the same
     with lidar sensing (a lidar's many hits each repel as a point obstacle, so
-    it wants a far smaller eta), ``paper`` on the paper's test case.
+    it wants a far smaller eta), ``default-unicycle`` with lidar sensing and a
+    differential-drive robot (0.4 and 0.5 m, studies/barn_train_unicycle.toml),
+    ``paper`` on the paper's test case.
 
     Raises :class:`TableError` for another name, or if the package data is
     missing or damaged.

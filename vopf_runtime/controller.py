@@ -31,7 +31,7 @@ from .escape import (
     reset,
     steer,
 )
-from .kinematics import Unicycle, cruise, pace, track
+from .kinematics import Unicycle, cruise, leash, pace, track
 from .law import ARRIVED, MOVED, RHO0_DEFAULT, STALLED, ZETA_DEFAULT, advance, field
 from .policy import CONSTANT, StepPolicy
 from .sensing import SENSING_RANGE_DEFAULT, surface_distance
@@ -169,6 +169,8 @@ class Controller:
         "_keep",
         "_kinematics",
         "_last",
+        "_leader",
+        "_led",
         "_levels",
         "_margin",
         "_omega",
@@ -257,6 +259,8 @@ class Controller:
         self._v = 0.0  # [m/s] the unicycle's command: state for the rate limits
         self._omega = 0.0  # [rad/s]
         self._driving: tuple[float, float] | None = None  # the goal the command is for
+        self._leader: tuple[float, float] | None = None  # [m] the point the field moves
+        self._led: StepResult | None = None  # the leader's last move
         self._last: list[Sequence[float]] = []  # the last move's grown obstacles (keep > 0)
         chosen: Escape | None = None
         if isinstance(escape, Escape):
@@ -366,6 +370,8 @@ class Controller:
         self._watching = None
         self._last = []
         self._driving = None
+        self._leader = None
+        self._led = None
         self._v = 0.0
         self._omega = 0.0
 
@@ -648,9 +654,11 @@ class Controller:
             )
         driving = self._driving
         if driving is None or driving[0] != gx or driving[1] != gy:
-            self._v = 0.0  # as a rollout starts: at rest
+            self._v = 0.0  # as a rollout starts: at rest, the leader at the robot
             self._omega = 0.0
             self._driving = (gx, gy)
+            self._leader = None
+            self._led = None
         sensed = self._sense(where, qx, qy, obstacles, self._keep)
         kind = CONSTANT
         nearest = _INF
@@ -665,19 +673,35 @@ class Controller:
                 nearest = c
         dt = kin.dt
         target_speed = cruise(nearest, self._radius, kin.v_max, dt, kind, slowest, fastest, within)
-        step = pace(self._v, dt, self._levels[0][0])
-        result = self._move(qx, qy, gx, gy, sensed, _interpolate(self._levels, step))
-        tx, ty = result.position
+        step = pace(self._v, target_speed, kin.a_max, dt, self._levels[0][0])
+        leader = self._leader
+        result = self._led
+        if leader is None:  # as a rollout starts: the leader at the robot
+            leader = (qx, qy)
+            result = None
+        home = result is not None and result.status == "reached"
+        if not home and math.hypot(leader[0] - qx, leader[1] - qy) <= leash(step, self._v):
+            result = self._move(
+                leader[0], leader[1], gx, gy, sensed, _interpolate(self._levels, step)
+            )
+            leader = result.position
+            home = result.status == "reached"
+        assert result is not None  # the first command moves the leader
+        self._leader = leader
+        self._led = result
         v, omega = track(
-            qx, qy, heading, tx, ty, gx, gy, self._v, self._omega, target_speed, kin.v_max,
-            kin.omega_max, kin.a_max, kin.alpha_max, dt, nearest, sensed, len(sensed),
-            self._radius,
+            qx, qy, heading, leader[0], leader[1], gx, gy, self._v, self._omega, target_speed,
+            kin.v_max, kin.omega_max, kin.a_max, kin.alpha_max, dt, nearest, sensed,
+            len(sensed), self._radius,
         )  # fmt: skip
-        if result.status == "reached":
+        arrived = home and math.hypot(gx - qx, gy - qy) <= step
+        if arrived:
             self._driving = None  # the next command starts afresh, at rest
         else:
             self._v = v
             self._omega = omega
+            if result.status == "reached":  # the leader is home; the robot is not yet
+                result = result._replace(status="moving")
         return Command(v, omega, result)
 
     def _status(

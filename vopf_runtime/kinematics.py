@@ -25,17 +25,20 @@ from . import _checks
 from .policy import CLEARANCE, clearance_step
 
 __all__ = [
+    "CREEP",
     "HEADING_GAIN",
     "HOLONOMIC",
     "HOLONOMIC_ROW",
     "KINEMATICS_NAMES",
+    "LEASH",
+    "LEASH_TIME",
     "STEP_FLOOR",
-    "SWEEP",
     "UNICYCLE",
     "Unicycle",
     "cruise",
     "headway",
     "integrate",
+    "leash",
     "pace",
     "stopping_distance",
     "stopping_speed",
@@ -45,9 +48,11 @@ __all__ = [
 
 HOLONOMIC, UNICYCLE = 0, 1
 KINEMATICS_NAMES = ("holonomic", "unicycle")
-HEADING_GAIN = 0.5  # share of the heading error the turn rate asks to remove in one period
+HEADING_GAIN = 0.3  # share of the heading error the turn rate asks to remove in one period
 STEP_FLOOR = 0.01  # [m] the smallest step size without a table's levels (see :func:`pace`)
-SWEEP = 0.2  # [m] the arc the speed may count on is clear by this much on either side
+LEASH = 0.1  # [m] the leader moves on while the robot is this close to it, at least ...
+LEASH_TIME = 0.4  # [s] ... or as close as it runs in this time (see :func:`leash`)
+CREEP = 0.1  # [m] how far, at most, a robot creeps toward its target where it has no room
 _SERIES = 1e-4  # [rad] below this half-turn per period, sin(u)/u is its series
 
 
@@ -67,12 +72,27 @@ def _clip(x: float, bound: float) -> float:
     return x
 
 
-def pace(v: float, dt: float, floor: float) -> float:
-    """The step size [m] the field is looked up at: the travel ``v * dt`` of one period
-    at the current speed ``v`` [m/s], at least ``floor`` [m] (the table's smallest
-    step level, or :data:`STEP_FLOOR`)."""
-    s = v * dt
+def pace(v: float, speed: float, a_max: float, dt: float, floor: float) -> float:
+    """The step size [m] the field is looked up at, and moves the target by: the travel
+    of one period ``dt`` [s] at the speed the robot can reach in it, ``min(v + a_max dt,
+    speed)`` from its speed ``v`` [m/s] toward the commanded ``speed`` [m/s], at least
+    ``floor`` [m] (the table's smallest step level, or :data:`STEP_FLOOR`)."""
+    reach = v + a_max * dt
+    if reach > speed:
+        reach = speed
+    s = reach * dt
     return s if s > floor else floor
+
+
+def leash(step: float, v: float) -> float:
+    """How close [m] the robot must be to its leader for the leader to move on: the
+    largest of the step ``step`` [m], :data:`LEASH` and the run of :data:`LEASH_TIME`
+    at the speed ``v`` [m/s] (a look-ahead that grows with the speed, as pure
+    pursuit's does)."""
+    out = v * LEASH_TIME
+    if out < LEASH:
+        out = LEASH
+    return step if step > out else out
 
 
 def cruise(
@@ -217,16 +237,19 @@ def track(
     * desired turn rate ``sign(e) * min(HEADING_GAIN |e| / dt, omega_max,
       sqrt(2 alpha_max |e|))``: half the error per period, no faster than the robot
       can stop turning within ``|e|``;
-    * desired speed ``min(speed, v_max, sqrt(2 a_max d_goal)) * max(0, cos e)``,
-      ``d_goal`` the distance to the goal: slower as the heading errs, turning in place
-      when the target is abeam or behind, and no faster than it can stop at the goal;
+    * desired speed ``min(speed, v_max, sqrt(2 a_max d_goal), d_target / dt) * max(0,
+      cos e)``, ``d_goal`` and ``d_target`` the distances to the goal and the target:
+      slower as the heading errs, turning in place when the target is abeam or behind,
+      no faster than it can stop at the goal, and never past the target in a period;
     * each changes by at most ``a_max dt`` and ``alpha_max dt`` from the current
       command, then is clipped to ``[0, v_max]`` and ``[-omega_max, omega_max]``;
     * the room caps the speed at :func:`stopping_speed` (no lower than ``v - a_max dt``,
-      the most it can brake): the larger of the gap ``clearance - radius`` (a path no
-      longer than that cannot touch anything, however it turns) and the room ahead
-      along the arc of the command (:func:`headway`, curvature ``omega / v``, with the
-      disc widened by :data:`SWEEP` for the turns the arc does not foresee).
+      the most it can brake): the gap ``clearance - radius`` (a path no longer than
+      that cannot touch anything, however it turns), or, where that is less, the room
+      of the disc along the arc of the command (:func:`headway`, curvature ``omega / v``)
+      up to the target but at most :data:`CREEP`: in a tight passage the robot creeps
+      toward its target, slowly enough to stop short of what lies on its arc, and never
+      stands still.
     """
     dx = tx - qx
     dy = ty - qy
@@ -246,6 +269,9 @@ def track(
     brake = math.sqrt(2.0 * a_max * math.hypot(gx - qx, gy - qy))
     if brake < cap:
         cap = brake
+    ahead = math.hypot(dx, dy) / dt  # no faster than reaching the target in the period
+    if ahead < cap:
+        cap = ahead
     c = math.cos(e)
     want_v = cap * c if c > 0.0 else 0.0
     if dx == 0.0 and dy == 0.0:
@@ -258,10 +284,16 @@ def track(
     w_new = _clip(omega + _clip(want_w - omega, alpha_max * dt), omega_max)
     if v_new > 0.0 and n_obstacles > 0:
         need = stopping_distance(v_new, a_max, dt)
-        room = headway(qx, qy, theta, w_new / v_new, obstacles, n_obstacles, radius + SWEEP, need)
-        gap = clearance - radius  # any path this short stays clear, whatever it turns
-        if gap > room:
-            room = gap
+        room = clearance - radius  # any path this short stays clear, whatever it turns
+        if room < need:  # no faster, at least, than reaching the target on the arc allows
+            reach = math.hypot(dx, dy)
+            if reach > CREEP:
+                reach = CREEP
+            if room < reach:
+                crawl = headway(qx, qy, theta, w_new / v_new, obstacles, n_obstacles, radius,
+                                reach if reach < need else need)  # fmt: skip
+                if crawl > room:
+                    room = crawl
         if room < need:
             safe = stopping_speed(room, a_max, dt)
             least = v - a_max * dt

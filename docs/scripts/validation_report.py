@@ -13,8 +13,13 @@ centres), pose noise sigma 0.01 m, on the held-out BARN worlds (`--part margin`
 runs it alone). The others count success as any collision-free arrival
 (`--margin 0`) without noise.
 
+The unicycle's table (`--part unicycle` runs it alone) drives the shipped
+`default-unicycle` entries (0.4 and 0.5 m) on the held-out worlds, and the holonomic
+`default-lidar` entry as a unicycle on the held-out and on all 200 worlds, with the
+same noise and margin 0.10 m, at 2 m/s.
+
 Run: python docs/scripts/validation_report.py [--out runs/validation] [--n 40]
-     [--seeds 1,2,3] [--part all|margin]
+     [--seeds 1,2,3] [--part all|margin|unicycle]
 """
 
 from __future__ import annotations
@@ -165,14 +170,30 @@ def main() -> None:
         "--seeds", default="1,2,3", help="procedural families' seeds, comma-separated (1,2,3)"
     )
     parser.add_argument("--diameter", type=float, default=0.4)
-    parser.add_argument("--part", choices=["all", "margin"], default="all",
-                        help="every table, or the margin-and-noise table alone")  # fmt: skip
+    parser.add_argument("--part", choices=["all", "margin", "unicycle"], default="all",
+                        help="every table, the margin-and-noise table alone, or the "
+                             "unicycle's")  # fmt: skip
     args = parser.parse_args()
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     held = out / "scenes" / "barn-held-out.json"
     held.parent.mkdir(parents=True, exist_ok=True)
     write_held_out(held)
+    if args.part in ("all", "unicycle"):
+        uni: list[tuple[str, float, Path]] = []
+        for scenes, label in ((str(held), "held-out"), ("barn", "all 200")):
+            for table, diameters in (("default", (0.4, 0.5)), ("default-lidar", (0.4,))):
+                for diameter in diameters if label == "held-out" else (0.4,):
+                    tag = f"{label.replace(' ', '-')}-{table}-d{round(100 * diameter):03d}"
+                    d = out / f"barn-unicycle-{tag}"
+                    vopf("validate", "--scenes", scenes, "--table", table, "--kinematics",
+                         "unicycle", "--sensor", "lidar", "--robot-diameter", str(diameter),
+                         "--margin", "0.1", *NOISE, "--out", str(d), "--force")  # fmt: skip
+                    name = "default-unicycle" if table == "default" else table
+                    uni.append((f"{label}, {name}", diameter, d))
+        print(safe_table(uni).replace("| sensor |", "| worlds, table |", 1))
+        if args.part == "unicycle":
+            return
     safe: list[tuple[str, float, Path]] = []
     for sensor in ("lidar", "disc"):
         for diameter in DIAMETERS:

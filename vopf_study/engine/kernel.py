@@ -35,6 +35,7 @@ from vopf_study.engine.law import (
     integrate,
     interpolate,
     land,
+    leash,
     lidar_ranges,
     monitor_start,
     monitor_watch,
@@ -249,6 +250,12 @@ def rollout(
     v = 0.0
     omega = 0.0
     speed = 0.0
+    cx = sx  # the unicycle's leader: the point the field moves, which the robot tracks
+    cy = sy  # (set at the first period: where the robot believes it starts)
+    home = False  # the leader has reached the goal
+    lead = True  # the field moves (the leader, or the holonomic robot) this period
+    lead_clear = 0.0
+    fx = fy = rx = ry = 0.0
     for moves in range(max_steps + 1):
         lam_k = lam
         eta_k = eta
@@ -258,21 +265,32 @@ def rollout(
         if plain:
             if unicycle:
                 sensed_clear = nearest_surface(qx, qy, obstacles)
+                true_clear = sensed_clear
                 step_k, lam_k, eta_k, speed = _pace(
                     sensed_clear, robot_radius, lam, eta, step, policy, levels, n_levels, v,
                     floor, kinematics,
                 )  # fmt: skip
-            elif by_clearance or n_levels > 0:
-                true_clear = nearest_surface(qx, qy, obstacles)
-                sensed_clear = true_clear
-                step_k, lam_k, eta_k = _schedule(
-                    sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels
+                if moves == 0:  # the leader starts where the robot is
+                    cx = qx
+                    cy = qy
+                lead = not home and math.hypot(cx - qx, cy - qy) <= leash(step_k, v)
+                if lead:
+                    fx, fy, rx, ry, lead_clear = field(
+                        cx, cy, gx, gy, obstacles, lam_k, eta_k, zeta, rho0, virtual
+                    )
+            else:
+                if by_clearance or n_levels > 0:
+                    true_clear = nearest_surface(qx, qy, obstacles)
+                    sensed_clear = true_clear
+                    step_k, lam_k, eta_k = _schedule(
+                        sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels
+                    )
+                fx, fy, rx, ry, rho_min = field(
+                    qx, qy, gx, gy, obstacles, lam_k, eta_k, zeta, rho0, virtual
                 )
-            fx, fy, rx, ry, rho_min = field(
-                qx, qy, gx, gy, obstacles, lam_k, eta_k, zeta, rho0, virtual
-            )
-            true_clear = rho_min
-            sensed_clear = rho_min
+                true_clear = rho_min
+                sensed_clear = rho_min
+                lead_clear = rho_min
             src = obstacles
             m = n_obs
         else:
@@ -353,11 +371,22 @@ def rollout(
                     sensed_clear, robot_radius, lam, eta, step, policy, levels, n_levels, v,
                     floor, kinematics,
                 )  # fmt: skip
+                if moves == 0:  # the leader starts where the robot believes it is
+                    cx = bx
+                    cy = by
+                lead = not home and math.hypot(cx - bx, cy - by) <= leash(step_k, v)
+                if lead:
+                    fx, fy, rx, ry, lead_clear = field(
+                        cx, cy, gx, gy, src[:m], lam_k, eta_k, zeta, rho0, virtual
+                    )
             else:
                 step_k, lam_k, eta_k = _schedule(
                     sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels
                 )
-            fx, fy, rx, ry, _ = field(bx, by, gx, gy, src[:m], lam_k, eta_k, zeta, rho0, virtual)
+                fx, fy, rx, ry, _ = field(
+                    bx, by, gx, gy, src[:m], lam_k, eta_k, zeta, rho0, virtual
+                )
+                lead_clear = sensed_clear
         path[n, 0] = qx
         path[n, 1] = qy
         clearance[n] = true_clear
@@ -370,47 +399,58 @@ def rollout(
             return n, STUCK, int(state[EVENTS])
         if moves == max_steps:
             return n, MAX_STEPS, int(state[EVENTS])
-        if escape:
-            fx, fy = steer(
-                state, escape_params, bx, by, gx, gy, fx, fy, rx, ry, sensed_clear, step_k,
-                src, m, reach,
-            )  # fmt: skip
         px = qx
         py = qy
-        tx, ty, outcome = advance(bx, by, gx, gy, fx, fy, step_k)
-        if outcome == STALLED_MOVE:
-            return n, STALLED, int(state[EVENTS])
-        if escape and outcome == MOVED:
-            tx, ty = land(bx, by, tx, ty, src, m, robot_radius)
-            if remember and m_last > 0:
-                tx, ty = land(bx, by, tx, ty, last, m_last, robot_radius)
-        if remember:
-            for i in range(m):
-                last[i, 0] = src[i, 0]
-                last[i, 1] = src[i, 1]
-                last[i, 2] = src[i, 2]
-            m_last = m
-        if unicycle:  # the target tracked from the pose it believes; the true pose moves
+        ax = cx if unicycle else bx  # where the field moves from: the leader, or the robot
+        ay = cy if unicycle else by
+        tx = ax
+        ty = ay
+        outcome = MOVED
+        if lead:
+            if escape:
+                fx, fy = steer(
+                    state, escape_params, ax, ay, gx, gy, fx, fy, rx, ry, lead_clear, step_k,
+                    src, m, reach,
+                )  # fmt: skip
+            tx, ty, outcome = advance(ax, ay, gx, gy, fx, fy, step_k)
+            if outcome == STALLED_MOVE:
+                return n, STALLED, int(state[EVENTS])
+            if escape and outcome == MOVED:
+                tx, ty = land(ax, ay, tx, ty, src, m, robot_radius)
+                if remember and m_last > 0:
+                    tx, ty = land(ax, ay, tx, ty, last, m_last, robot_radius)
+            if remember:
+                for i in range(m):
+                    last[i, 0] = src[i, 0]
+                    last[i, 1] = src[i, 1]
+                    last[i, 2] = src[i, 2]
+                m_last = m
+            if outcome != ARRIVED:
+                hopeless = monitor_watch(
+                    progress_state, math.hypot(gx - tx, gy - ty), step_k, watch[0], watch[1]
+                )
+        if unicycle:  # the leader moves; the robot tracks it from the pose it believes
+            if lead:
+                cx = tx
+                cy = ty
+                home = outcome == ARRIVED
+            arrived = home and math.hypot(gx - bx, gy - by) <= step_k
             v, omega = track(
-                bx, by, theta, tx, ty, gx, gy, v, omega, speed, v_max, w_max, a_max, alpha_max,
+                bx, by, theta, cx, cy, gx, gy, v, omega, speed, v_max, w_max, a_max, alpha_max,
                 dt, sensed_clear, src, m, robot_radius,
             )  # fmt: skip
             qx, qy, theta = integrate(qx, qy, theta, v, omega, dt)
-        elif pose_sigma > 0.0:  # the move it computed where it believes it is, made where it is
+            hx = math.cos(theta)  # the lidar's scan is centred on the heading
+            hy = math.sin(theta)
+            continue
+        if pose_sigma > 0.0:  # the move it computed where it believes it is, made where it is
             qx = qx + (tx - bx)
             qy = qy + (ty - by)
         else:
             qx = tx
             qy = ty
         arrived = outcome == ARRIVED
-        if not arrived:
-            hopeless = monitor_watch(
-                progress_state, math.hypot(gx - tx, gy - ty), step_k, watch[0], watch[1]
-            )
-        if unicycle:  # the lidar's scan is centred on the heading
-            hx = math.cos(theta)
-            hy = math.sin(theta)
-        elif qx != px or qy != py:
+        if qx != px or qy != py:
             hx = qx - px
             hy = qy - py
     return n, MAX_STEPS, int(state[EVENTS])  # unreachable: the loop returns at moves == max_steps
@@ -430,19 +470,19 @@ def _schedule(sensed_clear, robot_radius, step, lam, eta, policy, levels, n_leve
 def _pace(
     sensed_clear, robot_radius, lam, eta, step, policy, levels, n_levels, v, floor, kinematics
 ):
-    """(step, lam, eta, speed) of one period of the unicycle: the step its speed covers
-    (:func:`vopf_runtime.kinematics.pace`), the table's (lam, eta) there, and the commanded
-    speed (:func:`vopf_runtime.kinematics.cruise`: ``step`` [m] per period, or the
-    clearance policy's)."""
+    """(step, lam, eta, speed) of one period of the unicycle: the commanded speed
+    (:func:`vopf_runtime.kinematics.cruise`: ``step`` [m] per period, or the clearance
+    policy's), the step the robot can cover in the period on the way to it
+    (:func:`vopf_runtime.kinematics.pace`), and the table's (lam, eta) there."""
     dt = kinematics[5]
-    covered = pace(v, dt, floor)
-    if n_levels > 0:
-        lam, eta, _ = interpolate(levels, n_levels, covered)
     kind = int(policy[0])
     fastest = policy[2] if kind == CLEARANCE else step  # a constant policy: the move's step
     speed = cruise(
         sensed_clear, robot_radius, kinematics[1], dt, kind, policy[1], fastest, policy[3]
     )
+    covered = pace(v, speed, kinematics[3], dt, floor)
+    if n_levels > 0:
+        lam, eta, _ = interpolate(levels, n_levels, covered)
     return covered, lam, eta, speed
 
 

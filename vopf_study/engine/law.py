@@ -37,6 +37,7 @@ __all__ = [
     "integrate",
     "interpolate",
     "land",
+    "leash",
     "lidar_ranges",
     "monitor_start",
     "monitor_watch",
@@ -108,6 +109,7 @@ monitor_watch = njit(cache=True)(_monitor.watch)
 _wrap = njit(cache=True)(_kinematics.wrap)
 _clip = njit(cache=True)(_kinematics._clip)
 pace = njit(cache=True)(_kinematics.pace)
+leash = njit(cache=True)(_kinematics.leash)
 cruise = _compile_with(_kinematics.cruise, clearance_step=clearance_step)
 headway = njit(cache=True)(_kinematics.headway)
 stopping_speed = njit(cache=True)(_kinematics.stopping_speed)
