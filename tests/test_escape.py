@@ -191,18 +191,23 @@ def test_homing_starts_where_the_field_leads_no_closer_and_ends_when_blocked():
     assert d == (1.0, 0.0)  # the field (its inward part is dropped only within R + gap)
 
 
-def test_landing_refuses_a_move_into_an_obstacle_but_lets_a_robot_inside_back_out() -> None:
+def test_landing_refuses_a_move_into_an_obstacle_and_lets_a_leader_inside_back_out() -> None:
     from vopf_runtime.escape import land
 
     wall = [(1.0, 0.0, 0.1)]  # surface at 0.9 m
-    # from clear: a move whose disc (0.2 m) would overlap it is cut to the first clear part
-    assert land(0.0, 0.0, 0.8, 0.0, wall, 1, 0.2) == (0.4, 0.0)
-    assert land(0.0, 0.0, 0.6, 0.0, wall, 1, 0.2) == (0.6, 0.0)
-    # inside already (at 0.75 m: 0.05 m of overlap): deeper is refused, however little ...
-    assert land(0.75, 0.0, 0.76, 0.0, wall, 1, 0.2) == (0.75, 0.0)
-    # ... out, or sideways and out, is taken: a robot is never pinned inside
-    assert land(0.75, 0.0, 0.7, 0.0, wall, 1, 0.2) == (0.7, 0.0)
-    assert land(0.75, 0.0, 0.75, 0.3, wall, 1, 0.2) == (0.75, 0.3)
+    for back_out in (False, True):  # from clear: the same either way
+        # a move whose disc (0.2 m) would overlap it is cut to the first clear part
+        assert land(0.0, 0.0, 0.8, 0.0, wall, 1, 0.2, back_out) == (0.4, 0.0)
+        assert land(0.0, 0.0, 0.6, 0.0, wall, 1, 0.2, back_out) == (0.6, 0.0)
+    # inside already (at 0.75 m: 0.05 m of overlap): the holonomic robot takes only a
+    # move that ends clear (and stays put if none does) ...
+    assert land(0.75, 0.0, 0.72, 0.0, wall, 1, 0.2) == (0.75, 0.0)
+    assert land(0.75, 0.0, 0.6, 0.0, wall, 1, 0.2) == (0.6, 0.0)
+    # ... a unicycle's leader may back out: deeper is refused, however little, ...
+    assert land(0.75, 0.0, 0.76, 0.0, wall, 1, 0.2, True) == (0.75, 0.0)
+    # ... out, or sideways and out, is taken
+    assert land(0.75, 0.0, 0.72, 0.0, wall, 1, 0.2, True) == (0.72, 0.0)
+    assert land(0.75, 0.0, 0.75, 0.3, wall, 1, 0.2, True) == (0.75, 0.3)
     # but not into another obstacle it did not overlap: cut to the first part that is not
     two = [(1.0, 0.0, 0.1), (0.75, 0.55, 0.1)]
-    assert land(0.75, 0.0, 0.75, 0.3, two, 2, 0.2) == (0.75, 0.15)
+    assert land(0.75, 0.0, 0.75, 0.3, two, 2, 0.2, True) == (0.75, 0.15)

@@ -596,9 +596,10 @@ class Controller:
         )  # fmt: skip
         x, y, outcome = advance(qx, qy, gx, gy, dx, dy, step)
         if outcome == MOVED:
-            x, y = land(qx, qy, x, y, sensed, len(sensed), self._radius)
+            back_out = self._kinematics is not None  # a unicycle's leader backs out
+            x, y = land(qx, qy, x, y, sensed, len(sensed), self._radius, back_out)
             if keep > 0.0 and self._last:  # nor into what it sensed at the move before
-                x, y = land(qx, qy, x, y, self._last, len(self._last), self._radius)
+                x, y = land(qx, qy, x, y, self._last, len(self._last), self._radius, back_out)
         if keep > 0.0:
             self._last = sensed
         if outcome == ARRIVED:

@@ -183,23 +183,28 @@ def land(
     obstacles: Sequence[Sequence[float]],
     n_obstacles: int,
     radius: float,
+    back_out: bool = False,
 ) -> tuple[float, float]:
     """Where a move from ``(qx, qy)`` to ``(x, y)`` may land [m], given the sensed discs.
 
     The move as it is if the robot's disc of ``radius`` [m] overlaps none of
-    ``obstacles[:n_obstacles]`` there, or none it does not already overlap as deep at
-    ``(qx, qy)``; else the first of its half, quarter and eighth that passes the same
-    test; else no move. With the escape on, a robot does not step into what it
-    senses, whatever the step size; one that finds itself inside (a unicycle's arc,
-    a noisy pose, obstacles grown by a kept clearance) may still back out.
+    ``obstacles[:n_obstacles]`` there; else the first of its half, quarter and
+    eighth that is clear; else no move. With the escape on, a robot does not
+    step into what it senses, whatever the step size.
+
+    ``back_out`` (a unicycle's leader, docs/model.md): a move is also clear if it
+    overlaps no obstacle deeper than ``(qx, qy)`` does already, so that a leader
+    that finds itself inside a grown obstacle (noise moved what it senses) is not
+    pinned there, and the robot behind it not stopped; from a clear position
+    nothing changes.
     """
-    if _clear(qx, qy, x, y, obstacles, n_obstacles, radius):
+    if _clear(qx, qy, x, y, obstacles, n_obstacles, radius, back_out):
         return x, y
     fraction = 0.5
     for _ in range(3):
         tx = qx + fraction * (x - qx)
         ty = qy + fraction * (y - qy)
-        if _clear(qx, qy, tx, ty, obstacles, n_obstacles, radius):
+        if _clear(qx, qy, tx, ty, obstacles, n_obstacles, radius, back_out):
             return tx, ty
         fraction *= 0.5
     return qx, qy
@@ -264,16 +269,18 @@ def _clear(
     obstacles: Sequence[Sequence[float]],
     n_obstacles: int,
     radius: float,
+    back_out: bool,
 ) -> bool:
-    """True if a disc of ``radius`` moved from ``(qx, qy)`` to ``(x, y)`` overlaps none of
-    the obstacles there (eq. 2's rho), or overlaps each it does overlap less than, or as
-    much as, at ``(qx, qy)``. From a clear position: the disc at ``(x, y)`` is clear."""
+    """True if a disc of ``radius`` at ``(x, y)`` overlaps none of the obstacles (eq. 2's
+    rho); with ``back_out``, none deeper than it does at ``(qx, qy)``."""
     for i in range(n_obstacles):
         row = obstacles[i]
         dx = x - row[0]
         dy = y - row[1]
         rho = math.sqrt(dx * dx + dy * dy) - row[2]
         if rho < radius:
+            if not back_out:
+                return False
             ex = qx - row[0]
             ey = qy - row[1]
             if rho < math.sqrt(ex * ex + ey * ey) - row[2]:

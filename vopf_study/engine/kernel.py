@@ -416,9 +416,9 @@ def rollout(
             if outcome == STALLED_MOVE:
                 return n, STALLED, int(state[EVENTS])
             if escape and outcome == MOVED:
-                tx, ty = land(ax, ay, tx, ty, src, m, robot_radius)
+                tx, ty = land(ax, ay, tx, ty, src, m, robot_radius, unicycle)
                 if remember and m_last > 0:
-                    tx, ty = land(ax, ay, tx, ty, last, m_last, robot_radius)
+                    tx, ty = land(ax, ay, tx, ty, last, m_last, robot_radius, unicycle)
             if remember:
                 for i in range(m):
                     last[i, 0] = src[i, 0]
