@@ -325,6 +325,12 @@ CASES: list[Case] = [
     Case("study-dropout", "study file", "a dropout of 1 or more",
          _study(PARETO_HEAD.format(scene='builtin = "paper-figure-2"') + ROBOT
                 + '\n[rollout]\nsensor = "lidar"\ndropout = 1.0\n')),
+    Case("study-unicycle-limit", "study file", "a unicycle limit that is not > 0",
+         _study(PARETO_HEAD.format(scene='builtin = "paper-figure-2"') + ROBOT
+                + '\n[rollout]\nkinematics = "unicycle"\nmax_accel = 0\n')),
+    Case("study-holonomic-limit", "study file", "a unicycle limit for a holonomic robot",
+         _study(PARETO_HEAD.format(scene='builtin = "paper-figure-2"') + ROBOT
+                + "\n[rollout]\nmax_speed = 1.5\n")),
     Case("study-noise-full-sensor", "study file", "noise with every obstacle known (no sensor)",
          _study(PARETO_HEAD.format(scene='builtin = "paper-figure-2"') + ROBOT
                 + "\n[rollout]\npose_noise = 0.01\n")),
@@ -461,6 +467,8 @@ MESSAGES: dict[str, str] = {
     'study-scene-missing': '{D}/none.json: cannot read scene file: No such file or directory',
     'study-bundled-unknown': "{D}/study.toml: `scene.bundled` must be one of ['barn']; got 'barm'",
     'study-scene-twice': '{D}/study.toml: `scene.file` and `scene.bundled` exclude each other; give one',
+    'study-unicycle-limit': '{D}/study.toml: `rollout.max_accel` must be a finite number > 0; got 0',
+    'study-holonomic-limit': '{D}/study.toml: `rollout.max_speed` must be given only with kinematics = "unicycle" (a holonomic robot has no such limit); got 1.5',
     'study-dropout': '{D}/study.toml: `rollout.dropout` must be a probability in [0, 1); got 1.0',
     'study-noise-full-sensor': "{D}/study.toml: `rollout.sensor` must be disc or lidar sensing with noise (full knowledge senses nothing); got 'full'",
     'scene-invalid-json': '{D}/scenes.json: invalid JSON at line 2: Expecting value',

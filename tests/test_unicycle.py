@@ -388,7 +388,7 @@ def test_a_study_file_names_the_robot_model(tmp_path: Path) -> None:
             'kinematics = "unicycle"\nmax_accel = 0',
             "`rollout.max_accel` must be a finite number > 0",
         ),
-        ("max_speed = 2.0", "`rollout.max_speed` must be no unicycle limit for a holonomic robot"),
+        ("max_speed = 2.0", '`rollout.max_speed` must be given only with kinematics = "unicycle"'),
     ):
         path = write(
             tmp_path, "c.toml", PARETO.replace("[figure_8]", f"[rollout]\n{bad}\n\n[figure_8]")

@@ -158,8 +158,8 @@ def _kinematics(r: _Reader) -> Unicycle | None:
     if kind == "holonomic":
         given = [key for key in UNICYCLE_KEYS if r.has(key)]
         if given:
-            raise r.fail(given[0], "no unicycle limit for a holonomic robot (kinematics = "
-                         '"unicycle" takes them)', r.raw(given[0]))  # fmt: skip
+            raise r.fail(given[0], 'given only with kinematics = "unicycle" (a holonomic '
+                         "robot has no such limit)", r.raw(given[0]))  # fmt: skip
         return None
     return Unicycle(*limits)
 
