@@ -32,6 +32,14 @@ velocity that reaches it within the robot's limits:
   defaults to ``1 / step_time`` (the whole error in one step, as far as the
   limit allows). The robot never reverses.
 
+* **unicycle.** With ``kinematics: unicycle`` (or a table entry trained for a
+  unicycle, on a ``diff`` robot) the controller is a unicycle one
+  (``Controller(..., kinematics=Unicycle(...))``, the limits the robot's:
+  ``vel_max [v_max, omega_max]``, ``acce [a_max, alpha_max]``, the step time)
+  and the behaviour returns :meth:`vopf_runtime.Controller.command`'s
+  ``(v, omega)`` from the robot's pose, as the kernel's unicycle does. Without a
+  ``table`` option it drives :func:`unicycle_table`.
+
 ir-sim clips the command to its acceleration window afterwards, as it does for
 every behaviour. A robot without a lidar, or a scan ir-sim hands over malformed
 (wrong lengths, negative or non-numeric ranges), raises :class:`ScanError` (a
@@ -39,7 +47,8 @@ every behaviour. A robot without a lidar, or a scan ir-sim hands over malformed
 
 :func:`run_world` drives a world file to the goal, a collision or a step
 limit, headless or into a GIF; ``vopf irsim`` is its command line
-(docs/irsim.md).
+(docs/irsim.md). :func:`scene_world` builds the world of a disc scene in
+memory and :func:`run_scene` drives it (``vopf irsim --scenes``).
 """
 
 from __future__ import annotations
@@ -53,17 +62,20 @@ import shutil
 import tempfile
 import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
 import vopf_runtime
+from vopf_runtime.codec import SHIPPED_TABLES
 from vopf_runtime.controller import Controller, StepResult
 from vopf_runtime.errors import TableError
 from vopf_runtime.escape import Escape
 from vopf_runtime.integrations._drive import ALIGN_DEFAULT, diff_command, omni_command
+from vopf_runtime.kinematics import Unicycle
+from vopf_runtime.policy import StepPolicy
 from vopf_runtime.table import ParameterTable
 
 with contextlib.redirect_stdout(io.StringIO()):  # ir-sim prints its GUI-backend attempts
@@ -76,14 +88,22 @@ with contextlib.redirect_stdout(io.StringIO()):  # ir-sim prints its GUI-backend
 __all__ = [
     "BEHAVIOR",
     "KINEMATICS",
+    "LIDAR_BEAMS",
+    "LIDAR_RANGE",
+    "UNICYCLE_FALLBACK",
+    "UNICYCLE_TABLE",
     "RunResult",
     "ScanError",
     "VopfBehavior",
     "behavior_of",
     "fixed_table",
+    "make_env",
     "resolve_table",
+    "run_scene",
     "run_world",
     "scan_points",
+    "scene_world",
+    "unicycle_table",
 ]
 
 BEHAVIOR = "vopf"
@@ -95,7 +115,15 @@ _IRSIM_KEYS = frozenset(
     {"name", "target_roles", "wander", "loop", "range_low", "range_high", "ego_object",
      "external_objects"}
 )  # fmt: skip
-_OPTIONS = frozenset({"table", "params", "escape", "speed", "turn_gain", "align", "zeta", "rho0"})
+_OPTIONS = frozenset(
+    {"table", "params", "escape", "speed", "turn_gain", "align", "zeta", "rho0", "kinematics",
+     "accept_kinematics"}
+)  # fmt: skip
+UNICYCLE_TABLE = "default-unicycle"
+"""The shipped table a unicycle drives by default, once the package ships it."""
+UNICYCLE_FALLBACK = "default-lidar"
+"""Until :data:`UNICYCLE_TABLE` ships: the lidar table, driven as a unicycle
+(``accept_kinematics=True``: its gains were tuned for the holonomic robot)."""
 
 
 class ScanError(ValueError):
@@ -110,17 +138,30 @@ def resolve_table(name: str | os.PathLike[str] | ParameterTable) -> ParameterTab
     """A table by name or path: ``default`` is the lidar-trained ``default-lidar`` table.
 
     The behaviour senses with a lidar, so ``default`` means the shipped table
-    trained with lidar sensing in the loop; ``default-lidar`` and ``paper`` are
-    the shipped tables of those names, anything else a table file.
+    trained with lidar sensing in the loop; the name of any other shipped table
+    (``default-lidar``, ``paper``, ...) is that table, anything else a table file.
     """
     if isinstance(name, ParameterTable):
         return name
     text = os.fspath(name)
-    if text in ("default", "default-lidar"):
+    if text == "default":
         return vopf_runtime.shipped_table("default-lidar")
-    if text == "paper":
-        return vopf_runtime.shipped_table("paper")
+    if text in SHIPPED_TABLES:
+        return vopf_runtime.shipped_table(text)
     return vopf_runtime.load_table(Path(text))
+
+
+def unicycle_table() -> tuple[ParameterTable, str, bool]:
+    """The default table of a unicycle: ``(table, name, accept_kinematics)``.
+
+    The shipped :data:`UNICYCLE_TABLE` when the package has it (trained for a
+    unicycle: ``accept_kinematics`` False); until then :data:`UNICYCLE_FALLBACK`,
+    the holonomic lidar table, which a unicycle drives only with
+    ``accept_kinematics=True``. Switching is adding the table to the package.
+    """
+    if UNICYCLE_TABLE in SHIPPED_TABLES:
+        return vopf_runtime.shipped_table(UNICYCLE_TABLE), UNICYCLE_TABLE, False
+    return vopf_runtime.shipped_table(UNICYCLE_FALLBACK), UNICYCLE_FALLBACK, True
 
 
 def fixed_table(lam: float, eta: float, robot_diameter: float) -> ParameterTable:
@@ -252,6 +293,8 @@ class VopfBehavior:
         self.controller: Controller | None = None
         self.step_size = math.nan
         self.last: StepResult | None = None
+        self.command: tuple[float, float] | None = None  # a unicycle's last (v, omega)
+        self.unicycle: Unicycle | None = None
         self.steps = 0
 
     def configure(self, **overrides: Any) -> None:
@@ -281,6 +324,20 @@ class VopfBehavior:
             raise ValueError(
                 f"{where}: expected kinematics one of {list(KINEMATICS)}; found {kinematics!r}"
             )
+        model = self.options.get("kinematics")
+        if model not in (None, "holonomic", "unicycle"):
+            raise ValueError(
+                f"{where}: `kinematics` must be holonomic, unicycle or null (as the table's "
+                f"entry says); got {model!r}"
+            )
+        if model == "unicycle" and kinematics != "diff":
+            raise ValueError(
+                f"{where}: `kinematics: unicycle` needs a differential-drive robot "
+                f"(`kinematics: {{name: diff}}`); found {kinematics!r}"
+            )
+        accept = self.options.get("accept_kinematics", False)
+        if not isinstance(accept, bool):
+            raise ValueError(f"{where}: `accept_kinematics` must be true or false; got {accept!r}")
         radius = float(ego.radius)
         escape_opt = self.options.get("escape")
         if escape_opt is not None and not isinstance(escape_opt, bool):
@@ -295,6 +352,9 @@ class VopfBehavior:
             if lam > 1.0:
                 raise ValueError(f"{where}: `params[0]` (lam) must be in (0, 1]; got {lam!r}")
             table = fixed_table(lam, eta, 2.0 * radius)
+        elif "table" not in self.options and model == "unicycle":
+            table, _, fallback = unicycle_table()
+            accept = accept or fallback
         else:
             try:
                 table = resolve_table(self.options.get("table", "default"))
@@ -304,18 +364,33 @@ class VopfBehavior:
         for key in ("zeta", "rho0"):
             if key in self.options:
                 kw[key] = _number(where, key, self.options[key], positive=key == "rho0")
-        try:
-            controller = Controller(table, radius, sensing_range=math.inf, escape=escape, **kw)
-        except TableError as exc:
-            raise ValueError(f"{where}: {exc}") from None
         dt = float(ego._world_param.step_time)
         vmax = np.asarray(ego.vel_max, dtype=float).ravel()
+        try:
+            trained = table.robot(2.0 * radius).kinematics
+        except TableError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+        unicycle: Unicycle | None = None
+        if model == "unicycle" or (model is None and trained is not None and kinematics == "diff"):
+            unicycle = _unicycle_of(where, ego, vmax, dt, trained)
+        try:
+            controller = Controller(
+                table, radius, sensing_range=math.inf, escape=escape,
+                kinematics="holonomic" if unicycle is None else unicycle,
+                accept_kinematics=accept or (unicycle is None and model is None),
+                **kw,
+            )  # fmt: skip
+        except TableError as exc:
+            raise ValueError(f"{where}: {exc}") from None
         top = float(min(vmax[0], vmax[1])) if kinematics == "omni" else float(vmax[0])
         speed = _number(where, "speed", self.options.get("speed", top))
         self.speed = speed
         self.dt = dt
         self.step_size = speed * dt
         self.kinematics = kinematics
+        self.unicycle = unicycle
+        # a unicycle cruises at `speed` (the study's constant step policy of speed x dt)
+        self.policy = None if unicycle is None else StepPolicy.constant(speed * dt)
         self.vmax = vmax
         self.turn_gain = _number(where, "turn_gain", self.options.get("turn_gain", 1.0 / dt))
         self.align = _number(where, "align", self.options.get("align", ALIGN_DEFAULT))
@@ -336,7 +411,15 @@ class VopfBehavior:
         state = np.asarray(ego.state, dtype=float).ravel()
         here = (float(state[0]), float(state[1]))
         g = np.asarray(goal, dtype=float).ravel()
-        result = controller.step(here, (float(g[0]), float(g[1])), points, self.step_size)
+        target = (float(g[0]), float(g[1]))
+        if self.unicycle is not None:
+            pose = (here[0], here[1], float(state[2]))
+            command = controller.command(pose, target, points, speed=self.policy)
+            self.last = command.result
+            self.command = (command.v, command.omega)
+            self.steps += 1
+            return np.array([[command.v], [command.omega]])
+        result = controller.step(here, target, points, self.step_size)
         self.last = result
         self.steps += 1
         if result.status == "stalled":
@@ -348,6 +431,33 @@ class VopfBehavior:
         return _diff_velocity(
             dx, dy, float(state[2]), self.dt, self.vmax, self.turn_gain, self.align
         )
+
+
+def _unicycle_of(
+    where: str, ego: Any, vmax: np.ndarray, dt: float, trained: Unicycle | None
+) -> Unicycle:
+    """The unicycle of a diff robot: ``vel_max`` [v, omega], ``acce`` [a, alpha], the step
+    time; an infinite ``acce`` (ir-sim's default) takes the table entry's limit."""
+    acce = np.asarray(getattr(ego.info, "acce", [math.inf, math.inf]), dtype=float).ravel()
+    limits = []
+    for i, (key, entry_value) in enumerate(
+        (("acce[0]", None if trained is None else trained.a_max),
+         ("acce[1]", None if trained is None else trained.alpha_max))
+    ):  # fmt: skip
+        value = float(acce[i]) if acce.size > i else math.inf
+        if not math.isfinite(value):
+            if entry_value is None:
+                raise ValueError(
+                    f"{where}: a unicycle needs finite acceleration limits; expected the robot's "
+                    f"`acce: [a_max, alpha_max]` in the world file, found `{key}` {value!r} and "
+                    f"a table entry without kinematics"
+                )
+            value = entry_value
+        limits.append(value)
+    try:
+        return Unicycle(float(vmax[0]), float(vmax[1]), limits[0], limits[1], dt)
+    except ValueError as exc:
+        raise ValueError(f"{where}: the robot's limits: {exc}") from None
 
 
 def _omni_velocity(dx: float, dy: float, heading: float, dt: float, vmax: np.ndarray) -> Any:
@@ -388,18 +498,23 @@ def behavior_of(robot: Any) -> VopfBehavior:
 
 # --- running a world ----------------------------------------------------------------------
 
-Outcome = Literal["reached", "collision", "timeout"]
+Outcome = Literal["reached", "collision", "timeout", "stalled"]
 
 
 @dataclass(frozen=True)
 class RunResult:
-    """The outcome of :func:`run_world`: ``reached``, ``collision`` or ``timeout``.
+    """The outcome of :func:`run_world` or :func:`run_scene`: ``reached``, ``collision``,
+    ``timeout`` or (:func:`run_scene`, which stops there) ``stalled``.
 
     ``steps``: simulator steps taken; ``time``: simulated time [s];
     ``min_clearance``: the smallest distance between the robot's shape and an
     obstacle's over the run [m] (ir-sim's geometries; ``inf`` without
-    obstacles); ``path_length`` [m]; ``escapes``: the escape's stuck events;
-    ``stalled``: the controller found no force to follow (the robot stands).
+    obstacles); ``path_length`` [m]; ``escapes``: the escape's stuck events
+    (the most the controller counted over the run); ``stalled``: the controller
+    found no force to follow (the robot stands); ``turn``: the total absolute
+    turn between successive moves of the path [rad] (as the kernel's); ``path``:
+    the robot's positions, one row ``(x, y)`` [m] per step, the start first
+    (not compared).
     """
 
     outcome: Outcome
@@ -410,6 +525,8 @@ class RunResult:
     escapes: int
     stalled: bool
     world: str
+    turn: float = 0.0
+    path: Any = field(default=None, compare=False, repr=False)
 
     def line(self) -> str:
         """The one-line summary ``vopf irsim`` prints."""
@@ -465,8 +582,10 @@ def run_world(
             raise
         except Exception as exc:
             raise ValueError(f"{path}: ir-sim could not load the world: {exc}") from None
+        overrides = {"table": table, "params": None if params is None else list(params),
+                     "escape": escape, "speed": speed}  # fmt: skip
         try:
-            return _drive(env, path, table, params, escape, speed, max_steps, tmp, gif)
+            return _drive(env, str(path), overrides, max_steps, tmp, gif)
         finally:
             with contextlib.suppress(Exception):
                 if gif is None:
@@ -476,33 +595,214 @@ def run_world(
             shutil.rmtree(tmp, ignore_errors=True)
 
 
+# --- a scene, built in memory ---------------------------------------------------------------
+
+LIDAR_BEAMS = 360
+"""Beams of :func:`scene_world`'s lidar: the full circle, 1 degree apart."""
+LIDAR_RANGE = 2.5
+"""[m] :func:`scene_world`'s lidar range: past the controller's reach (2.1 m with the shipped
+lidar table), as ``studies/irsim`` and ``vopf ros-sim``; a longer one costs ray casting only."""
+
+
+def scene_world(
+    start: Sequence[float],
+    goal: Sequence[float],
+    obstacles: Sequence[Sequence[float]],
+    *,
+    robot_diameter: float,
+    unicycle: Unicycle | None = None,
+    speed: float = 0.5,
+    control_period: float = 0.1,
+    beams: int = LIDAR_BEAMS,
+    lidar_range: float = LIDAR_RANGE,
+    range_noise: float = 0.0,
+    behavior: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The ir-sim world of a disc scene, as the dict a world file's YAML reads into.
+
+    Each obstacle ``(x, y, r)`` [m] is a static ir-sim circle; the robot is a
+    circle of ``robot_diameter`` [m] at ``start``, heading for ``goal`` (a
+    unicycle starts facing the goal, as the kernel's), driven by the ``vopf``
+    behaviour (``behavior``: its options) and sensing with a 2-D lidar of
+    ``beams`` beams over the full circle (``angle_range`` 2 pi (beams - 1) /
+    beams: ir-sim spaces them ``angle_range / (number - 1)`` apart), range
+    ``lidar_range`` [m], and with ``range_noise`` > 0 ir-sim's own Gaussian range
+    noise of that standard deviation [m] (its ``noise: true, std: ...``).
+
+    With ``unicycle`` the robot is ir-sim's differential drive (``diff``) with
+    ``vel_max [v_max, omega_max]``, ``vel_min [0, -omega_max]`` (no reverse),
+    ``acce [a_max, alpha_max]`` and the step time ``unicycle.dt``, its
+    behaviour ``kinematics: unicycle``; without, an omnidirectional one (``omni``)
+    of top speed ``speed`` [m/s] and step time ``control_period`` [s].
+    """
+    robot_radius = float(robot_diameter) / 2.0
+    sx, sy = float(start[0]), float(start[1])
+    gx, gy = float(goal[0]), float(goal[1])
+    rows = [(float(o[0]), float(o[1]), float(o[2])) for o in obstacles]
+    xs = [sx, gx, *(r[0] for r in rows)]
+    ys = [sy, gy, *(r[1] for r in rows)]
+    x0, y0 = math.floor(min(xs) - 1.0), math.floor(min(ys) - 1.0)
+    dt = float(unicycle.dt if unicycle is not None else control_period)
+    options: dict[str, Any] = {"name": BEHAVIOR}
+    if unicycle is not None:
+        options["kinematics"] = "unicycle"
+    options.update(behavior or {})
+    lidar: dict[str, Any] = {
+        "name": "lidar2d",
+        "range_min": 0.0,
+        "range_max": float(lidar_range),
+        "angle_range": 2.0 * math.pi * (beams - 1) / beams,
+        "number": int(beams),
+        "alpha": 0.1,
+    }
+    if range_noise > 0.0:
+        lidar.update({"noise": True, "std": float(range_noise), "angle_std": 0.0})
+    robot: dict[str, Any] = {
+        "shape": {"name": "circle", "radius": robot_radius},
+        "state": [sx, sy, math.atan2(gy - sy, gx - sx)],
+        "goal": [gx, gy, 0.0],
+        "behavior": options,
+        "sensors": [lidar],
+    }
+    if unicycle is not None:
+        robot["kinematics"] = {"name": "diff"}
+        robot["vel_max"] = [unicycle.v_max, unicycle.omega_max]
+        robot["vel_min"] = [0.0, -unicycle.omega_max]
+        robot["acce"] = [unicycle.a_max, unicycle.alpha_max]
+    else:
+        robot["kinematics"] = {"name": "omni"}
+        robot["vel_max"] = [float(speed), float(speed)]
+        robot["vel_min"] = [-float(speed), -float(speed)]
+    world: dict[str, Any] = {
+        "world": {
+            "width": math.ceil(max(xs) + 1.0) - x0,
+            "height": math.ceil(max(ys) + 1.0) - y0,
+            "offset": [x0, y0],
+            "step_time": dt,
+            "sample_time": dt,
+            "collision_mode": "stop",
+            "control_mode": "auto",
+        },
+        "robot": [robot],
+    }
+    groups: dict[float, list[list[float]]] = {}
+    for x, y, r in rows:
+        groups.setdefault(r, []).append([x, y, 0.0])
+    if groups:
+        world["obstacle"] = [
+            {"number": len(states), "distribution": {"name": "manual"},
+             "shape": {"name": "circle", "radius": r}, "state": states}
+            for r, states in sorted(groups.items())
+        ]  # fmt: skip
+    return world
+
+
+def make_env(world: Mapping[str, Any], *, seed: int | None = 0) -> Any:
+    """A headless ir-sim environment of the world dict ``world`` (:func:`scene_world`).
+
+    ir-sim 2.12 reads worlds from files only (``irsim.make`` takes a path), so the
+    dict goes through a YAML file in a temporary directory, removed as soon as
+    ir-sim has read it. ``seed`` seeds ir-sim's random number generator (its
+    lidar noise). Raises ``ValueError`` if ir-sim cannot build the world.
+    """
+    import yaml  # comes with ir-sim, which reads its worlds with it
+
+    with tempfile.TemporaryDirectory(prefix="vopf-irsim-") as tmp:
+        path = os.path.join(tmp, "world.yaml")
+        with open(path, "w", encoding="utf-8") as f:
+            yaml.safe_dump(dict(world), f, sort_keys=False)
+        try:
+            with contextlib.redirect_stdout(io.StringIO()):
+                return irsim.make(path, headless=True, display=False, log_level="ERROR",
+                                  seed=seed)  # fmt: skip
+        except (ValueError, OSError):
+            raise
+        except Exception as exc:
+            raise ValueError(f"ir-sim could not build the world: {exc}") from None
+
+
+def run_scene(
+    start: Sequence[float],
+    goal: Sequence[float],
+    obstacles: Sequence[Sequence[float]],
+    *,
+    robot_diameter: float,
+    unicycle: Unicycle | None = None,
+    speed: float = 0.5,
+    control_period: float = 0.1,
+    range_noise: float = 0.0,
+    seed: int | None = 0,
+    max_steps: int = 1000,
+    behavior: Mapping[str, Any] | None = None,
+    name: str = "scene",
+    fast_lidar: bool = True,
+) -> RunResult:
+    """Drive the ir-sim world of a disc scene (:func:`scene_world`) with the ``vopf``
+    behaviour, headless, until the robot arrives, collides, stalls (the controller
+    finds no force: the kernel's rollout ends there too) or ``max_steps`` pass.
+
+    ``fast_lidar`` casts the lidar's rays with
+    :func:`vopf_runtime.integrations._irsim_raycast.cast_rays` (the same scans,
+    an order of magnitude faster on BARN), else with ir-sim's own caster; either
+    way ir-sim's caster is as it was afterwards.
+    """
+    if max_steps < 1:
+        raise ValueError(f"max_steps must be an integer >= 1; got {max_steps!r}")
+    from vopf_runtime.integrations import _irsim_raycast  # ir-sim's lidar internals: on demand
+
+    world = scene_world(
+        start, goal, obstacles, robot_diameter=robot_diameter, unicycle=unicycle, speed=speed,
+        control_period=control_period, range_noise=range_noise, behavior=behavior,
+    )  # fmt: skip
+    was = _irsim_raycast.installed()
+    if fast_lidar:
+        _irsim_raycast.install()
+    else:
+        _irsim_raycast.uninstall()
+    try:
+        env = make_env(world, seed=seed)
+        try:
+            return _drive(env, name, {}, max_steps, None, None, stop_on_stall=True)
+        finally:
+            with contextlib.suppress(Exception):
+                env.end(ending_time=0.0)
+    finally:
+        if was:
+            _irsim_raycast.install()
+        else:
+            _irsim_raycast.uninstall()
+
+
 def _drive(
     env: Any,
-    path: Path,
-    table: str | os.PathLike[str] | ParameterTable | None,
-    params: tuple[float, float] | None,
-    escape: bool | None,
-    speed: float | None,
+    name: str,
+    overrides: Mapping[str, Any],
     max_steps: int,
     tmp: str | None,
     gif: str | os.PathLike[str] | None,
+    *,
+    stop_on_stall: bool = False,
 ) -> RunResult:
     import shapely  # comes with ir-sim; loaded with the simulation, not with the behaviour
 
     robots = env.robot_list
     if not robots:
-        raise ValueError(f"{path}: expected a robot in the world file; found none")
+        raise ValueError(f"{name}: expected a robot in the world file; found none")
     robot = robots[0]
     behavior = behavior_of(robot)
-    behavior.configure(
-        table=table, params=None if params is None else list(params), escape=escape, speed=speed
-    )
+    behavior.configure(**overrides)
     obstacles = [o for o in env.obstacle_list if not getattr(o, "unobstructed", False)]
     shapes = np.array([o.geometry for o in obstacles], dtype=object)
+    tree = None
+    if shapes.size and all(getattr(o, "static", False) for o in obstacles):
+        tree = shapely.STRtree(shapes)  # static shapes: the nearest one by the tree
 
     def clearance() -> float:
         if shapes.size == 0:
             return math.inf
+        if tree is not None:
+            _, distance = tree.query_nearest(robot.geometry, return_distance=True)
+            return float(distance[0])
         return float(np.min(shapely.distance(robot.geometry, shapes)))
 
     draw = tmp is not None or not env.headless
@@ -513,24 +813,28 @@ def _drive(
     if draw:
         env.render()
     least = clearance()
-    length = 0.0
     outcome: Outcome = "timeout"
     steps = 0
-    last = np.asarray(robot.state, dtype=float).ravel()[:2]
+    escapes = 0
+    positions = [np.asarray(robot.state, dtype=float).ravel()[:2].copy()]
     while steps < max_steps:
         env.step()
         steps += 1
         if draw:
             env.render()
-        now = np.asarray(robot.state, dtype=float).ravel()[:2]
-        length += float(np.hypot(*(now - last)))
-        last = now
+        positions.append(np.asarray(robot.state, dtype=float).ravel()[:2].copy())
         least = min(least, clearance())
+        last_step = behavior.last
+        if last_step is not None and last_step.escapes > escapes:
+            escapes = last_step.escapes
         if robot.collision:
             outcome = "collision"
             break
         if robot.arrive:
             outcome = "reached"
+            break
+        if stop_on_stall and last_step is not None and last_step.status == "stalled":
+            outcome = "stalled"
             break
     if tmp is not None and gif is not None:
         if hasattr(env, "_world"):  # draw the last step too, whatever ir-sim's sample_time
@@ -546,13 +850,28 @@ def _drive(
         out.parent.mkdir(parents=True, exist_ok=True)
         shutil.move(made, out)
     last_step = behavior.last
+    path = np.array(positions)
+    moves = np.diff(path, axis=0)
     return RunResult(
         outcome=outcome,
         steps=steps,
         time=steps * float(env.step_time),
         min_clearance=least,
-        path_length=length,
-        escapes=0 if last_step is None else last_step.escapes,
+        path_length=float(np.hypot(moves[:, 0], moves[:, 1]).sum()),
+        escapes=escapes,
         stalled=last_step is not None and last_step.status == "stalled",
-        world=str(path),
+        world=name,
+        turn=_total_turn(moves),
+        path=path,
     )
+
+
+def _total_turn(moves: np.ndarray) -> float:
+    """The sum of ``|signed turn|`` between successive moves [rad], as the kernel's:
+    ``atan2(cross, dot)``, 0 where a move is empty, a reversal ``pi``."""
+    if len(moves) < 2:
+        return 0.0
+    a, b = moves[:-1], moves[1:]
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    dot = a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]
+    return float(np.abs(np.arctan2(cross, dot)).sum())
