@@ -11,7 +11,8 @@ from vopf_study.engine.rollout import Rollout
 from vopf_study.figures.png import pyplot, save_png
 from vopf_study.validation.validate import Validation, least_clearance, outcomes
 
-COLOURS = {"primary": "tab:blue", "classical": "tab:red", "paper-fixed": "tab:orange"}
+COLOURS = {"primary": "tab:blue", "classical": "tab:red", "paper-fixed": "tab:orange",
+           "kernel": "tab:blue", "irsim": "tab:purple"}  # fmt: skip
 OUTCOME_COLOURS = {
     "reached": "tab:green",
     "unsafe": "gold",

@@ -1,10 +1,11 @@
 """Validation in unknown environments: drive every scene of a file with each planner.
 
-The controller under test (``primary``) runs beside two baselines, always:
-``classical`` (the field without the virtual obstacle, with the primary's eta
-and no escape) and ``paper-fixed`` (the paper's lam = 0.6, eta = 5.15 of
-section 3.3, no escape). Each planner is one jitted, parallel batch over the
-scenes, with the robot sensing only what its sensor sees (docs/validation.md).
+The controller under test (``primary``) runs beside two baselines (unless
+``validate(..., baselines=False)``): ``classical`` (the field without the
+virtual obstacle, with the primary's eta and no escape) and ``paper-fixed``
+(the paper's lam = 0.6, eta = 5.15 of section 3.3, no escape). Each planner is
+one jitted, parallel batch over the scenes, with the robot sensing only what its
+sensor sees (docs/validation.md).
 The figures are kinematic: no robot dynamics.
 """
 
@@ -97,7 +98,7 @@ def fixed_levels(lam: float, eta: float) -> np.ndarray:
     return np.array([[1.0, float(lam), float(eta)]])
 
 
-def baselines(primary: Planner) -> list[Planner]:
+def baseline_planners(primary: Planner) -> list[Planner]:
     """``classical`` (no virtual obstacle, the primary's eta, no escape) and ``paper-fixed``."""
     classical = primary.levels.copy()
     return [
@@ -153,8 +154,10 @@ def validate(
     noise: Noise | None = None,
     progress: Callable[[Sequence[Planner]], Iterable[Planner]] | None = None,
     kinematics: Unicycle | None = None,
+    baselines: bool = True,
 ) -> Validation:
-    """Drive every scene with the primary planner and the baselines.
+    """Drive every scene with the primary planner and (``baselines``, the default) the
+    baselines.
 
     ``margin`` [m] is the surface clearance a run must keep at every position to
     count as a success (a run that reaches the goal closer than that is
@@ -180,7 +183,7 @@ def validate(
     radius = robot_diameter / 2.0
     packed = PackedScenes.of(scenes)
     runs = []
-    planners = [primary, *baselines(primary)]
+    planners = [primary, *(baseline_planners(primary) if baselines else [])]
     for planner in progress(planners) if progress is not None else planners:
         result = evaluate_batch(
             np.array([[0.5, 1.0, policy.fastest]]), packed, robot_radius=radius, margin=radius,
