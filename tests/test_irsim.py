@@ -9,6 +9,7 @@ converted by ``studies/irsim/convert_barn.py``.
 from __future__ import annotations
 
 import importlib.util
+import io
 import math
 import re
 import subprocess
@@ -312,3 +313,290 @@ def test_import_vopf_runtime_does_not_import_irsim() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                          cwd=REPO).stdout  # fmt: skip
     assert out.strip() == "False False"
+
+
+# --- ir-sim at scale: scenes built in memory, beside the kernel ---------------------------------
+
+
+def test_scene_world_in_memory_has_the_scene(barn_path: Path, tmp_path: Path) -> None:
+    """The in-memory world of one BARN scene: its cylinders as circles, the start facing the
+    goal, the goal, the robot's radius and limits, the lidar; no file is left behind."""
+    from vopf_runtime.kinematics import Unicycle
+
+    scene = load_scenes(barn_path)[0]
+    limits = Unicycle(1.5, 2.5, 1.0, 4.0, 0.1)
+    world = vi.scene_world(scene.start, scene.goal, scene.obstacles, robot_diameter=0.4,
+                           unicycle=limits, range_noise=0.02)  # fmt: skip
+    tempfile_dir = tmp_path / "tmp"
+    tempfile_dir.mkdir()
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr("tempfile.tempdir", str(tempfile_dir))
+        env = vi.make_env(world, seed=3)
+    try:
+        assert list(tempfile_dir.iterdir()) == []  # the YAML went through a removed directory
+        obstacles = env.obstacle_list
+        assert len(obstacles) == len(scene.obstacles) == 209
+        got = sorted((round(float(o.state[0, 0]), 9), round(float(o.state[1, 0]), 9))
+                     for o in obstacles)  # fmt: skip
+        want = sorted((round(x, 9), round(y, 9)) for x, y, _ in scene.obstacles)
+        assert got == want
+        for o in obstacles:  # ir-sim's circles are 64-gons inscribed in the discs
+            x, y = float(o.state[0, 0]), float(o.state[1, 0])
+            far = max(math.hypot(px - x, py - y) for px, py in o.geometry.exterior.coords)
+            assert far == pytest.approx(0.075, abs=1e-9)
+        robot = env.robot_list[0]
+        heading = math.atan2(scene.goal[1] - scene.start[1], scene.goal[0] - scene.start[0])
+        assert robot.state.ravel()[:3] == pytest.approx([*scene.start, heading])
+        assert np.asarray(robot.goal).ravel()[:2] == pytest.approx(scene.goal)
+        assert robot.radius == pytest.approx(0.2)
+        assert robot.kinematics == "diff"
+        assert robot.vel_max.ravel() == pytest.approx([1.5, 2.5])
+        assert robot.vel_min.ravel() == pytest.approx([0.0, -2.5])
+        assert np.asarray(robot.info.acce).ravel() == pytest.approx([1.0, 4.0])
+        assert env.step_time == pytest.approx(0.1)
+        lidar = robot.lidar
+        assert (lidar.number, lidar.range_max, lidar.noise, lidar.std) == (360, 2.5, True, 0.02)
+        assert lidar.angle_inc == pytest.approx(math.radians(1.0))
+    finally:
+        env.end(ending_time=0.0)
+
+
+def test_unicycle_behaviour_returns_the_controllers_command(barn_path: Path) -> None:
+    """A unicycle's first step: the behaviour's (v, omega) is Controller.command's at the
+    robot's pose and scan, within the limits from rest, and ir-sim integrates it (Euler)."""
+    from vopf_runtime import Controller
+    from vopf_runtime.kinematics import Unicycle
+
+    scene = load_scenes(barn_path)[0]
+    limits = Unicycle(2.0, 3.0, 2.0, 6.0, 0.1)
+    env = vi.make_env(vi.scene_world(scene.start, scene.goal, scene.obstacles,
+                                     robot_diameter=0.4, unicycle=limits,
+                                     behavior={"accept_kinematics": True}))  # fmt: skip
+    try:
+        robot = env.robot_list[0]
+        before = robot.state.ravel()[:3].copy()
+        points = vi.scan_points(robot, 2.1)
+        table, _, _ = vi.unicycle_table()
+        ctrl = Controller(table, 0.2, sensing_range=math.inf, kinematics=limits,
+                          accept_kinematics=True)  # fmt: skip
+        want = ctrl.command(tuple(before), scene.goal, points)
+        env.step()
+        b = vi.behavior_of(robot)
+        assert b.unicycle == limits and b.command == pytest.approx((want.v, want.omega))
+        assert 0.0 < want.v <= limits.a_max * limits.dt + 1e-12  # from rest: one period's accel
+        after = robot.state.ravel()[:3]
+        x, y, theta = before
+        assert after == pytest.approx([x + want.v * 0.1 * math.cos(theta),
+                                       y + want.v * 0.1 * math.sin(theta),
+                                       theta + want.omega * 0.1], abs=1e-12)  # fmt: skip
+    finally:
+        env.end(ending_time=0.0)
+
+
+def test_fast_ray_casting_gives_irsims_scans(barn_path: Path) -> None:
+    """The faster caster returns ir-sim's own ranges (to 1e-12 m) and hit objects, on scans
+    from random poses in four BARN worlds (some inside cylinders)."""
+    from vopf_runtime.integrations import _irsim_fast as fast
+
+    rng = np.random.default_rng(7)
+    scenes = load_scenes(barn_path)
+    compared = hits = 0
+    for scene in scenes[::50]:
+        env = vi.make_env(vi.scene_world(scene.start, scene.goal, scene.obstacles,
+                                         robot_diameter=0.4))  # fmt: skip
+        try:
+            lidar = env.robot_list[0].lidar
+            for _ in range(10):
+                pose = np.array([[rng.uniform(-4.5, 0.0)], [rng.uniform(0.0, 10.0)],
+                                 [rng.uniform(-math.pi, math.pi)]])  # fmt: skip
+                beams = lidar._world_geometry(pose)
+                seen = lidar._get_detected_objects(beams)
+                a = fast._ORIGINAL(beams, seen, lidar.range_max)
+                b = fast.cast_rays(beams, seen, lidar.range_max)
+                assert np.max(np.abs(a[0] - b[0])) < 1e-12
+                assert np.array_equal(a[1], b[1])
+                compared += 1
+                hits += int(np.count_nonzero(a[1] >= 0))
+        finally:
+            env.end(ending_time=0.0)
+    assert compared == 40 and hits > 40 * 100  # BARN's cylinders return most beams
+
+
+def test_lean_environment_is_irsims_run_bit_for_bit(
+    barn_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Skipping the static obstacles' bookkeeping (`_irsim_fast.lean`) changes nothing of the
+    robot's run: 150 steps of a BARN world with lidar noise, the same path to the last bit."""
+    from vopf_runtime.integrations import _irsim_fast as fast
+    from vopf_runtime.kinematics import Unicycle
+
+    scene = load_scenes(barn_path)[5]
+    runs = []
+    monkeypatch.setattr(fast._lidar2d, "cast_rays", fast.cast_rays)  # both runs: the same caster
+    for lean in (True, False):
+        world = vi.scene_world(scene.start, scene.goal, scene.obstacles, robot_diameter=0.4,
+                               unicycle=Unicycle(), range_noise=0.02,
+                               behavior={"accept_kinematics": True})  # fmt: skip
+        env = vi.make_env(world, seed=11)
+        try:
+            if lean:
+                assert fast.lean(env) and "_status_step" in vars(env)
+            else:
+                assert "_status_step" not in vars(env)  # ir-sim's own methods
+            runs.append(vi._drive(env, scene.name, {}, 150, None, None, stop_on_stall=True))
+        finally:
+            env.end(ending_time=0.0)
+    a, b = runs
+    assert a.steps == b.steps and a.outcome == b.outcome
+    assert np.array_equal(a.path, b.path)
+    assert (a.min_clearance, a.path_length, a.turn) == (b.min_clearance, b.path_length, b.turn)
+    assert a.path_length > 5.0  # it went somewhere
+
+
+def _kernel_planner() -> Any:
+    from vopf_study.validation.validate import Planner
+
+    table, _, _ = vi.unicycle_table()
+    entry = table.robot(0.4)
+    levels = np.array([[s.step_size, s.lam, s.eta] for s in entry.steps])
+    assert entry.escape is not None
+    esc = escape_from_options(entry.escape.kind, dict(entry.escape.options))
+    return Planner("primary", levels, escape=esc, keep=entry.keep)
+
+
+def test_irsim_agrees_with_the_kernel_on_ten_barn_worlds(barn_path: Path) -> None:
+    """ir-sim and the kernel, unicycle (2 m/s, 3 rad/s, 2 m/s^2, 6 rad/s^2, 0.1 s), 360-beam
+    lidar, no noise, on every 20th BARN world, capped at 300 steps (30 s; the reached runs
+    take at most 270) to keep the test short: the same outcome on at least 9 of 10 (measured:
+    10, 7 reached and 3 timeouts), and wherever both reach the goal, path lengths within 8 %
+    of the kernel's.
+
+    The tolerance: measured, the largest difference on these worlds is 5.5 % (barn-244, 12.38
+    m in ir-sim against 13.10 m), the median 0.30 m. The two simulators are not the same
+    robot: ir-sim integrates each command with an Euler step (x += v cos(theta) dt), the
+    kernel along the exact arc (up to 3 cm apart in one period at 2 m/s and 3 rad/s); ir-sim
+    counts the robot arrived 0.1 m from the goal; its beams are cast from the heading at
+    whole degrees, the kernel's at whole degrees in the world frame; its cylinders are
+    64-gons. The reactive controller turns those centimetres into a slightly different line
+    through the field, a few per cent longer or shorter; 8 % leaves room over the 5.5 %
+    measured for floating-point differences between machines.
+    """
+    from vopf_runtime.kinematics import Unicycle
+    from vopf_study.validation import irsim as cmp
+    from vopf_study.validation.irsim_pool import IrsimSettings
+
+    scenes = load_scenes(barn_path)[::20]
+    settings = IrsimSettings(robot_diameter=0.4, unicycle=Unicycle(), max_steps=300,
+                             behavior={"accept_kinematics": True})  # fmt: skip
+    c = cmp.compare(scenes, _kernel_planner(), settings, margin=0.1, workers=2)
+    kernel, irsim = cmp.kernel_outcomes(c), cmp.irsim_outcomes(c)
+    same = [cmp.same_outcome(a, b) for a, b in zip(kernel, irsim, strict=True)]
+    assert sum(same) >= 9, list(zip([s.name for s in scenes], kernel, irsim, strict=True))
+    assert irsim.count("reached") >= 6 and "collision" not in irsim
+    kr, ir = c.validation.runs[0].result, c.validation.runs[1].result
+    both = [j for j in range(10) if kernel[j] == irsim[j] == "reached"]
+    assert len(both) >= 6
+    for j in both:
+        k_len, i_len = float(kr.length[0, j]), float(ir.length[0, j])
+        assert 9.0 < k_len < 15.0, (scenes[j].name, k_len)  # BARN's 10 m field, and round
+        assert abs(i_len - k_len) <= 0.08 * k_len, (scenes[j].name, i_len, k_len)
+        assert c.runs[j].min_clearance >= 0.1  # reached is reached with the margin kept
+    a = cmp.agreement(c)
+    assert a["same_outcome"] == sum(same) and a["both_reached"] == len(both)
+    assert a["path_length_diff_m"]["median_abs"] < 0.5
+
+
+def test_cli_scenes_writes_both_planners(
+    barn_path: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`vopf irsim --scenes` on two BARN scenes: metrics.json with the kernel and ir-sim,
+    scenes.csv with one row per scene side by side, the figures; no overwrite without
+    --force."""
+    import csv
+    import json
+
+    from vopf_study.scenes.format import save_scenes
+
+    two = tmp_path / "two.json"
+    save_scenes(two, load_scenes(barn_path)[1:3], source="tests: BARN scenes 1 and 2")
+    out = tmp_path / "out"
+    args = ["irsim", "--scenes", str(two), "--robot-diameter", "0.4", "--kinematics",
+            "unicycle", "--range-noise", "0.01", "--seed", "4", "--workers", "1",
+            "--out", str(out)]  # fmt: skip
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert re.search(r"^kernel +success", printed, re.M) and re.search(r"^irsim +success",
+                                                                        printed, re.M)  # fmt: skip
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["n_scenes"] == 2 and doc["primary"] == "kernel" and doc["margin"] == 0.1
+    assert set(doc["planners"]) == {"kernel", "irsim"}
+    assert doc["kinematics"]["max_speed"] == 2.0 and doc["kinematics"]["control_period"] == 0.1
+    assert doc["settings"]["noise"]["range_sigma"] == 0.01
+    assert doc["irsim"]["lidar"]["range_noise_std"] == 0.01 and doc["irsim"]["steps"] > 100
+    rows = list(csv.DictReader(io.StringIO((out / "scenes.csv").read_text())))
+    assert [r["scene"] for r in rows] == [s.name for s in load_scenes(two)]
+    for name in ("kernel", "irsim"):
+        m = doc["planners"][name]
+        status = [r[f"{name}_status"] for r in rows]
+        assert m["success_rate"] == status.count("reached") / 2
+        assert m["collision_rate"] == status.count("collision") / 2
+        assert m["unsafe_rate"] == status.count("unsafe") / 2
+        reached = [r for r in rows if r[f"{name}_status"] == "reached"]
+        for r in reached:
+            assert float(r[f"{name}_min_clearance_m"]) >= 0.1
+            assert 9.0 < float(r[f"{name}_path_length_m"]) < 16.0
+    assert doc["agreement"]["same_outcome"] == sum(r["same_outcome"] == "True" for r in rows)
+    for f in ("success.png", "paths.png", "clearance.png"):
+        assert (out / f).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(args) == 2  # the directory exists
+    assert "--force" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        ([], ["world file", "--scenes", "found neither"]),
+        ([str(WORLDS / "u_trap.yaml"), "--scenes", "barn"], ["not both", "u_trap.yaml"]),
+        (["--scenes", "barn", "--out", "x"], ["--robot-diameter", "found none"]),
+        (["--scenes", "barn", "--robot-diameter", "0.4"], ["--out", "found none"]),
+        (["--scenes", "nosuchset", "--robot-diameter", "0.4", "--out", "x"], ["nosuchset"]),
+        (["--scenes", "barn", "--robot-diameter", "0.4", "--out", "x", "--gif", "a.gif"],
+         ["--gif is for one world file only"]),
+        ([str(WORLDS / "u_trap.yaml"), "--range-noise", "0.1"], ["--range-noise is for --scenes only"]),
+        (["--scenes", "barn", "--robot-diameter", "0.4", "--out", "x", "--kinematics",
+          "holonomic", "--max-turn-rate", "2"], ["--max-turn-rate is for --kinematics unicycle only"]),
+        (["--scenes", "barn", "--robot-diameter", "0.4", "--out", "x", "--table",
+          "missing.json"], ["--table missing.json", "no such file"]),
+        (["--scenes", "barn", "--robot-diameter", "9", "--out", "x"], ["--table", "9"]),
+    ],
+)  # fmt: skip
+def test_cli_scenes_errors_are_one_line(
+    args: list[str], words: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    assert main(["irsim", *args]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("vopf: error: "), err
+    for w in words:
+        assert w in err[0], err
+    assert not (tmp_path / "x").exists()  # nothing written before the error
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["--max-speed", "0"], ["--max-speed", "> 0"]),
+        (["--workers", "0"], ["--workers", ">= 1"]),
+        (["--kinematics", "tank"], ["--kinematics", "tank"]),
+    ],
+)
+def test_cli_scenes_bad_values_are_named(
+    args: list[str], words: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as info:
+        main(["irsim", "--scenes", "barn", "--robot-diameter", "0.4", "--out", "x", *args])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    for w in words:
+        assert w in err, err

@@ -735,32 +735,35 @@ def run_scene(
     max_steps: int = 1000,
     behavior: Mapping[str, Any] | None = None,
     name: str = "scene",
-    fast_lidar: bool = True,
+    fast: bool = True,
 ) -> RunResult:
     """Drive the ir-sim world of a disc scene (:func:`scene_world`) with the ``vopf``
     behaviour, headless, until the robot arrives, collides, stalls (the controller
     finds no force: the kernel's rollout ends there too) or ``max_steps`` pass.
 
-    ``fast_lidar`` casts the lidar's rays with
-    :func:`vopf_runtime.integrations._irsim_raycast.cast_rays` (the same scans,
-    an order of magnitude faster on BARN), else with ir-sim's own caster; either
-    way ir-sim's caster is as it was afterwards.
+    ``fast`` takes the faster paths of :mod:`vopf_runtime.integrations._irsim_fast`
+    (no per-step bookkeeping of the static obstacles, the same run bit for bit; the
+    lidar's rays cast to about 1e-15 m of ir-sim's ranges): 10-20 times faster on
+    BARN. ``False`` runs ir-sim's own code throughout. Either way ir-sim's ray
+    caster is as it was afterwards.
     """
     if max_steps < 1:
         raise ValueError(f"max_steps must be an integer >= 1; got {max_steps!r}")
-    from vopf_runtime.integrations import _irsim_raycast  # ir-sim's lidar internals: on demand
+    from vopf_runtime.integrations import _irsim_fast  # ir-sim's internals: on demand
 
     world = scene_world(
         start, goal, obstacles, robot_diameter=robot_diameter, unicycle=unicycle, speed=speed,
         control_period=control_period, range_noise=range_noise, behavior=behavior,
     )  # fmt: skip
-    was = _irsim_raycast.installed()
-    if fast_lidar:
-        _irsim_raycast.install()
+    was = _irsim_fast.installed()
+    if fast:
+        _irsim_fast.install()
     else:
-        _irsim_raycast.uninstall()
+        _irsim_fast.uninstall()
     try:
         env = make_env(world, seed=seed)
+        if fast:
+            _irsim_fast.lean(env)
         try:
             return _drive(env, name, {}, max_steps, None, None, stop_on_stall=True)
         finally:
@@ -768,9 +771,9 @@ def run_scene(
                 env.end(ending_time=0.0)
     finally:
         if was:
-            _irsim_raycast.install()
+            _irsim_fast.install()
         else:
-            _irsim_raycast.uninstall()
+            _irsim_fast.uninstall()
 
 
 def _drive(

@@ -113,9 +113,17 @@ def register(sub: Any) -> None:
                       help="worker processes for the ir-sim runs (the number of CPUs)")  # fmt: skip
     many.add_argument("--overlays", type=_int_positive, default=None,
                       help="scenes in the path figure (6)")  # fmt: skip
+    many.add_argument("--exact-irsim", action="store_true",
+                      help="run ir-sim's own lidar ray casting and per-step bookkeeping of the "
+                           "static obstacles, not the faster paths (10-20 times slower; "
+                           "docs/irsim.md)")  # fmt: skip
     many.add_argument("--out", type=Path, default=None, help="output directory (required)")
     many.add_argument("--force", action="store_true", help="replace an existing output directory")
     p.set_defaults(func=run)
+
+
+def _are(options: list[str]) -> str:
+    return "is" if len(options) == 1 else "are"
 
 
 def _flag(name: str) -> str:
@@ -138,16 +146,16 @@ def run(args: argparse.Namespace) -> int:
         given += ["--headless"] if args.headless else []
         if given:
             raise ValueError(
-                f"vopf irsim --scenes: {', '.join(given)} apply to one world file only "
+                f"vopf irsim --scenes: {', '.join(given)} {_are(given)} for one world file only "
                 f"(vopf irsim WORLD.yaml); expected none of them with --scenes"
             )
         return run_scenes(args)
     given = [_flag(k) for k in _SCENES_ONLY if getattr(args, k) is not None]
-    given += ["--force"] if args.force else []
+    given += [f for f, on in (("--force", args.force), ("--exact-irsim", args.exact_irsim)) if on]
     if given:
         raise ValueError(
-            f"vopf irsim {args.world}: {', '.join(given)} apply to --scenes only; expected none "
-            f"of them with a world file"
+            f"vopf irsim {args.world}: {', '.join(given)} {_are(given)} for --scenes only; "
+            f"expected none of them with a world file"
         )
     return run_one_world(args)
 
@@ -275,8 +283,9 @@ def run_scenes(args: argparse.Namespace) -> int:
                  if getattr(args, k) is not None]  # fmt: skip
         if given:
             raise ValueError(
-                f"vopf irsim --scenes: {', '.join(given)} apply to --kinematics unicycle only; "
-                f"found them with --kinematics holonomic"
+                f"vopf irsim --scenes: {', '.join(given)} {_are(given)} for --kinematics "
+                f"unicycle only; found {'it' if len(given) == 1 else 'them'} with --kinematics "
+                f"holonomic"
             )
     irsim = _integration()
     # numba and matplotlib load when the command runs, not for `vopf --help`
@@ -303,6 +312,7 @@ def run_scenes(args: argparse.Namespace) -> int:
         seed=args.seed,
         max_steps=args.max_steps or MAX_STEPS_SCENES,
         behavior=behavior,
+        fast=not args.exact_irsim,
     )
     margin = 0.10 if args.margin is None else args.margin
     workers = args.workers or os.cpu_count() or 1
@@ -330,7 +340,8 @@ def run_scenes(args: argparse.Namespace) -> int:
         "speed": settings.speed if kinematics is None else kinematics.v_max,
         "step_time": period,
         "lidar": {"beams": 360, "range": 2.5, "angle_range": 2 * math.pi * 359 / 360,
-                  "range_noise_std": settings.range_noise, "ray_casting": "fast (equivalent)"},
+                  "range_noise_std": settings.range_noise},
+        "fast_paths": settings.fast,
         "goal_threshold": 0.1,
         "max_steps": settings.max_steps,
         "seed": settings.seed,

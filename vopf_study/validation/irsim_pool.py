@@ -39,7 +39,9 @@ class IrsimSettings:
     omnidirectional robot of top speed ``speed`` [m/s]; ``control_period`` [s] the
     step time; ``range_noise`` [m] ir-sim's lidar range noise; ``seed`` the batch's
     seed (scene ``j`` seeds ir-sim with :func:`vopf_runtime.noise.scene_seed`);
-    ``behavior`` the ``vopf`` behaviour's options (table, params, escape, ...).
+    ``behavior`` the ``vopf`` behaviour's options (table, params, escape, ...);
+    ``fast`` the faster paths through ir-sim of
+    :func:`vopf_runtime.integrations.irsim.run_scene` (``False``: ir-sim's own code).
     """
 
     robot_diameter: float
@@ -50,7 +52,7 @@ class IrsimSettings:
     seed: int = 0
     max_steps: int = 1000
     behavior: Mapping[str, Any] = field(default_factory=dict)
-    fast_lidar: bool = True
+    fast: bool = True  # ir-sim's faster paths (vopf_runtime.integrations._irsim_fast)
 
 
 @dataclass(frozen=True)
@@ -100,7 +102,7 @@ def run_scene(
             unicycle=settings.unicycle, speed=settings.speed,
             control_period=settings.control_period, range_noise=settings.range_noise,
             seed=scene_seed(settings.seed, index), max_steps=settings.max_steps,
-            behavior=settings.behavior, name=name, fast_lidar=settings.fast_lidar,
+            behavior=settings.behavior, name=name, fast=settings.fast,
         )  # fmt: skip
     except ValueError as exc:
         raise ValueError(f"ir-sim, scene {name}: {exc}") from None
