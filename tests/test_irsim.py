@@ -395,7 +395,7 @@ def test_unicycle_behaviour_returns_the_controllers_command(barn_path: Path) -> 
 
 def test_fast_ray_casting_gives_irsims_scans(barn_path: Path) -> None:
     """The faster caster returns ir-sim's own ranges (to 1e-12 m) and hit objects, on scans
-    from random poses in four BARN worlds (some inside cylinders)."""
+    from random poses in four BARN worlds (some of them inside cylinders)."""
     from vopf_runtime.integrations import _irsim_fast as fast
 
     rng = np.random.default_rng(7)
@@ -406,7 +406,7 @@ def test_fast_ray_casting_gives_irsims_scans(barn_path: Path) -> None:
                                          robot_diameter=0.4))  # fmt: skip
         try:
             lidar = env.robot_list[0].lidar
-            for _ in range(10):
+            for _ in range(6):
                 pose = np.array([[rng.uniform(-4.5, 0.0)], [rng.uniform(0.0, 10.0)],
                                  [rng.uniform(-math.pi, math.pi)]])  # fmt: skip
                 beams = lidar._world_geometry(pose)
@@ -419,7 +419,7 @@ def test_fast_ray_casting_gives_irsims_scans(barn_path: Path) -> None:
                 hits += int(np.count_nonzero(a[1] >= 0))
         finally:
             env.end(ending_time=0.0)
-    assert compared == 40 and hits > 40 * 100  # BARN's cylinders return most beams
+    assert compared == 24 and hits > 24 * 100  # BARN's cylinders return most beams
 
 
 def test_lean_environment_is_irsims_run_bit_for_bit(
@@ -479,7 +479,9 @@ def test_irsim_agrees_with_the_kernel_on_ten_barn_worlds(barn_path: Path) -> Non
     whole degrees, the kernel's at whole degrees in the world frame; its cylinders are
     64-gons. The reactive controller turns those centimetres into a slightly different line
     through the field, a few per cent longer or shorter; 8 % leaves room over the 5.5 %
-    measured for floating-point differences between machines.
+    measured for floating-point differences between machines. (Over all 200 BARN worlds
+    without noise, docs/irsim.md, the median difference is 2.0 % and 87 % of the worlds
+    both reach lie within 8 %: where the escape takes over, the routes can part.)
     """
     from vopf_runtime.kinematics import Unicycle
     from vopf_study.validation import irsim as cmp

@@ -743,8 +743,8 @@ def run_scene(
 
     ``fast`` takes the faster paths of :mod:`vopf_runtime.integrations._irsim_fast`
     (no per-step bookkeeping of the static obstacles, the same run bit for bit; the
-    lidar's rays cast to about 1e-15 m of ir-sim's ranges): 10-20 times faster on
-    BARN. ``False`` runs ir-sim's own code throughout. Either way ir-sim's ray
+    lidar's rays cast to about 1e-15 m of ir-sim's ranges): 10 to 30 times faster
+    on BARN. ``False`` runs ir-sim's own code throughout. Either way ir-sim's ray
     caster is as it was afterwards.
     """
     if max_steps < 1:

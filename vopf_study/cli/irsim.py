@@ -115,7 +115,7 @@ def register(sub: Any) -> None:
                       help="scenes in the path figure (6)")  # fmt: skip
     many.add_argument("--exact-irsim", action="store_true",
                       help="run ir-sim's own lidar ray casting and per-step bookkeeping of the "
-                           "static obstacles, not the faster paths (10-20 times slower; "
+                           "static obstacles, not the faster paths (10 to 30 times slower; "
                            "docs/irsim.md)")  # fmt: skip
     many.add_argument("--out", type=Path, default=None, help="output directory (required)")
     many.add_argument("--force", action="store_true", help="replace an existing output directory")
