@@ -69,6 +69,7 @@ from typing import Any, Literal
 import numpy as np
 
 import vopf_runtime
+from vopf_runtime._atomic import atomic_write_text
 from vopf_runtime.codec import SHIPPED_TABLES
 from vopf_runtime.controller import Controller, StepResult
 from vopf_runtime.errors import TableError
@@ -709,8 +710,7 @@ def make_env(world: Mapping[str, Any], *, seed: int | None = 0) -> Any:
 
     with tempfile.TemporaryDirectory(prefix="vopf-irsim-") as tmp:
         path = os.path.join(tmp, "world.yaml")
-        with open(path, "w", encoding="utf-8") as f:
-            yaml.safe_dump(dict(world), f, sort_keys=False)
+        atomic_write_text(path, yaml.safe_dump(dict(world), sort_keys=False))
         try:
             with contextlib.redirect_stdout(io.StringIO()):
                 return irsim.make(path, headless=True, display=False, log_level="ERROR",
