@@ -465,47 +465,57 @@ def _kernel_planner() -> Any:
 
 
 def test_irsim_agrees_with_the_kernel_on_ten_barn_worlds(barn_path: Path) -> None:
-    """ir-sim and the kernel, unicycle (2 m/s, 3 rad/s, 2 m/s^2, 6 rad/s^2, 0.1 s), 360-beam
-    lidar, no noise, on every 20th BARN world, capped at 300 steps (30 s; the reached runs
-    take at most 270) to keep the test short: the same outcome on at least 9 of 10 (measured:
-    10, 7 reached and 3 timeouts), and wherever both reach the goal, path lengths within 8 %
-    of the kernel's.
+    """ir-sim and the kernel on every 20th BARN world, as `vopf irsim --scenes` runs them
+    (docs/irsim.md): the shipped unicycle table, a unicycle at 2 m/s, 3 rad/s, 2 m/s^2, 6
+    rad/s^2, 0.1 s, a 360-beam lidar of 2.5 m with 0.02 m range noise (seed 0), 1000 steps,
+    the 0.10 m margin. The same outcome on at least 9 of the 10 (measured: 10, all reached).
+    Where both reach the goal, the path lengths agree within 3 % of the kernel's when neither
+    robot needed the escape, within 50 % when it did, and within 2 % in the median.
 
-    The tolerance: measured, the largest difference on these worlds is 5.5 % (barn-244, 12.38
-    m in ir-sim against 13.10 m), the median 0.30 m. The two simulators are not the same
-    robot: ir-sim integrates each command with an Euler step (x += v cos(theta) dt), the
-    kernel along the exact arc (up to 3 cm apart in one period at 2 m/s and 3 rad/s); ir-sim
-    counts the robot arrived 0.1 m from the goal; its beams are cast from the heading at
-    whole degrees, the kernel's at whole degrees in the world frame; its cylinders are
-    64-gons. The reactive controller turns those centimetres into a slightly different line
-    through the field, a few per cent longer or shorter; 8 % leaves room over the 5.5 %
-    measured for floating-point differences between machines. (Over all 200 BARN worlds
-    without noise, docs/irsim.md, the median difference is 2.0 % and 87 % of the worlds
-    both reach lie within 8 %: where the escape takes over, the routes can part.)
+    The tolerances, measured first. Without an escape the robot follows the field in both,
+    along the same line: the six such worlds here differ by at most 0.9 % (barn-244, 10.91 m
+    in ir-sim against 10.81 m); over all 200 worlds (docs/irsim.md) such runs differ by 0.4 %
+    in the median and 97 % lie within 3 %. The small differences are the robots': ir-sim
+    integrates each command with an Euler step (x += v cos(theta) dt), the kernel along the
+    exact arc (up to 3 cm apart in one period at 2 m/s and 3 rad/s); ir-sim counts the robot
+    arrived 0.1 m from the goal; its beams are cast from the heading, the kernel's at whole
+    degrees in the world frame; its cylinders are 64-gons; the noises are independent draws.
+    With the escape (boundary following out of a trap) a few millimetres decide where the
+    robot leaves the boundary: here 2.6 %, 2.9 %, 7.6 % and 38 % (barn-271: 26.4 m in ir-sim,
+    19.1 m in the kernel, the same two escapes); over 200 worlds 3.8 % in the median and 90 %
+    within 28 %. 3 % is three times the largest field-only difference measured here, 50 %
+    above the largest escape one; the median over all ten (0.7 %) is held to 2 %.
     """
     from vopf_runtime.kinematics import Unicycle
     from vopf_study.validation import irsim as cmp
     from vopf_study.validation.irsim_pool import IrsimSettings
 
     scenes = load_scenes(barn_path)[::20]
-    settings = IrsimSettings(robot_diameter=0.4, unicycle=Unicycle(), max_steps=300,
+    settings = IrsimSettings(robot_diameter=0.4, unicycle=Unicycle(), max_steps=1000,
+                             range_noise=0.02, seed=0,
                              behavior={"accept_kinematics": True})  # fmt: skip
     c = cmp.compare(scenes, _kernel_planner(), settings, margin=0.1, workers=2)
     kernel, irsim = cmp.kernel_outcomes(c), cmp.irsim_outcomes(c)
     same = [cmp.same_outcome(a, b) for a, b in zip(kernel, irsim, strict=True)]
     assert sum(same) >= 9, list(zip([s.name for s in scenes], kernel, irsim, strict=True))
-    assert irsim.count("reached") >= 6 and "collision" not in irsim
+    assert irsim.count("reached") >= 8 and "collision" not in irsim
     kr, ir = c.validation.runs[0].result, c.validation.runs[1].result
     both = [j for j in range(10) if kernel[j] == irsim[j] == "reached"]
-    assert len(both) >= 6
+    assert len(both) >= 8
+    deviations, field_only = [], 0
     for j in both:
         k_len, i_len = float(kr.length[0, j]), float(ir.length[0, j])
-        assert 9.0 < k_len < 15.0, (scenes[j].name, k_len)  # BARN's 10 m field, and round
-        assert abs(i_len - k_len) <= 0.08 * k_len, (scenes[j].name, i_len, k_len)
+        assert 9.5 < k_len < 30.0, (scenes[j].name, k_len)  # BARN's field is 10 m long
+        escaped = int(kr.escapes[0, j]) > 0 or c.runs[j].escapes > 0
+        deviation = abs(i_len - k_len) / k_len
+        assert deviation <= (0.50 if escaped else 0.03), (scenes[j].name, i_len, k_len, escaped)
+        field_only += not escaped
+        deviations.append(deviation)
         assert c.runs[j].min_clearance >= 0.1  # reached is reached with the margin kept
+    assert field_only >= 4  # the tight bound is tested on most of them
+    assert float(np.median(deviations)) <= 0.02
     a = cmp.agreement(c)
     assert a["same_outcome"] == sum(same) and a["both_reached"] == len(both)
-    assert a["path_length_diff_m"]["median_abs"] < 0.5
 
 
 def test_cli_scenes_writes_both_planners(
