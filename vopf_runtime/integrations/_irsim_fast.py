@@ -29,9 +29,9 @@ against every other. Two replacements take a BARN step from 40-90 ms to about
   own caster. The ranges agree with ir-sim's to about 1e-15 m, not bit for
   bit: ir-sim computes the beam-segment denominators as a matrix product, which
   BLAS may fuse into multiply-adds (OpenBLAS does on this project's machines),
-  and this caster as plain products. A run then agrees with ir-sim's to about
-  1e-11 m, except where a long stretch of escape manoeuvres amplifies the last
-  bits into another path (as ir-sim's own runs can part between two CPUs).
+  and this caster as plain products. A run then agrees with ir-sim's to the last
+  digits (1e-15 to 1e-12 m), except where a long stretch of escape manoeuvres
+  amplifies them into another path (as ir-sim's own runs can part between two CPUs).
 """
 
 from __future__ import annotations
