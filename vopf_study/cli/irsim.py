@@ -196,13 +196,11 @@ def _tables(args: argparse.Namespace, irsim: Any) -> tuple[Any, dict[str, Any], 
     ``Unicycle`` or ``None`` (holonomic).
     """
     # numpy and numba load when the command runs, not for `vopf --help`
-    import numpy as np
-
     import vopf_runtime
     from vopf_runtime.codec import SHIPPED_TABLES
     from vopf_runtime.escape import Escape
     from vopf_runtime.kinematics import Unicycle
-    from vopf_study.validation.validate import Planner, escape_from_options, fixed_levels
+    from vopf_study.validation.validate import Planner, entry_planner, fixed_levels
 
     limits = Unicycle(
         args.max_speed or 2.0, args.max_turn_rate or 3.0, args.max_accel or 2.0,
@@ -247,17 +245,7 @@ def _tables(args: argparse.Namespace, irsim: Any) -> tuple[Any, dict[str, Any], 
         kinematics = None
     else:
         kinematics = entry.kinematics  # the entry's model, as `vopf validate`
-    levels = np.array([[s.step_size, s.lam, s.eta] for s in entry.steps])
-    escape = None
-    if entry.escape is not None:
-        escape = escape_from_options(entry.escape.kind, dict(entry.escape.options))
-    if args.escape is True and escape is None:
-        escape = Escape()
-    if args.escape is False:
-        escape = None
-    planner = Planner("primary", levels, escape=escape,
-                      description=f"table {label}, entry for {entry.robot_diameter} m",
-                      keep=entry.keep)  # fmt: skip
+    planner = entry_planner(entry, label, escape=args.escape)
     source = {"table": label, "table_sha256": table.content_sha256,
               "table_entry_diameter": entry.robot_diameter}  # fmt: skip
     return planner, behavior, kinematics, source

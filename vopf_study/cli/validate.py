@@ -162,9 +162,7 @@ def register(sub: Any) -> None:
 
 def _primary(args: argparse.Namespace) -> tuple[Any, dict[str, Any], Unicycle | None]:
     # numpy and numba load when the command runs, not for `vopf --help`
-    import numpy as np
-
-    from vopf_study.validation.validate import Planner, escape_from_options, fixed_levels
+    from vopf_study.validation.validate import Planner, entry_planner, fixed_levels
 
     if args.params is not None:
         lam, eta = args.params
@@ -175,17 +173,7 @@ def _primary(args: argparse.Namespace) -> tuple[Any, dict[str, Any], Unicycle | 
         return planner, {"params": [lam, eta]}, None
     table, label = load_named_table(args.table, sensor=args.sensor, kinematics=args.kinematics)
     entry = table.robot(args.robot_diameter)
-    levels = np.array([[s.step_size, s.lam, s.eta] for s in entry.steps])
-    escape = None
-    if entry.escape is not None:
-        escape = escape_from_options(entry.escape.kind, dict(entry.escape.options))
-    if args.escape is True and escape is None:
-        escape = Escape()
-    if args.escape is False:
-        escape = None
-    planner = Planner("primary", levels, escape=escape,
-                      description=f"table {label}, entry for {entry.robot_diameter} m",
-                      keep=entry.keep if args.keep is None else args.keep)  # fmt: skip
+    planner = entry_planner(entry, label, escape=args.escape, keep=args.keep)
     return planner, {"table": label, "table_sha256": table.content_sha256,
                      "table_entry_diameter": entry.robot_diameter}, entry.kinematics  # fmt: skip
 

@@ -98,6 +98,25 @@ def fixed_levels(lam: float, eta: float) -> np.ndarray:
     return np.array([[1.0, float(lam), float(eta)]])
 
 
+def entry_planner(
+    entry: Any, label: str, *, escape: bool | None = None, keep: float | None = None
+) -> Planner:
+    """The primary planner of a table entry (:class:`vopf_runtime.RobotEntry`): its step
+    levels, its escape (``escape`` True or False forces one on or off; True keeps the
+    entry's own, or the defaults) and its kept clearance (``keep`` [m] replaces it)."""
+    levels = np.array([[s.step_size, s.lam, s.eta] for s in entry.steps])
+    chosen = None
+    if entry.escape is not None:
+        chosen = escape_from_options(entry.escape.kind, dict(entry.escape.options))
+    if escape is True and chosen is None:
+        chosen = Escape()
+    if escape is False:
+        chosen = None
+    return Planner("primary", levels, escape=chosen,
+                   description=f"table {label}, entry for {entry.robot_diameter} m",
+                   keep=entry.keep if keep is None else keep)  # fmt: skip
+
+
 def baseline_planners(primary: Planner) -> list[Planner]:
     """``classical`` (no virtual obstacle, the primary's eta, no escape) and ``paper-fixed``."""
     classical = primary.levels.copy()
