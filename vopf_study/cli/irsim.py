@@ -13,8 +13,6 @@ command runs.
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import json
 import math
 import os
@@ -24,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from vopf_study.cli.argtypes import int_at_least, non_negative_float, positive_float
-from vopf_study.cli.validate import _params
+from vopf_study.cli.validate import _params, csv_text
 
 _int_positive = int_at_least(1)
 _positive = positive_float
@@ -251,14 +249,6 @@ def _tables(args: argparse.Namespace, irsim: Any) -> tuple[Any, dict[str, Any], 
     return planner, behavior, kinematics, source
 
 
-def _csv(rows: list[dict[str, Any]]) -> str:
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    return buf.getvalue()
-
-
 def run_scenes(args: argparse.Namespace) -> int:
     if args.robot_diameter is None:
         raise ValueError("vopf irsim --scenes: expected --robot-diameter D [m]; found none")
@@ -342,7 +332,7 @@ def run_scenes(args: argparse.Namespace) -> int:
     }  # fmt: skip
     doc["agreement"] = cmp.agreement(c)
     atomic_write_text(args.out / "metrics.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
-    atomic_write_text(args.out / "scenes.csv", _csv(cmp.scene_rows(c)))
+    atomic_write_text(args.out / "scenes.csv", csv_text(cmp.scene_rows(c)))
     figs.success_by_planner(v, args.out / "success.png")
     shown = cmp.shown_scenes(c, args.overlays or 6)
     rollouts = {cmp.KERNEL: paths_for(v, v.runs[0], shown), cmp.IRSIM: cmp.irsim_rollouts(c, shown)}

@@ -207,6 +207,15 @@ def load_named_table(
     return vopf_runtime.load_table(Path(name)), str(name)
 
 
+def csv_text(rows: list[dict[str, Any]]) -> str:
+    """``rows`` as CSV text, the first row's keys as the header (scenes.csv)."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    return buf.getvalue()
+
+
 def run(args: argparse.Namespace) -> int:
     # numba and matplotlib load when the command runs, not for `vopf --help`
     from vopf_study.figures import validation as figs
@@ -272,11 +281,7 @@ def run(args: argparse.Namespace) -> int:
     doc = metrics(v, scenes_file=str(args.scenes))
     atomic_write_text(args.out / "metrics.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
     rows = per_scene_rows(v)
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    atomic_write_text(args.out / "scenes.csv", buf.getvalue())
+    atomic_write_text(args.out / "scenes.csv", csv_text(rows))
     figs.success_by_planner(v, args.out / "success.png")
     shown = sample_scenes(v, max(1, args.overlays))
     rollouts = {r.planner.name: paths_for(v, r, shown) for r in v.runs}
