@@ -618,6 +618,7 @@ def scene_world(
     lidar_range: float = LIDAR_RANGE,
     range_noise: float = 0.0,
     behavior: Mapping[str, Any] | None = None,
+    behavior_name: str = BEHAVIOR,
 ) -> dict[str, Any]:
     """The ir-sim world of a disc scene, as the dict a world file's YAML reads into.
 
@@ -635,6 +636,10 @@ def scene_world(
     ``acce [a_max, alpha_max]`` and the step time ``unicycle.dt``, its
     behaviour ``kinematics: unicycle``; without, an omnidirectional one (``omni``)
     of top speed ``speed`` [m/s] and step time ``control_period`` [s].
+
+    ``behavior_name`` another ir-sim behaviour than ``vopf`` (``rvo``, ``sfm``, ``dash``, a
+    registered one: ``behavior`` its options) drives the same robot from ir-sim's objects,
+    not from a lidar: the robot then has no sensor (no ray casting, no noise draws).
     """
     robot_radius = float(robot_diameter) / 2.0
     sx, sy = float(start[0]), float(start[1])
@@ -644,8 +649,8 @@ def scene_world(
     ys = [sy, gy, *(r[1] for r in rows)]
     x0, y0 = math.floor(min(xs) - 1.0), math.floor(min(ys) - 1.0)
     dt = float(unicycle.dt if unicycle is not None else control_period)
-    options: dict[str, Any] = {"name": BEHAVIOR}
-    if unicycle is not None:
+    options: dict[str, Any] = {"name": behavior_name}
+    if unicycle is not None and behavior_name == BEHAVIOR:
         options["kinematics"] = "unicycle"
     options.update(behavior or {})
     lidar: dict[str, Any] = {
@@ -663,7 +668,7 @@ def scene_world(
         "state": [sx, sy, math.atan2(gy - sy, gx - sx)],
         "goal": [gx, gy, 0.0],
         "behavior": options,
-        "sensors": [lidar],
+        "sensors": [lidar] if behavior_name == BEHAVIOR else [],
     }
     if unicycle is not None:
         robot["kinematics"] = {"name": "diff"}
@@ -736,10 +741,16 @@ def run_scene(
     behavior: Mapping[str, Any] | None = None,
     name: str = "scene",
     fast: bool = True,
+    behavior_name: str = BEHAVIOR,
 ) -> RunResult:
     """Drive the ir-sim world of a disc scene (:func:`scene_world`) with the ``vopf``
     behaviour, headless, until the robot arrives, collides, stalls (the controller
     finds no force: the kernel's rollout ends there too) or ``max_steps`` pass.
+
+    ``behavior_name`` drives it with another registered ir-sim behaviour instead
+    (``behavior``: its options; :func:`scene_world`), through the same loop: the same
+    arrival (ir-sim's ``arrive``), collision (``collision``), least clearance and path;
+    it never stalls (``escapes`` 0).
 
     ``fast`` takes the faster paths of :mod:`vopf_runtime.integrations._irsim_fast`
     (no per-step bookkeeping of the static obstacles, the same run bit for bit; the
@@ -754,6 +765,7 @@ def run_scene(
     world = scene_world(
         start, goal, obstacles, robot_diameter=robot_diameter, unicycle=unicycle, speed=speed,
         control_period=control_period, range_noise=range_noise, behavior=behavior,
+        behavior_name=behavior_name,
     )  # fmt: skip
     was = _irsim_fast.installed()
     if fast:
@@ -765,7 +777,8 @@ def run_scene(
         if fast:
             _irsim_fast.lean(env)
         try:
-            return _drive(env, name, {}, max_steps, None, None, stop_on_stall=True)
+            return _drive(env, name, {}, max_steps, None, None, stop_on_stall=True,
+                          ours=behavior_name == BEHAVIOR)  # fmt: skip
         finally:
             with contextlib.suppress(Exception):
                 env.end(ending_time=0.0)
@@ -785,6 +798,7 @@ def _drive(
     gif: str | os.PathLike[str] | None,
     *,
     stop_on_stall: bool = False,
+    ours: bool = True,
 ) -> RunResult:
     import shapely  # comes with ir-sim; loaded with the simulation, not with the behaviour
 
@@ -792,8 +806,10 @@ def _drive(
     if not robots:
         raise ValueError(f"{name}: expected a robot in the world file; found none")
     robot = robots[0]
-    behavior = behavior_of(robot)
-    behavior.configure(**overrides)
+    behavior: VopfBehavior | None = None  # None: another of ir-sim's behaviours drives
+    if ours:
+        behavior = behavior_of(robot)
+        behavior.configure(**overrides)
     obstacles = [o for o in env.obstacle_list if not getattr(o, "unobstructed", False)]
     shapes = np.array([o.geometry for o in obstacles], dtype=object)
     tree = None
@@ -827,7 +843,7 @@ def _drive(
             env.render()
         positions.append(np.asarray(robot.state, dtype=float).ravel()[:2].copy())
         least = min(least, clearance())
-        last_step = behavior.last
+        last_step = None if behavior is None else behavior.last
         if last_step is not None and last_step.escapes > escapes:
             escapes = last_step.escapes
         if robot.collision:
@@ -852,7 +868,7 @@ def _drive(
         out = Path(gif)
         out.parent.mkdir(parents=True, exist_ok=True)
         shutil.move(made, out)
-    last_step = behavior.last
+    last_step = None if behavior is None else behavior.last
     path = np.array(positions)
     moves = np.diff(path, axis=0)
     return RunResult(

@@ -33,7 +33,7 @@ MAX_STEPS_SCENES = 1000  # 100 s at the 0.1 s period: BARN's time limit
 # the options of one form only, with the value that means "not given"
 _SCENES_ONLY = ("robot_diameter", "kinematics", "max_speed", "max_turn_rate", "max_accel",
                 "max_turn_accel", "control_period", "range_noise", "margin", "workers", "out",
-                "overlays")  # fmt: skip
+                "overlays", "baselines", "baseline_option")  # fmt: skip
 _WORLD_ONLY = ("speed", "gif")
 
 
@@ -115,6 +115,15 @@ def register(sub: Any) -> None:
                       help="run ir-sim's own lidar ray casting and per-step bookkeeping of the "
                            "static obstacles, not the faster paths (10 to 30 times slower; "
                            "docs/irsim.md)")  # fmt: skip
+    many.add_argument("--baselines", default=None, metavar="NAME,...",
+                      help="also drive the robot with ir-sim's own behaviours, in the same "
+                           "worlds and pool: rvo (velocity obstacles), sfm (social force "
+                           "model), dash (straight at the goal); they see ir-sim's objects, "
+                           "not a lidar (docs/irsim.md)")  # fmt: skip
+    many.add_argument("--baseline-option", action="append", default=None,
+                      metavar="NAME.key=value",
+                      help="an option of a baseline's behaviour, e.g. sfm.vmax=1.5 (a JSON "
+                           "number or boolean, else a string; repeatable)")  # fmt: skip
     many.add_argument("--out", type=Path, default=None, help="output directory (required)")
     many.add_argument("--force", action="store_true", help="replace an existing output directory")
     p.set_defaults(func=run)
@@ -265,6 +274,10 @@ def run_scenes(args: argparse.Namespace) -> int:
                 f"unicycle only; found {'it' if len(given) == 1 else 'them'} with --kinematics "
                 f"holonomic"
             )
+    from vopf_study.validation import irsim_baselines as peers
+
+    names = peers.parse_baselines(args.baselines) if args.baselines is not None else []
+    options = peers.parse_options(args.baseline_option or [], names)
     irsim = _integration()
     # numba and matplotlib load when the command runs, not for `vopf --help`
     from vopf_runtime._atomic import atomic_write_text
@@ -292,6 +305,8 @@ def run_scenes(args: argparse.Namespace) -> int:
         behavior=behavior,
         fast=not args.exact_irsim,
     )
+    peers.check_registered(names, "diff" if kinematics is not None else "omni")
+    baselines = peers.baseline_settings(names, options, settings)
     margin = 0.10 if args.margin is None else args.margin
     workers = args.workers or os.cpu_count() or 1
     prepare_dir(args.out, force=args.force, kind="irsim")
@@ -305,7 +320,8 @@ def run_scenes(args: argparse.Namespace) -> int:
             bars[:] = [progress.bar(total, label, "scene" if total > 1 else "batch")]
             return lambda: bars[0].update(1)
 
-        c = cmp.compare(scenes, planner, settings, margin=margin, workers=workers, progress=bar)
+        c = cmp.compare(scenes, planner, settings, margin=margin, workers=workers, progress=bar,
+                        baselines=baselines)  # fmt: skip
     elapsed = time.perf_counter() - t0
     v = c.validation
     v.settings.update(source)
@@ -329,6 +345,13 @@ def run_scenes(args: argparse.Namespace) -> int:
         "seconds_per_scene_mean": round(sum(r.seconds for r in c.runs) / len(c.runs), 3),
         "steps": int(sum(r.steps for r in c.runs)),
         "kernel_seconds": round(c.kernel_seconds, 3),
+        "baselines": {
+            name: {"behavior": b.behavior_name, "options": dict(b.behavior),
+                   "module": b.behavior_module, "sensing": "ir-sim's objects (true shapes)",
+                   "seconds": round(sum(r.seconds for r in c.baselines[name]), 3),
+                   "steps": int(sum(r.steps for r in c.baselines[name]))}
+            for name, b in baselines.items()
+        },
     }  # fmt: skip
     doc["agreement"] = cmp.agreement(c)
     atomic_write_text(args.out / "metrics.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
@@ -336,6 +359,7 @@ def run_scenes(args: argparse.Namespace) -> int:
     figs.success_by_planner(v, args.out / "success.png")
     shown = cmp.shown_scenes(c, args.overlays or 6)
     rollouts = {cmp.KERNEL: paths_for(v, v.runs[0], shown), cmp.IRSIM: cmp.irsim_rollouts(c, shown)}
+    rollouts.update({name: cmp.irsim_rollouts(c, shown, name) for name in baselines})
     figs.path_overlays(v, args.out / "paths.png", shown, rollouts)
     figs.clearance_histogram(v, args.out / "clearance.png")
     for name, m in doc["planners"].items():

@@ -12,7 +12,8 @@ from vopf_study.figures.png import pyplot, save_png
 from vopf_study.validation.validate import Validation, least_clearance, outcomes
 
 COLOURS = {"primary": "tab:blue", "classical": "tab:red", "paper-fixed": "tab:orange",
-           "kernel": "tab:blue", "irsim": "tab:purple"}  # fmt: skip
+           "kernel": "tab:blue", "irsim": "tab:purple", "rvo": "tab:olive", "sfm": "tab:cyan",
+           "dash": "tab:brown"}  # fmt: skip
 OUTCOME_COLOURS = {
     "reached": "tab:green",
     "unsafe": "gold",

@@ -6,7 +6,9 @@ collision checks, the runtime controller as its ``vopf`` behaviour) and in the
 kernel (:func:`vopf_study.validation.validate.validate` without the baselines:
 the jitted rollouts). Both become planners of one
 :class:`~vopf_study.validation.validate.Validation`, ``kernel`` and ``irsim``, so
-that ``vopf validate``'s metrics, rows and figures apply to both unchanged.
+that ``vopf validate``'s metrics, rows and figures apply to both unchanged. Baselines
+(ir-sim's own behaviours, :mod:`vopf_study.validation.irsim_baselines`) run in the same
+pool through the same loop and become further planners, each named as its baseline.
 
 An ir-sim run is ``reached`` when ir-sim says the robot arrived (within its goal
 threshold, 0.1 m) and its least clearance kept the margin (else ``unsafe``),
@@ -19,8 +21,8 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -31,7 +33,7 @@ from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
 from vopf_study.engine.rollout import STATUS_NAMES, BatchResult, Rollout
 from vopf_study.scenes.format import Scene
-from vopf_study.validation.irsim_pool import IrsimSettings, SceneRun, run_scenes
+from vopf_study.validation.irsim_pool import IrsimSettings, SceneRun, run_planners
 from vopf_study.validation.validate import (
     Planner,
     PlannerRun,
@@ -65,12 +67,15 @@ _AS_IRSIM = {"max_steps": "timeout", "stuck": "timeout"}
 @dataclass(frozen=True, eq=False)
 class Comparison:
     """The kernel's and ir-sim's runs of the same scenes: ``validation`` holds both as
-    planners (``kernel`` first), ``runs`` ir-sim's per scene (paths, wall times)."""
+    planners (``kernel`` first, ``irsim``, then the baselines), ``runs`` ir-sim's per scene
+    (paths, wall times), ``baselines`` each baseline's; ``irsim_seconds`` the wall time of
+    all the ir-sim runs (one pool)."""
 
     validation: Validation
     runs: Sequence[SceneRun]
     kernel_seconds: float
     irsim_seconds: float
+    baselines: Mapping[str, Sequence[SceneRun]] = field(default_factory=dict)
 
 
 def _batch(runs: Sequence[SceneRun], robot_radius: float) -> BatchResult:
@@ -93,6 +98,12 @@ def _batch(runs: Sequence[SceneRun], robot_radius: float) -> BatchResult:
     )
 
 
+def _peer_planner(name: str, b: IrsimSettings) -> Planner:
+    """A baseline as a planner: no levels, no virtual obstacle, no escape."""
+    description = f"ir-sim's {b.behavior_name} behaviour, options {dict(b.behavior)}"
+    return Planner(name, np.empty((0, 3)), virtual=False, description=description)
+
+
 def compare(
     scenes: Sequence[Scene],
     primary: Planner,
@@ -103,14 +114,21 @@ def compare(
     beams: int = 360,
     lidar_range: float = 2.5,
     progress: Callable[[str, int], Callable[[], None]] | None = None,
+    baselines: Mapping[str, IrsimSettings] | None = None,
 ) -> Comparison:
     """Run ``scenes`` in the kernel (planner ``primary``, renamed ``kernel``) and in ir-sim
     (``settings``), with the same robot, lidar (``beams`` over the full circle,
     ``lidar_range`` [m]), range noise, limits and step limit.
 
+    ``baselines`` (name -> settings, as
+    :func:`vopf_study.validation.irsim_baselines.baseline_settings` makes them) run the
+    same scenes in ir-sim with other behaviours, in the same pool: planners named as the
+    baselines, after ``irsim``.
+
     ``progress(label, total)`` returns a callable advanced once per finished unit
-    (the kernel's batch, then each ir-sim scene).
+    (the kernel's batch, then each ir-sim run).
     """
+    baselines = dict(baselines or {})
     kinematics = settings.unicycle
     dt = settings.control_period if kinematics is None else kinematics.dt
     step = settings.speed * dt if kinematics is None else kinematics.v_max * kinematics.dt
@@ -129,31 +147,41 @@ def compare(
     kernel_seconds = time.perf_counter() - t0
     if tick is not None:
         tick()
-    tick = progress("ir-sim", len(scenes)) if progress is not None else None
+    planners = [settings, *baselines.values()]
+    tick = progress("ir-sim", len(scenes) * len(planners)) if progress is not None else None
     t0 = time.perf_counter()
-    runs = run_scenes(
-        scenes, settings, workers=workers, done=None if tick is None else (lambda _: tick())
+    runs, *others = run_planners(
+        scenes, planners, workers=workers, done=None if tick is None else (lambda _: tick())
     )
     irsim_seconds = time.perf_counter() - t0
     irsim_planner = Planner(
         IRSIM, primary.levels, virtual=primary.virtual, escape=primary.escape,
         description=f"ir-sim: {primary.description}", keep=primary.keep,
     )  # fmt: skip
-    batch = _batch(runs, settings.robot_diameter / 2.0)
-    both = Validation(
-        v.scenes, [v.runs[0], PlannerRun(irsim_planner, batch)], v.robot_diameter, v.sensor,
-        v.policy, v.max_steps, settings=dict(v.settings), margin=v.margin, widest=v.widest,
-        control_period=v.control_period, noise=v.noise, kinematics=v.kinematics,
-    )  # fmt: skip
-    return Comparison(both, runs, kernel_seconds, irsim_seconds)
-
-
-def irsim_outcomes(c: Comparison) -> list[str]:
-    """Per scene, ir-sim's outcome: ``reached``, ``unsafe``, ``collision``, ``stalled`` or
-    ``timeout``."""
-    return [
-        "timeout" if o == "max_steps" else o for o in outcomes(c.validation, c.validation.runs[1])
+    radius = settings.robot_diameter / 2.0
+    peers = [
+        PlannerRun(_peer_planner(name, b), _batch(peer_runs, radius))
+        for (name, b), peer_runs in zip(baselines.items(), others, strict=True)
     ]
+    every = Validation(
+        v.scenes, [v.runs[0], PlannerRun(irsim_planner, _batch(runs, radius)), *peers],
+        v.robot_diameter, v.sensor, v.policy, v.max_steps, settings=dict(v.settings),
+        margin=v.margin, widest=v.widest, control_period=v.control_period, noise=v.noise,
+        kinematics=v.kinematics,
+    )  # fmt: skip
+    return Comparison(every, runs, kernel_seconds, irsim_seconds,
+                      dict(zip(baselines, others, strict=True)))  # fmt: skip
+
+
+def irsim_outcomes(c: Comparison, planner: str = IRSIM) -> list[str]:
+    """Per scene, the outcome of an ir-sim planner (``irsim`` or a baseline): ``reached``,
+    ``unsafe``, ``collision``, ``stalled`` or ``timeout``."""
+    run = c.validation.run(planner)
+    return ["timeout" if o == "max_steps" else o for o in outcomes(c.validation, run)]
+
+
+def _sim_runs(c: Comparison, planner: str) -> Sequence[SceneRun]:
+    return c.runs if planner == IRSIM else c.baselines[planner]
 
 
 def kernel_outcomes(c: Comparison) -> list[str]:
@@ -203,28 +231,39 @@ def agreement(c: Comparison) -> dict[str, Any]:
 
 def scene_rows(c: Comparison) -> list[dict[str, Any]]:
     """One row per scene: ir-sim's outcome and the kernel's side by side (``vopf validate``'s
-    columns, prefixed ``irsim_`` and ``kernel_``), whether they agree, ir-sim's wall time."""
+    columns, prefixed ``irsim_`` and ``kernel_``), whether they agree, ir-sim's wall time;
+    then each baseline's columns and wall time, prefixed with its name (``rvo_status``, ...)."""
     rows = per_scene_rows(c.validation)  # (scene, planner) rows, planner by planner
     k = len(c.validation.scenes)
-    kernel, irsim = rows[:k], rows[k:]
-    i_out = irsim_outcomes(c)
+    names = [r.planner.name for r in c.validation.runs]
+    block = {name: rows[i * k : (i + 1) * k] for i, name in enumerate(names)}
+    sims = names[1:]  # irsim, then the baselines
+    status = {name: irsim_outcomes(c, name) for name in sims}
     out = []
-    for j, (a, b) in enumerate(zip(kernel, irsim, strict=True)):
+    for j, a in enumerate(block[KERNEL]):
         row: dict[str, Any] = {"scene": a["scene"]}
-        b = {("steps" if key == "moves" else key): value for key, value in b.items()}
-        b["status"] = i_out[j]
-        row["irsim_status"] = b["status"]
+        row["irsim_status"] = status[IRSIM][j]
         row["kernel_status"] = a["status"]
-        row["same_outcome"] = same_outcome(a["status"], b["status"])
-        for key, value in b.items():
-            if key not in ("scene", "planner", "status"):
-                row[f"irsim_{key}"] = value
-        for key, value in a.items():
-            if key not in ("scene", "planner", "status"):
-                row[f"kernel_{key}"] = value
+        row["same_outcome"] = same_outcome(a["status"], status[IRSIM][j])
+        _columns(row, IRSIM, block[IRSIM][j])
+        _columns(row, KERNEL, a)
         row["irsim_seconds"] = round(c.runs[j].seconds, 3)
+        for name in sims[1:]:
+            row[f"{name}_status"] = status[name][j]
+            _columns(row, name, block[name][j])
+            row[f"{name}_seconds"] = round(c.baselines[name][j].seconds, 3)
         out.append(row)
     return out
+
+
+def _columns(row: dict[str, Any], prefix: str, planner_row: Mapping[str, Any]) -> None:
+    """``planner_row``'s columns but the scene, planner and status, prefixed (an ir-sim
+    planner's ``moves`` are its ``steps``)."""
+    for key, value in planner_row.items():
+        if key not in ("scene", "planner", "status"):
+            if key == "moves" and prefix != KERNEL:
+                key = "steps"
+            row[f"{prefix}_{key}"] = value
 
 
 def shown_scenes(c: Comparison, k: int) -> list[int]:
@@ -237,11 +276,13 @@ def shown_scenes(c: Comparison, k: int) -> list[int]:
     return (differ[: k // 2] + rest)[:k]
 
 
-def irsim_rollouts(c: Comparison, indices: Sequence[int]) -> list[Rollout]:
-    """ir-sim's paths of the scenes ``indices``, as rollouts for the path figure."""
+def irsim_rollouts(c: Comparison, indices: Sequence[int], planner: str = IRSIM) -> list[Rollout]:
+    """The paths of an ir-sim planner (``irsim`` or a baseline) through the scenes
+    ``indices``, as rollouts for the path figure."""
     out = []
+    runs = _sim_runs(c, planner)
     for j in indices:
-        run = c.runs[j]
+        run = runs[j]
         status = STATUS_NAMES[_CODE[run.outcome]]
         out.append(Rollout(run.path, np.full(len(run.path), math.nan), status, run.escapes))
     return out

@@ -15,6 +15,7 @@ with the kernel's.
 
 from __future__ import annotations
 
+import importlib
 import multiprocessing
 import os
 import time
@@ -28,7 +29,7 @@ import numpy as np
 from vopf_runtime.kinematics import Unicycle
 from vopf_runtime.noise import scene_seed
 
-__all__ = ["IrsimSettings", "SceneRun", "run_scene", "run_scenes"]
+__all__ = ["IrsimSettings", "SceneRun", "run_planners", "run_scene", "run_scenes"]
 
 
 @dataclass(frozen=True)
@@ -41,7 +42,10 @@ class IrsimSettings:
     seed (scene ``j`` seeds ir-sim with :func:`vopf_runtime.noise.scene_seed`);
     ``behavior`` the ``vopf`` behaviour's options (table, params, escape, ...);
     ``fast`` the faster paths through ir-sim of
-    :func:`vopf_runtime.integrations.irsim.run_scene` (``False``: ir-sim's own code).
+    :func:`vopf_runtime.integrations.irsim.run_scene` (``False``: ir-sim's own code);
+    ``behavior_name`` the ir-sim behaviour that drives the robot (``vopf``, or a baseline
+    of :mod:`vopf_study.validation.irsim_baselines`, ``behavior`` then its options) and
+    ``behavior_module`` a module the worker imports first (one that registers it).
     """
 
     robot_diameter: float
@@ -53,6 +57,8 @@ class IrsimSettings:
     max_steps: int = 1000
     behavior: Mapping[str, Any] = field(default_factory=dict)
     fast: bool = True  # ir-sim's faster paths (vopf_runtime.integrations._irsim_fast)
+    behavior_name: str = "vopf"
+    behavior_module: str | None = None
 
 
 @dataclass(frozen=True)
@@ -95,6 +101,8 @@ def run_scene(
     # ir-sim loads here, in the worker, not when the module is imported
     from vopf_runtime.integrations import irsim
 
+    if settings.behavior_module is not None:
+        importlib.import_module(settings.behavior_module)  # registers its behaviour
     t0 = time.perf_counter()
     try:
         r = irsim.run_scene(
@@ -103,6 +111,7 @@ def run_scene(
             control_period=settings.control_period, range_noise=settings.range_noise,
             seed=scene_seed(settings.seed, index), max_steps=settings.max_steps,
             behavior=settings.behavior, name=name, fast=settings.fast,
+            behavior_name=settings.behavior_name,
         )  # fmt: skip
     except ValueError as exc:
         raise ValueError(f"ir-sim, scene {name}: {exc}") from None
@@ -124,39 +133,61 @@ def run_scenes(
     workers: int | None = None,
     done: Callable[[SceneRun], None] | None = None,
 ) -> list[SceneRun]:
-    """Every scene (``start``, ``goal``, ``obstacles``, ``name``) in ir-sim, in scene order.
+    """Every scene (``start``, ``goal``, ``obstacles``, ``name``) in ir-sim, in scene order
+    (:func:`run_planners` with one planner)."""
+    return run_planners(scenes, [settings], workers=workers, done=done)[0]
+
+
+def _task(k: int, *args: Any) -> tuple[int, SceneRun]:
+    return k, run_scene(*args)
+
+
+def run_planners(
+    scenes: Sequence[Any],
+    planners: Sequence[IrsimSettings],
+    *,
+    workers: int | None = None,
+    done: Callable[[SceneRun], None] | None = None,
+) -> list[list[SceneRun]]:
+    """Every scene with each of ``planners`` (settings, one per planner): per planner, its
+    runs in scene order. Each (planner, scene) pair is one task of one pool.
 
     ``workers`` processes (default ``os.cpu_count()``; 1 runs in this process, no
     pool); ``done`` is called with each run as it finishes (a progress bar). The
     first scene that fails stops the batch: its ``ValueError`` is raised, the
-    scenes not yet started are cancelled.
+    tasks not yet started are cancelled.
     """
-    n_workers = max(1, min(workers or os.cpu_count() or 1, len(scenes)))
     tasks = [
-        (j, s.name, tuple(s.start), tuple(s.goal), [tuple(o) for o in s.obstacles], settings)
+        (k, j, s.name, tuple(s.start), tuple(s.goal), [tuple(o) for o in s.obstacles], settings)
+        for k, settings in enumerate(planners)
         for j, s in enumerate(scenes)
     ]
-    out: list[SceneRun | None] = [None] * len(tasks)
+    n_workers = max(1, min(workers or os.cpu_count() or 1, len(tasks)))
+    out: list[list[SceneRun | None]] = [[None] * len(scenes) for _ in planners]
+
+    def keep(k: int, run: SceneRun) -> None:
+        out[k][run.index] = run
+        if done is not None:
+            done(run)
+
     if n_workers == 1:
         _init_worker()
         for task in tasks:
-            run = run_scene(*task)
-            out[run.index] = run
-            if done is not None:
-                done(run)
-        return [r for r in out if r is not None]
-    with ProcessPoolExecutor(n_workers, mp_context=_context(), initializer=_init_worker) as pool:
-        pending: set[Future[SceneRun]] = {pool.submit(run_scene, *task) for task in tasks}
-        try:
-            while pending:
-                finished, pending = wait(pending, return_when=FIRST_EXCEPTION)
-                for f in finished:
-                    run = f.result()  # a failed scene raises here
-                    out[run.index] = run
-                    if done is not None:
-                        done(run)
-        except BaseException:
-            for f in pending:
-                f.cancel()
-            raise
-    return [r for r in out if r is not None]
+            keep(*_task(*task))
+    else:
+        with ProcessPoolExecutor(
+            n_workers, mp_context=_context(), initializer=_init_worker
+        ) as pool:
+            pending: set[Future[tuple[int, SceneRun]]] = {
+                pool.submit(_task, *task) for task in tasks
+            }
+            try:
+                while pending:
+                    finished, pending = wait(pending, return_when=FIRST_EXCEPTION)
+                    for f in finished:
+                        keep(*f.result())  # a failed scene raises here
+            except BaseException:
+                for f in pending:
+                    f.cancel()
+                raise
+    return [[r for r in runs if r is not None] for runs in out]
