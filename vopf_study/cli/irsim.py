@@ -274,6 +274,7 @@ def run_scenes(args: argparse.Namespace) -> int:
                 f"unicycle only; found {'it' if len(given) == 1 else 'them'} with --kinematics "
                 f"holonomic"
             )
+    # the baselines' registry (with numpy) loads when the command runs, not for `vopf --help`
     from vopf_study.validation import irsim_baselines as peers
 
     names = peers.parse_baselines(args.baselines) if args.baselines is not None else []

@@ -75,7 +75,8 @@ def _rvo(settings: IrsimSettings) -> dict[str, Any]:
 
 
 def _sfm(settings: IrsimSettings) -> dict[str, Any]:
-    return {"vmax": top_speed(settings)}
+    # the robot's body: the repulsion saturates where the discs would meet, not at the centres
+    return {"vmax": top_speed(settings), "safety_radius": settings.robot_diameter / 2.0}
 
 
 # ir-sim 2.12.0's keyword arguments (behavior_methods.py: _rvo_params, SFMVelocity, beh_diff_dash)
