@@ -270,6 +270,11 @@ def _export(kind: str) -> Callable[[Path], list[str]]:
     return setup
 
 
+def _irsim(*extra: str) -> Callable[[Path], list[str]]:
+    return lambda d: ["irsim", "--scenes", "barn", "--robot-diameter", "0.4",
+                      "--out", str(d / "out"), *extra]  # fmt: skip
+
+
 def _out_under_file(d: Path) -> list[str]:
     _write(d / "a-file", "")
     return ["run", str(SMOKE), "--out", str(d / "a-file" / "run")]
@@ -441,6 +446,19 @@ CASES: list[Case] = [
     Case("run-disk-full", "arguments", "`vopf run` when the disk fills up during the run",
          lambda d: ["run", str(SMOKE), "--out", str(d / "out")], fault="enospc",
          fault_after=40),
+    Case("irsim-baseline-unknown", "arguments", "`vopf irsim --baselines` names an unknown baseline",
+         _irsim("--baselines", "rvo,orca")),
+    Case("irsim-baseline-option-unknown", "arguments",
+         "`--baseline-option` of an unknown baseline",
+         _irsim("--baselines", "rvo", "--baseline-option", "orca.factor=2")),
+    Case("irsim-baseline-option-not-run", "arguments",
+         "`--baseline-option` of a baseline not among `--baselines`",
+         _irsim("--baselines", "rvo", "--baseline-option", "sfm.vmax=1")),
+    Case("irsim-baseline-option-key", "arguments",
+         "`--baseline-option` with a key the behaviour does not read",
+         _irsim("--baselines", "sfm", "--baseline-option", "sfm.factor=2")),
+    Case("irsim-baseline-option-malformed", "arguments", "`--baseline-option` not NAME.key=value",
+         _irsim("--baselines", "sfm", "--baseline-option", "sfm=2")),
 ]  # fmt: skip
 
 # the line after `vopf: error: `; {D} the scratch folder, {REPO} the checkout, {*} anything
@@ -514,6 +532,11 @@ MESSAGES: dict[str, str] = {
     'export-incomplete': '{D}/run: the run did not complete (no `complete` marker)',
     'export-exists': '--out {D}/t.json: exists; pass --force to replace it',
     'export-disk-full': '{D}/t.json: cannot write the file: No space left on device; nothing was written',
+    'irsim-baseline-unknown': "--baselines rvo,orca: expected comma-separated names among ['dash', 'rvo', 'sfm']; found 'orca'",
+    'irsim-baseline-option-unknown': "--baseline-option orca.factor=2: expected a baseline among ['dash', 'rvo', 'sfm']; found 'orca'",
+    'irsim-baseline-option-not-run': "--baseline-option sfm.vmax=1: expected an option of a baseline that runs (--baselines rvo); found 'sfm'",
+    'irsim-baseline-option-key': "--baseline-option sfm.factor=2: expected an option of ir-sim's sfm behaviour, one of ['force_factor_desired', 'force_factor_obstacle', 'force_factor_social', 'gamma', 'lambda_importance', 'n_angular', 'n_velocity', 'neighbor_threshold', 'relaxation_time', 'safety_radius', 'sigma_obstacle', 'vmax']; found 'factor'",
+    'irsim-baseline-option-malformed': "--baseline-option sfm=2: expected NAME.key=value (e.g. sfm.vmax=1.5); found 'sfm=2'",
     'run-disk-full': '{D}/out/{*}: cannot write the file: No space left on device; nothing was written; once that is fixed, resume with `vopf run --resume {D}/out`',
 }  # fmt: skip
 
