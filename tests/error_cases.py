@@ -50,6 +50,23 @@ pop_size = 10
 n_gen = 2
 """
 
+DWA_STUDY = """\
+[study]
+kind = "dwa"
+name = "bad"
+
+[scene]
+bundled = "barn"
+
+[rollout]
+{rollout}
+
+[[robot]]
+label = "d040"
+robot_diameter = 0.4
+margin_factor = 1.0
+{extra}"""
+
 ROBOT = """
 [[robot]]
 label = "d040"
@@ -446,6 +463,18 @@ CASES: list[Case] = [
     Case("run-disk-full", "arguments", "`vopf run` when the disk fills up during the run",
          lambda d: ["run", str(SMOKE), "--out", str(d / "out")], fault="enospc",
          fault_after=40),
+    Case("validate-baseline-unknown", "arguments",
+         "`vopf validate --baselines` names an unknown baseline",
+         lambda d: ["validate", "--scenes", "barn", "--robot-diameter", "0.4", "--baselines",
+                    "dwa,orca", "--out", str(d / "out")]),
+    Case("validate-dwa-holonomic", "arguments",
+         "`vopf validate --baselines dwa` with a holonomic robot",
+         lambda d: ["validate", "--scenes", "barn", "--robot-diameter", "0.4", "--baselines",
+                    "dwa", "--out", str(d / "out")]),
+    Case("study-dwa-holonomic", "study file", "a dwa study with a holonomic robot",
+         _study(DWA_STUDY.format(rollout="", extra=""))),
+    Case("study-dwa-pareto-table", "study file", "a dwa study with a `[pareto]` table",
+         _study(DWA_STUDY.format(rollout='kinematics = "unicycle"', extra="[pareto]\n"))),
     Case("irsim-baseline-unknown", "arguments", "`vopf irsim --baselines` names an unknown baseline",
          _irsim("--baselines", "rvo,orca")),
     Case("irsim-baseline-option-unknown", "arguments",
@@ -532,8 +561,12 @@ MESSAGES: dict[str, str] = {
     'export-incomplete': '{D}/run: the run did not complete (no `complete` marker)',
     'export-exists': '--out {D}/t.json: exists; pass --force to replace it',
     'export-disk-full': '{D}/t.json: cannot write the file: No space left on device; nothing was written',
-    'irsim-baseline-unknown': "--baselines rvo,orca: expected comma-separated names among ['dash', 'rvo', 'sfm']; found 'orca'",
-    'irsim-baseline-option-unknown': "--baseline-option orca.factor=2: expected a baseline among ['dash', 'rvo', 'sfm']; found 'orca'",
+    'validate-baseline-unknown': "--baselines dwa,orca: expected comma-separated names among ['classical', 'paper-fixed', 'dwa']; found 'orca'",
+    'validate-dwa-holonomic': '--baselines dwa: the dynamic window approach drives a differential-drive robot; expected --kinematics unicycle (or a unicycle table); found a holonomic robot',
+    'study-dwa-holonomic': '{D}/study.toml: `rollout.kinematics` must be "unicycle" in a dwa study (the DWA drives a differential-drive robot); found "holonomic"',
+    'study-dwa-pareto-table': '{D}/study.toml: `[pareto]` is for pareto studies; a dwa study tunes the DWA\'s gains (`[dwa]`), found `[pareto]`',
+    'irsim-baseline-unknown': "--baselines rvo,orca: expected comma-separated names among ['dash', 'dwa', 'rvo', 'sfm']; found 'orca'",
+    'irsim-baseline-option-unknown': "--baseline-option orca.factor=2: expected a baseline among ['dash', 'dwa', 'rvo', 'sfm']; found 'orca'",
     'irsim-baseline-option-not-run': "--baseline-option sfm.vmax=1: expected an option of a baseline that runs (--baselines rvo); found 'sfm'",
     'irsim-baseline-option-key': "--baseline-option sfm.factor=2: expected an option of ir-sim's sfm behaviour, one of ['force_factor_desired', 'force_factor_obstacle', 'force_factor_social', 'gamma', 'lambda_importance', 'n_angular', 'n_velocity', 'neighbor_threshold', 'relaxation_time', 'safety_radius', 'sigma_obstacle', 'vmax']; found 'factor'",
     'irsim-baseline-option-malformed': "--baseline-option sfm=2: expected NAME.key=value (e.g. sfm.vmax=1.5); found 'sfm=2'",

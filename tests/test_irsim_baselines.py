@@ -144,15 +144,15 @@ def test_a_new_baseline_is_one_entry(monkeypatch: pytest.MonkeyPatch) -> None:
     ("args", "message"),
     [
         (["--baselines", "rvo,orca"],
-         "--baselines rvo,orca: expected comma-separated names among ['dash', 'rvo', 'sfm']; "
+         "--baselines rvo,orca: expected comma-separated names among ['dash', 'dwa', 'rvo', 'sfm']; "
          "found 'orca'"),
         (["--baselines", "rvo,,sfm"],
-         "--baselines rvo,,sfm: expected comma-separated names among ['dash', 'rvo', 'sfm']; "
+         "--baselines rvo,,sfm: expected comma-separated names among ['dash', 'dwa', 'rvo', 'sfm']; "
          "found an empty name"),
         (["--baselines", "rvo,rvo"],
          "--baselines rvo,rvo: expected each name once; found ['rvo'] twice"),
         (["--baselines", "rvo", "--baseline-option", "orca.factor=2"],
-         "--baseline-option orca.factor=2: expected a baseline among ['dash', 'rvo', 'sfm']; "
+         "--baseline-option orca.factor=2: expected a baseline among ['dash', 'dwa', 'rvo', 'sfm']; "
          "found 'orca'"),
         (["--baselines", "rvo", "--baseline-option", "sfm.vmax=1"],
          "--baseline-option sfm.vmax=1: expected an option of a baseline that runs "
@@ -186,3 +186,26 @@ def test_baselines_are_for_scenes_only(capsys: pytest.CaptureFixture[str]) -> No
     err = capsys.readouterr().err.strip()
     assert err == (f"vopf: error: vopf irsim {world}: --baselines is for --scenes only; "
                    "expected none of them with a world file")  # fmt: skip
+
+
+def test_the_dwa_baseline_senses_with_the_lidar_and_goes_round(tmp_path: Path) -> None:
+    """Our DWA as ir-sim's `dwa` behaviour: it has the lidar (with ir-sim's noise), takes the
+    shipped gains for the robot's size and speed, and passes an obstacle on the line,
+    keeping the margin."""
+    from vopf_runtime.dwa import shipped_dwa_table
+
+    blocked = Scene(
+        "blocked", (0.0, 0.0), (5.0, 0.0), ((2.5, 0.05, 0.3),), reference_path_length=5.2
+    )
+    scenes = tmp_path / "blocked.json"
+    save_scenes(scenes, [blocked], source="tests: an obstacle on the line")
+    out = tmp_path / "out"
+    assert main(["irsim", "--scenes", str(scenes), "--robot-diameter", "0.4", "--kinematics",
+                 "unicycle", "--range-noise", "0.02", "--baselines", "dwa", "--workers", "1",
+                 "--quiet", "--out", str(out)]) == 0  # fmt: skip
+    doc = json.loads((out / "metrics.json").read_text())
+    m = doc["planners"]["dwa"]
+    assert m["success_rate"] == 1.0 and m["collision_rate"] == 0.0
+    assert m["min_clearance"] >= 0.10  # the margin, kept by the grown lidar hits
+    entry = shipped_dwa_table().entry(0.4, 2.0)
+    assert doc["irsim"]["baselines"]["dwa"]["options"] == {**entry.gains.to_json(), "keep": 0.1}

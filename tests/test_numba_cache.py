@@ -137,3 +137,14 @@ def test_the_process_uses_the_folder():
     assert config.CACHE_DIR == str(_cache.configure())
     # the folder numba's locator chose for a kernel when it was decorated
     assert vopf_study.engine.kernel.rollout._cache.cache_path.startswith(config.CACHE_DIR)
+
+
+def test_every_runtime_module_the_kernels_compile_is_in_the_fingerprint():
+    """A change to any runtime source that vopf_study.engine.law compiles must recompile
+    the kernels: each module it imports from vopf_runtime is in the fingerprint."""
+    import re
+
+    source = (Path(_cache.__file__).parent / "law.py").read_text(encoding="utf-8")
+    compiled = set(re.findall(r"^from vopf_runtime import (\w+) as _", source, re.M))
+    assert compiled >= {"law", "kinematics", "dwa"}
+    assert {f"{m}.py" for m in compiled} <= set(_cache._SOURCES)

@@ -87,7 +87,7 @@ BAD = [
     (
         "bad choice",
         lambda t: t.replace('kind = "pareto"', 'kind = "grid"'),
-        ["`study.kind` must be one of ['sweep', 'pareto']", "'grid'"],
+        ["`study.kind` must be one of ['sweep', 'pareto', 'dwa']", "'grid'"],
     ),
     (
         "table of the other kind",

@@ -598,6 +598,8 @@ def run_world(
 
 # --- a scene, built in memory ---------------------------------------------------------------
 
+SENSING = (BEHAVIOR, "dwa")
+"""Behaviours that sense with the lidar: ours, and the DWA peer (vopf_study's ``dwa``)."""
 LIDAR_BEAMS = 360
 """Beams of :func:`scene_world`'s lidar: the full circle, 1 degree apart."""
 LIDAR_RANGE = 2.5
@@ -639,7 +641,8 @@ def scene_world(
 
     ``behavior_name`` another ir-sim behaviour than ``vopf`` (``rvo``, ``sfm``, ``dash``, a
     registered one: ``behavior`` its options) drives the same robot from ir-sim's objects,
-    not from a lidar: the robot then has no sensor (no ray casting, no noise draws).
+    not from a lidar: the robot then has no sensor (no ray casting, no noise draws); but
+    the behaviours of :data:`SENSING` (the DWA peer) sense with the lidar as ``vopf`` does.
     """
     robot_radius = float(robot_diameter) / 2.0
     sx, sy = float(start[0]), float(start[1])
@@ -668,7 +671,7 @@ def scene_world(
         "state": [sx, sy, math.atan2(gy - sy, gx - sx)],
         "goal": [gx, gy, 0.0],
         "behavior": options,
-        "sensors": [lidar] if behavior_name == BEHAVIOR else [],
+        "sensors": [lidar] if behavior_name in SENSING else [],
     }
     if unicycle is not None:
         robot["kinematics"] = {"name": "diff"}

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -17,6 +18,7 @@ from typing import Any
 
 import vopf_runtime
 from vopf_runtime._atomic import atomic_write_text
+from vopf_runtime.dwa import load_dwa_table, shipped_dwa_table
 from vopf_runtime.escape import Escape
 from vopf_runtime.kinematics import Unicycle
 from vopf_runtime.noise import Noise
@@ -67,6 +69,45 @@ def _step_policy(text: str) -> tuple[str, tuple[float, ...]]:
     return kind, values
 
 
+def _baselines(text: str | None) -> tuple[str, ...]:
+    """``--baselines`` NAMES: comma-separated names among the baselines, or 'none'."""
+    # the names' parser of `vopf irsim --baselines`; numpy loads with it, when the command runs
+    from vopf_study.validation.irsim_baselines import parse_baselines
+
+    known = ("classical", "paper-fixed", "dwa")
+    if text is None:
+        return known[:2]
+    if text.strip() == "none":
+        return ()
+    return tuple(parse_baselines(text, known))
+
+
+def _dwa(args: argparse.Namespace, primary: Any, kinematics: Unicycle | None) -> list[Any]:
+    """The ``dwa`` baseline of ``--baselines``, or nothing."""
+    # numpy and numba load when the command runs, not for `vopf --help`
+    from vopf_study.validation.validate import dwa_planner
+
+    if "dwa" not in _baselines(args.baselines):
+        if args.dwa_table is not None:
+            raise ValueError(
+                f"--dwa-table {args.dwa_table}: expected with --baselines naming dwa; found "
+                f"--baselines {','.join(_baselines(args.baselines)) or 'none'}"
+            )
+        return []
+    if kinematics is None:
+        raise ValueError(
+            "--baselines dwa: the dynamic window approach drives a differential-drive robot; "
+            "expected --kinematics unicycle (or a unicycle table); found a holonomic robot"
+        )
+    table = shipped_dwa_table() if args.dwa_table is None else load_dwa_table(args.dwa_table)
+    label = "the shipped DWA table" if args.dwa_table is None else str(args.dwa_table)
+    try:
+        entry = table.entry(args.robot_diameter, kinematics.v_max)
+    except ValueError as exc:
+        raise ValueError(f"--dwa-table {args.dwa_table or '(shipped)'}: {exc}") from None
+    return [dwa_planner(entry, label, primary)]
+
+
 def _metres(x: float | None) -> str:
     return "-" if x is None else f"{x:.3f} m"
 
@@ -77,7 +118,8 @@ def register(sub: Any) -> None:
         "validate",
         help="drive every scene of a scene file with a controller and the baselines",
         description="Drive every scene of a vopf-scenes/1 file with the controller under test "
-        "(primary) and, always, the baselines classical and paper-fixed; write metrics.json, "
+        "(primary) and the baselines (--baselines: classical and paper-fixed, and with "
+        "--kinematics unicycle the DWA); write metrics.json, "
         "scenes.csv and figures into --out. Kinematic: no robot dynamics (a --kinematics "
         "unicycle robot has its speed and turn limits, not its masses).",
     )
@@ -153,6 +195,13 @@ def register(sub: Any) -> None:
     p.add_argument("--no-widest", dest="widest", action="store_false",
                    help="skip the scenes' widest clearances (computed once per scene and "
                         "robot, then cached)")  # fmt: skip
+    p.add_argument("--baselines", default=None, metavar="NAMES",
+                   help="comma-separated baselines among classical, paper-fixed and dwa (the "
+                        "dynamic window approach, with --kinematics unicycle: docs/peers.md); "
+                        "'none' for none (classical,paper-fixed)")  # fmt: skip
+    p.add_argument("--dwa-table", default=None, metavar="FILE",
+                   help="the dwa baseline's gains: a vopf-dwa-table/1 file (the shipped one, "
+                        "tuned on BARN's training worlds)")  # fmt: skip
     p.add_argument("--max-steps", type=int_at_least(1), default=4000, help="moves per scene (4000)")
     p.add_argument("--overlays", type=int, default=6, help="scenes in the path figure (6)")
     p.add_argument("--out", required=True, type=Path, help="output directory")
@@ -256,6 +305,8 @@ def run(args: argparse.Namespace) -> int:
     noise: Noise | None = Noise(args.range_noise, args.dropout, args.pose_noise, args.seed)
     if noise is not None and noise.silent:
         noise = None
+    names = _baselines(args.baselines)
+    peers = _dwa(args, primary, kinematics)
     prepare_dir(args.out, force=args.force, kind="validation")
     t0 = time.perf_counter()
     with Progress(quiet=bool(getattr(args, "quiet", False))) as progress:
@@ -273,7 +324,12 @@ def run(args: argparse.Namespace) -> int:
         v = validate(scenes, primary, robot_diameter=args.robot_diameter, sensor=sensor,
                      policy=policy, max_steps=args.max_steps, margin=args.margin,
                      widest=widest, control_period=args.control_period,
-                     noise=noise, progress=track, kinematics=kinematics)  # fmt: skip
+                     noise=noise, progress=track, kinematics=kinematics,
+                     baselines=bool({"classical", "paper-fixed"} & set(names)),
+                     peers=peers)  # fmt: skip
+        if {"classical", "paper-fixed"} - set(names):  # one of the two alone
+            v = dataclasses.replace(v, runs=[r for r in v.runs if r.planner.name == "primary"
+                                              or r.planner.name in names])  # fmt: skip
     elapsed = time.perf_counter() - t0
     v.settings.update(source)
     v.settings["scenes_sha256"] = file_sha256(scenes_path)

@@ -52,6 +52,7 @@ _SOURCES = (
     "noise.py",
     "monitor.py",
     "kinematics.py",
+    "dwa.py",
 )
 _STAMP = "vopf-runtime-sources.sha256"
 _PREFIX = "vopf-"

@@ -17,6 +17,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from vopf_runtime.dwa import GOAL_TOLERANCE, STALL_TIME
 from vopf_runtime.escape import EVENTS, STATE_SIZE
 from vopf_runtime.kinematics import STEP_FLOOR, UNICYCLE
 from vopf_runtime.law import ARRIVED, MOVED
@@ -30,6 +31,7 @@ from vopf_study.engine.law import (
     clearance_step,
     cruise,
     disc_missed,
+    dwa_command,
     escape_reset,
     field,
     integrate,
@@ -166,7 +168,7 @@ def rollout(
     sx, sy, gx, gy, obstacles, lam, eta, step, robot_radius, zeta, rho0, virtual, max_steps,
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
     use_index, grid_meta, nb_start, nb_items, near_start, near_items, noise, keep, watch,
-    kinematics, path, clearance,
+    kinematics, dwa, path, clearance,
 ):  # fmt: skip
     """Fill ``path[:n]`` and ``clearance[:n]``; return ``(n, status, escapes)``.
 
@@ -204,8 +206,17 @@ def rollout(
     travel of one period at the current speed (at least the table's smallest level),
     the commanded speed ``step`` (a constant policy) or the policy's step per period, at
     most ``v_max``.
+
+    ``dwa`` = (on, clearance_gain, speed_gain, horizon, v_samples, w_samples): with
+    ``on`` > 0 (and a unicycle) the dynamic window approach
+    (:func:`vopf_runtime.dwa.command`) drives the robot instead of the field, from the
+    same sensing, noise and kept clearance; it arrives within
+    :data:`vopf_runtime.dwa.GOAL_TOLERANCE` of the goal, and is ``STUCK`` (unless
+    ``watch``'s limit is infinite) once it has come no closer to the goal than its best
+    for :data:`vopf_runtime.dwa.STALL_TIME` [s]. The field's arguments are unused.
     """
     n_obs = obstacles.shape[0]
+    use_dwa = dwa[0] > 0.0 and kinematics[0] == UNICYCLE
     sigma = noise[0]
     dropout = noise[1]
     pose_sigma = noise[2]
@@ -263,7 +274,10 @@ def rollout(
         bx = qx
         by = qy
         if plain:
-            if unicycle:
+            if use_dwa:
+                sensed_clear = nearest_surface(qx, qy, obstacles)
+                true_clear = sensed_clear
+            elif unicycle:
                 sensed_clear = nearest_surface(qx, qy, obstacles)
                 true_clear = sensed_clear
                 step_k, lam_k, eta_k, speed = _pace(
@@ -366,7 +380,9 @@ def rollout(
                         if c < sensed_clear:
                             sensed_clear = c
                 src = sensed
-            if unicycle:
+            if use_dwa:
+                pass  # the window needs the sensing alone
+            elif unicycle:
                 step_k, lam_k, eta_k, speed = _pace(
                     sensed_clear, robot_radius, lam, eta, step, policy, levels, n_levels, v,
                     floor, kinematics,
@@ -399,6 +415,22 @@ def rollout(
             return n, STUCK, int(state[EVENTS])
         if moves == max_steps:
             return n, MAX_STEPS, int(state[EVENTS])
+        if use_dwa:  # the dynamic window's command, from the pose the robot believes
+            arrived = math.hypot(gx - bx, gy - by) <= GOAL_TOLERANCE
+            if arrived:
+                continue  # stops here: the next pass records the end
+            v, omega = dwa_command(
+                bx, by, theta, v, omega, gx, gy, src, m, robot_radius, sensed_clear, v_max,
+                w_max, a_max, alpha_max, dt, dwa[1], dwa[2], dwa[3], int(dwa[4]), int(dwa[5]),
+            )  # fmt: skip
+            qx, qy, theta = integrate(qx, qy, theta, v, omega, dt)
+            hx = math.cos(theta)
+            hy = math.sin(theta)
+            if watch[1] < math.inf:  # stuck: no progress for STALL_TIME (it may stand still)
+                hopeless = monitor_watch(
+                    progress_state, math.hypot(gx - qx, gy - qy), dt, watch[0], STALL_TIME
+                )
+            continue
         px = qx
         py = qy
         ax = cx if unicycle else bx  # where the field moves from: the leader, or the robot
@@ -562,7 +594,7 @@ def evaluate_batch(
     penalty, scale, window, turn, sharp_factor, inside_tolerance, inside_gain,
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
     use_index, grid_meta, nb_start, start_offsets, nb_items, nb_offsets, near_start,
-    near_items, near_offsets, noise, keep, watch, kinematics,
+    near_items, near_offsets, noise, keep, watch, kinematics, dwa,
     out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes, out_turn,
 ):  # fmt: skip
     """Roll out every (candidate, scene) pair in parallel; fill the ``out_*`` arrays.
@@ -574,7 +606,8 @@ def evaluate_batch(
     ``obstacles[offsets[j]:offsets[j + 1]]``; its index (:mod:`vopf_study.engine.index`) is
     ``grid_meta[j]``, ``nb_start[start_offsets[j]:start_offsets[j + 1]]`` and
     ``nb_items[nb_offsets[j]:nb_offsets[j + 1]]``; ``noise[j]`` its noise (see
-    :func:`rollout`). Outputs are (m, k).
+    :func:`rollout`); ``dwa[i]`` candidate i's DWA row (see :func:`rollout`; ``on`` 0:
+    the field). Outputs are (m, k).
     """
     m = params.shape[0]
     k = starts.shape[0]
@@ -597,7 +630,7 @@ def evaluate_batch(
             nb_items[nb_offsets[j]:nb_offsets[j + 1]],
             near_start[start_offsets[j]:start_offsets[j + 1]],
             near_items[near_offsets[j]:near_offsets[j + 1]], noise[j], keep, watch, kinematics,
-            path, clearance,
+            dwa[i], path, clearance,
         )  # fmt: skip
         d, alpha, min_safe = objectives(
             path, clearance, n, robot_radius, margin, rho0, penalty, scale, window, turn,

@@ -14,6 +14,7 @@ from typing import Any
 
 from numba import njit
 
+from vopf_runtime import dwa as _dwa
 from vopf_runtime import escape as _escape
 from vopf_runtime import kinematics as _kinematics
 from vopf_runtime import law as _law
@@ -31,6 +32,7 @@ __all__ = [
     "beam_directions",
     "clearance_step",
     "cruise",
+    "dwa_command",
     "escape_reset",
     "field",
     "headway",
@@ -123,3 +125,16 @@ track = _compile_with(
     stopping_distance=stopping_distance,
 )
 integrate = _compile_with(_kinematics.integrate, wrap=_wrap)
+dwa_window = njit(cache=True)(_dwa.window)
+_dwa_near_segment = njit(cache=True)(_dwa._near_segment)
+dwa_arc_clearance = _compile_with(
+    _dwa.arc_clearance, integrate=integrate, _near_segment=_dwa_near_segment
+)
+dwa_command = _compile_with(
+    _dwa.command,
+    window=dwa_window,
+    arc_clearance=dwa_arc_clearance,
+    integrate=integrate,
+    stopping_distance=stopping_distance,
+    wrap=_wrap,
+)

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from vopf_runtime import _checks, monitor
+from vopf_runtime.dwa import DwaGains
 from vopf_runtime.escape import GIVE_UP, PROGRESS, WINDOW, Escape
 from vopf_runtime.kinematics import HOLONOMIC_ROW, Unicycle
 from vopf_runtime.law import RHO0_DEFAULT, ZETA_DEFAULT
@@ -261,6 +262,42 @@ def kinematics_array(where: str, kinematics: Unicycle | None) -> np.ndarray:
     return np.array(kinematics.array())
 
 
+def dwa_array(where: str, dwa: Any, m: int, kinematics: Unicycle | None) -> np.ndarray:
+    """(on, clearance_gain, speed_gain, horizon, v_samples, w_samples) per candidate, (m, 6),
+    for the kernel; ``None`` is the field (``on`` 0).
+
+    ``dwa`` is a :class:`vopf_runtime.dwa.DwaGains` (every candidate) or an (m, 5) array
+    of :meth:`~vopf_runtime.dwa.DwaGains.array` rows; the DWA needs a unicycle.
+    """
+    out = np.zeros((m, 6))
+    if dwa is None:
+        return out
+    if kinematics is None:
+        raise ValueError(
+            f"{where}: `dwa` drives a unicycle; expected `kinematics` (a "
+            f"vopf_runtime.kinematics.Unicycle), found none (holonomic)"
+        )
+    if isinstance(dwa, DwaGains):
+        rows = np.repeat(np.array([dwa.array()]), m, axis=0)
+    else:
+        rows = np.asarray(dwa, dtype=np.float64)
+        if rows.shape != (m, 5):
+            raise ValueError(
+                f"{where}: `dwa` must be a DwaGains or an ({m}, 5) array of (clearance_gain, "
+                f"speed_gain, horizon, v_samples, w_samples); got shape {rows.shape}"
+            )
+        for i in range(m):  # each row checked as the gains it stands for
+            r = rows[i]
+            DwaGains(float(r[0]), float(r[1]), float(r[2]), int(r[3]), int(r[4]))
+            if r[3] != int(r[3]) or r[4] != int(r[4]):
+                raise ValueError(
+                    f"{where}: `dwa[{i}]` samples must be whole numbers; got {r[3:].tolist()}"
+                )
+    out[:, 0] = 1.0
+    out[:, 1:] = rows
+    return out
+
+
 def simulate(
     start: Sequence[float],
     goal: Sequence[float],
@@ -283,6 +320,7 @@ def simulate(
     keep: float = 0.0,
     stop_stuck: bool = True,
     kinematics: Unicycle | None = None,
+    dwa: DwaGains | None = None,
 ) -> Rollout:
     """Roll the robot from ``start`` toward ``goal`` under the virtual-obstacle field.
 
@@ -321,6 +359,10 @@ def simulate(
     and its commanded speed is ``step`` (or a constant ``policy``'s) per period or, with
     a clearance ``policy``, that policy's step per period, at most ``v_max``. It slows
     further wherever it could not brake before what it senses (docs/model.md).
+
+    ``dwa`` (:class:`vopf_runtime.dwa.DwaGains`, with a unicycle) drives the robot by the
+    dynamic window approach instead of the field (``lam``, ``eta``, ``levels`` and
+    ``escape`` unused), from the same sensing, noise and kept clearance (docs/peers.md).
     """
     where = "simulate()"
     sx, sy = _checks.point(where, "start", start)
@@ -344,6 +386,7 @@ def simulate(
     pol = policy_array(where, policy, step)
     noise_row = noise_array(where, noise, sensor)
     kin = kinematics_array(where, kinematics)
+    dwa_row = dwa_array(where, dwa, 1, kinematics)[0]
     index = use_index(where, index, obs.shape[0])
     grid = cached_index(obs, max(rho0, robot_radius) + keep) if index else _PLAIN
     path = np.empty((max_steps + 1, 2))
@@ -352,7 +395,7 @@ def simulate(
         sx, sy, gx, gy, obs, lam, eta, step, robot_radius, zeta, rho0, bool(virtual), max_steps,
         *options, table, table.shape[0], pol, bool(index), grid.meta, grid.start, grid.items,
         grid.near_start,
-        grid.near_items, noise_row, keep, watch_array(options, stop_stuck), kin, path,
+        grid.near_items, noise_row, keep, watch_array(options, stop_stuck), kin, dwa_row, path,
         clearance,
     )  # fmt: skip
     return Rollout(path[:n].copy(), clearance[:n].copy(), STATUS_NAMES[status], int(escapes))
@@ -516,6 +559,7 @@ def evaluate_batch(
     keep: float = 0.0,
     stop_stuck: bool = True,
     kinematics: Unicycle | None = None,
+    dwa: Any = None,
 ) -> BatchResult:
     """Roll out every row (lam, eta, step) of ``params`` on every scene, in parallel.
 
@@ -531,7 +575,9 @@ def evaluate_batch(
     packing it was taken from, :attr:`PackedScenes.ids`, also in a subset): every
     candidate meets the same noise in a scene (common random numbers). ``keep`` and
     ``kinematics`` are as in :func:`simulate` (with a unicycle, ``moves`` counts control
-    periods and a candidate's step column is its commanded speed, per period).
+    periods and a candidate's step column is its commanded speed, per period). ``dwa``
+    (a :class:`vopf_runtime.dwa.DwaGains`, or one row of gains per candidate, see
+    :func:`dwa_array`) drives every rollout by the dynamic window approach instead.
     """
     where = "evaluate_batch()"
     p = _writeable(np.asarray(params, dtype=np.float64))
@@ -574,6 +620,7 @@ def evaluate_batch(
     travel = 0.0 if max_travel is None else _checks.positive(where, "max_travel", max_travel)
     row = noise_array(where, noise, sensor)
     kin = kinematics_array(where, kinematics)
+    dwa_rows = dwa_array(where, dwa, p.shape[0], kinematics)
     noise_rows = np.repeat(row.reshape(1, 4), packed.n_scenes, axis=0)
     if noise is not None:
         ids = np.asarray(packed.ids)
@@ -587,7 +634,7 @@ def evaluate_batch(
         p, packed.obstacles, packed.offsets, packed.starts, packed.goals, robot_radius, margin,
         zeta, rho0, bool(virtual), max_steps, travel, *spec.kernel_args(), *options, tables,
         tables.shape[1], pol, bool(index), *grids, noise_rows, keep,
-        watch_array(options, stop_stuck), kin,
+        watch_array(options, stop_stuck), kin, dwa_rows,
         out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
         out_turn,
     )  # fmt: skip

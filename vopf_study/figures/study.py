@@ -24,7 +24,13 @@ from vopf_study.engine.rollout import Rollout
 from vopf_study.figures.png import save_png
 from vopf_study.optimize.algorithms import non_dominated
 from vopf_study.scenes.format import Scene
-from vopf_study.studies.compute import FIGURE_LAMBDAS, CaseResult, Figure8Data, RobotResult
+from vopf_study.studies.compute import (
+    FIGURE_LAMBDAS,
+    CaseResult,
+    DwaRobotResult,
+    Figure8Data,
+    RobotResult,
+)
 
 DPI = 100
 
@@ -303,4 +309,29 @@ def hypervolume_figure(rr: RobotResult) -> Figure:
     grid_n = rr.grid.evaluations if rr.grid is not None else 0
     ax.set_title(f"robot {rr.robot.label}: against a grid of {grid_n} evaluations", fontsize=9)
     ax.legend(fontsize=7, loc="lower right")
+    return fig
+
+
+def dwa_population(rr: DwaRobotResult) -> Figure:
+    """The DWA study's final population in (d, alphapath): feasible, infeasible, the choice."""
+    fig = Figure(figsize=(6.0, 4.5), layout="constrained")
+    ax = fig.add_subplot(1, 1, 1)
+    run = rr.run
+    ok = run.G <= 0.0
+    if (~ok).any():
+        ax.scatter(run.F[~ok, 0], run.F[~ok, 1], s=12, c="0.7", label="infeasible")
+    if ok.any():
+        ax.scatter(run.F[ok, 0], run.F[ok, 1], s=14, c="tab:blue", label="feasible")
+    i = run.chosen_index
+    ax.scatter([run.F[i, 0]], [run.F[i, 1]], s=80, marker="*", c="tab:red",
+               label=f"chosen ({run.policy})")  # fmt: skip
+    ax.set_xlabel("d")
+    ax.set_ylabel("alphapath")
+    g = run.chosen
+    ax.set_title(
+        f"DWA gains, robot {rr.robot.robot_diameter:g} m: clearance {g.clearance_gain:.2f}, "
+        f"speed {g.speed_gain:.2f}, horizon {g.horizon:.2f} s",
+        fontsize=9,
+    )
+    ax.legend(fontsize=8)
     return fig

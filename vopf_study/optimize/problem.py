@@ -45,6 +45,7 @@ from pymoo.core.repair import Repair
 from pymoo.core.sampling import Sampling
 
 from vopf_runtime import _checks
+from vopf_runtime.dwa import DwaGains
 from vopf_runtime.escape import Escape
 from vopf_runtime.kinematics import Unicycle
 from vopf_runtime.noise import Noise
@@ -89,6 +90,7 @@ class Setting:
     keep: float = 0.0  # [m] clearance the controller keeps (sensed obstacles grown by it)
     success_margin: float = 0.0  # [m] a reached run closer than this is a failure (unsafe)
     kinematics: Unicycle | None = None  # the robot model; None: holonomic
+    dwa: DwaGains | None = None  # rows are DWA gains (clearance, speed, horizon); its samples
     packed: PackedScenes = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -214,6 +216,12 @@ class Setting:
         return Scored(**out_scores)
 
     def _evaluate(self, params: np.ndarray, packed: PackedScenes) -> BatchResult:
+        dwa = None
+        if self.dwa is not None:  # the rows are the DWA's gains; the field's columns unused
+            rows = np.atleast_2d(params)
+            samples = np.tile([self.dwa.v_samples, self.dwa.w_samples], (rows.shape[0], 1))
+            dwa = np.column_stack([rows, samples]).astype(np.float64)
+            params = np.tile([0.5, 1.0, 1.0], (rows.shape[0], 1))
         return evaluate_batch(
             params,
             packed,
@@ -226,10 +234,11 @@ class Setting:
             sensor=self.sensor,
             escape=self.escape,
             index=self.index,
-            max_travel=self.max_travel,
+            max_travel=None if dwa is not None else self.max_travel,  # per DWA period: none
             noise=self.noise,
             keep=self.keep,
             kinematics=self.kinematics,
+            dwa=dwa,
         )
 
     def successes(self, result: BatchResult) -> np.ndarray:

@@ -41,7 +41,12 @@ from vopf_study.runs.directory import (
 )
 from vopf_study.runs.progress import Progress
 from vopf_study.runs.write import StudyResult, write_figures, write_results
-from vopf_study.studies.compute import run_pareto_study, run_sweep_study, scenes_of
+from vopf_study.studies.compute import (
+    run_dwa_study,
+    run_pareto_study,
+    run_sweep_study,
+    scenes_of,
+)
 from vopf_study.studies.config import Study, parse_study
 
 CHECKPOINT_EVERY = 1.0  # [s] default least time between generation checkpoints
@@ -205,6 +210,11 @@ def _compute_and_write(
         result: StudyResult
         if study.kind == "sweep":
             result = run_sweep_study(study, phase=progress.phase, checkpoint=ck)
+        elif study.kind == "dwa":
+            result = run_dwa_study(
+                study, seed, phase=progress.phase, progress=progress.generations, checkpoint=ck
+            )
+            progress.done()
         else:
             result = run_pareto_study(
                 study, seed, phase=progress.phase, progress=progress.generations, checkpoint=ck

@@ -18,19 +18,25 @@ from vopf_study.figures import study as fig
 from vopf_study.runs.directory import write_json
 from vopf_study.scenes.format import Scene
 from vopf_study.studies import results as res_
-from vopf_study.studies.compute import CaseResult, ParetoStudyResult, SweepStudyResult
+from vopf_study.studies.compute import (
+    CaseResult,
+    DwaStudyResult,
+    ParetoStudyResult,
+    SweepStudyResult,
+)
 from vopf_study.studies.config import Study
 
-StudyResult = SweepStudyResult | ParetoStudyResult
+StudyResult = SweepStudyResult | ParetoStudyResult | DwaStudyResult
 
 
 def results_json(result: StudyResult, seed: int) -> dict[str, Any]:
     """``results.json``: the seed and the study's results."""
-    body = (
-        res_.sweep_json(result)
-        if isinstance(result, SweepStudyResult)
-        else res_.pareto_json(result)
-    )
+    if isinstance(result, SweepStudyResult):
+        body = res_.sweep_json(result)
+    elif isinstance(result, DwaStudyResult):
+        body = res_.dwa_json(result)
+    else:
+        body = res_.pareto_json(result)
     return {"seed": seed, **body}
 
 
@@ -50,6 +56,10 @@ def write_results(
                     path / "csv" / f"{cr.case.label}_lambda_eta.csv",
                     res_.sweep_csv(cr, which="lambda_eta"),
                 )
+        return results
+    if isinstance(result, DwaStudyResult):
+        table = res_.dwa_table(result, seed, created=created_of(started))
+        write_json(path / "dwa-table.json", table.to_json())
         return results
     pareto_doc = res_.pareto_sets_json(result)
     write_json(path / "pareto.json", pareto_doc)
@@ -140,6 +150,11 @@ def write_figures(fdir: Path, study: Study, result: StudyResult, scene: Scene) -
                 )
             )
         return figures
+    if isinstance(result, DwaStudyResult):
+        return [
+            fig.save(fig.dwa_population(rr), fdir / f"dwa_{rr.robot.label}.png")
+            for rr in result.robots
+        ]
     by_label = {rr.robot.label: rr for rr in result.robots}
     if result.figure_8 is not None:
         rr = by_label[result.figure_8.robot.label]

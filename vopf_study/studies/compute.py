@@ -1,6 +1,7 @@
 """The paper's studies as computations: sweeps (3.2, 3.3) and Pareto sets (3.4).
 
-:func:`run_sweep_study` and :func:`run_pareto_study` take a parsed
+:func:`run_sweep_study`, :func:`run_pareto_study` and :func:`run_dwa_study` (the DWA
+peer's gains) take a parsed
 :class:`~vopf_study.studies.config.Study` and return plain results; they write no file
 (that is :mod:`vopf_study.runs.write`) and draw nothing (:mod:`vopf_study.figures.study`);
 the rollouts that the figures draw are computed here, with the rest.
@@ -18,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from vopf_runtime.dwa import DwaGains
 from vopf_runtime.escape import Escape
 from vopf_runtime.noise import Noise
 from vopf_runtime.sensing import Sensor
@@ -31,6 +33,7 @@ from vopf_study.optimize.algorithms import (
     sub_seed,
 )
 from vopf_study.optimize.checkpoint import Checkpoint
+from vopf_study.optimize.dwa import DwaRun, run_dwa
 from vopf_study.optimize.grid import LevelScore, axis, compare_to_grid, grid_fronts
 from vopf_study.optimize.problem import Setting, step_levels
 from vopf_study.optimize.sweeps import lambda_grid
@@ -451,3 +454,62 @@ def run_pareto_study(
         step = round(f8.step_factor * robot.robot_radius, 12)
         fig8 = Figure8Data(robot, step, sweep(setting, L.ravel(), E.ravel(), step), f8.eta_values)
     return ParetoStudyResult(study, tuple(robots), fig8, timings)
+
+
+# --- the DWA peer (docs/peers.md) ---------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class DwaRobotResult:
+    robot: Robot
+    run: DwaRun
+    seed: int
+
+
+@dataclass(frozen=True, eq=False)
+class DwaStudyResult:
+    study: Study
+    robots: tuple[DwaRobotResult, ...]
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+def run_dwa_study(
+    study: Study,
+    seed: int,
+    *,
+    phase: Phase = _noop,
+    progress: Callable[[str], Progress] | None = None,
+    checkpoint: Checkpoint | None = None,
+) -> DwaStudyResult:
+    """NSGA-II over the DWA's gains for every robot (:func:`vopf_study.optimize.dwa.run_dwa`),
+    with each robot's rollout setting of a pareto study (:func:`setting_of`); the escape
+    does not apply (the DWA has none)."""
+    ck = checkpoint or Checkpoint(None)
+    scenes = scenes_of(study)
+    spec = spec_of(study)
+    settings = nsga_settings(study)
+    cfg = study.dwa
+    samples = DwaGains(v_samples=cfg.v_samples, w_samples=cfg.w_samples)
+    policy = study.table.policy or "min-F"
+    robots = []
+    timings: dict[str, float] = {}
+    for i, robot in enumerate(study.robots):
+
+        def one_robot(i: int = i, robot: Robot = robot) -> DwaRobotResult:
+            setting = setting_of(study, scenes, robot, spec)
+            kin = setting.kinematics
+            if robot.max_speed is not None and kin is not None:  # this robot's own top speed
+                kin = dataclasses.replace(kin, v_max=robot.max_speed)
+            setting = dataclasses.replace(setting, escape=None, dwa=samples, kinematics=kin)
+            rseed = sub_seed(seed, i)
+            key = f"robot {i} {robot.label}/dwa"
+            phase(f"{study.name}: {robot.label}: NSGA-II over the DWA's gains")
+            prog = progress(f"{study.name} {robot.label} dwa") if progress else None
+            run = run_dwa(setting, settings, rseed, bounds=cfg.bounds, policy=policy,
+                          progress=prog, checkpoint=ck, key=key)  # fmt: skip
+            return DwaRobotResult(robot, run, rseed)
+
+        rr = ck.part(f"robot {i} {robot.label}", one_robot)
+        timings[f"{robot.label}/dwa"] = rr.run.seconds
+        robots.append(rr)
+    return DwaStudyResult(study, tuple(robots), timings)

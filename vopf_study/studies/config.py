@@ -6,6 +6,8 @@ A study file has a ``[study]`` table naming its ``kind``:
   of ``[[case]]`` robots, optionally ``[[sensitivity]]`` variants of a case;
 * ``kind = "pareto"`` (section 3.4): ``[pareto]``, ``[nsga]``, ``[grid]``, a
   list of ``[[robot]]``, optionally ``[figure_8]`` and ``[figure_9]``;
+* ``kind = "dwa"`` (the DWA peer, docs/peers.md): ``[dwa]`` bounds of its gains, and
+  ``[nsga]``, ``[rollout]`` (a unicycle), ``[table]`` and ``[[robot]]`` as a pareto study;
 
 and, for both, ``[scene]`` and ``[objectives]``. docs/studies.md lists every
 key. Any defect -- invalid TOML, an unknown key, a wrong type, a value out of
@@ -34,7 +36,7 @@ from vopf_runtime.kinematics import Unicycle
 from vopf_study.scenes.bundled import bundled_name_of, bundled_names, bundled_sha256
 
 SCHEMA = "vopf-study/1"
-KINDS = ("sweep", "pareto")
+KINDS = ("sweep", "pareto", "dwa")
 BUILTIN_SCENES = ("paper-figure-1", "paper-figure-2")
 PRESETS = ("sec_3_2", "sec_3_4")
 WINDOWS = ("influence", "a-to-b", "path")
@@ -198,6 +200,22 @@ class RolloutConfig:
 
 
 @dataclass(frozen=True)
+class DwaConfig:
+    """``[dwa]``: the bounds NSGA-II searches the DWA's gains in
+    (:mod:`vopf_study.optimize.dwa`) and the window's samples."""
+
+    clearance_gain_bounds: tuple[float, float] = (0.0, 5.0)
+    speed_gain_bounds: tuple[float, float] = (0.0, 5.0)
+    horizon_bounds: tuple[float, float] = (0.5, 3.0)  # [s]
+    v_samples: int = 5
+    w_samples: int = 15
+
+    @property
+    def bounds(self) -> tuple[tuple[float, float], ...]:
+        return (self.clearance_gain_bounds, self.speed_gain_bounds, self.horizon_bounds)
+
+
+@dataclass(frozen=True)
 class TableConfig:
     """A table study writes ``table.json`` into its run directory, chosen by ``policy``.
 
@@ -235,6 +253,7 @@ class Robot:
     per_level: bool = True  # the plain per-level NSGA-II, for comparison
     margin: float = 0.0  # [m] clearance a run must keep to succeed (not eq. 5's safety_margin)
     keep: float = 0.0  # [m] clearance the controller keeps: sensed obstacles grown by it
+    max_speed: float | None = None  # [m/s] a dwa study's robot: its own top speed (else rollout's)
 
     @property
     def robot_radius(self) -> float:
@@ -272,6 +291,7 @@ class Study:
     figure_9: Figure9Config | None = None
     rollout: RolloutConfig = RolloutConfig()
     table: TableConfig = TableConfig()
+    dwa: DwaConfig = DwaConfig()
     source: str = field(default="", compare=False)  # the file it came from
     base_dir: str = field(default=".", compare=False)
 
@@ -288,6 +308,11 @@ class Study:
         data = dataclasses.asdict(self)
         data.pop("source")
         data.pop("base_dir")
+        if self.kind != "dwa":  # the field's study files keep their hashes
+            data.pop("dwa")
+        else:
+            for key in ("pareto", "grid", "figure_8", "figure_9"):
+                data.pop(key)
         if self.kind == "sweep":
             for key in (
                 "pareto",
@@ -318,6 +343,8 @@ class Study:
                 for key in ("margin", "keep"):
                     if robot[key] == 0.0:
                         robot.pop(key)
+                if robot["max_speed"] is None:  # pareto studies keep their hashes
+                    robot.pop("max_speed")
             if self.table.smooth == 0.0:  # study files without smoothing keep their hashes
                 data["table"].pop("smooth")
         if self.scene.bundled is None:
@@ -576,6 +603,8 @@ def parse_study(data: Mapping[str, Any], *, where: str = "study", base_dir: str 
     common = {"study": meta, "scene": scene, "objectives": objectives}
     if kind == "sweep":
         study = Study(**common, **_parse_sweep(where, top, data))
+    elif kind == "dwa":
+        study = Study(**common, **_parse_dwa(where, top, data))
     else:
         study = Study(**common, **_parse_pareto(where, top, data))
     top.done()
@@ -637,7 +666,44 @@ def _parse_sweep(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str,
     return {"sweep": sweep, "cases": tuple(cases), "sensitivity": tuple(variants)}
 
 
-def _parse_pareto(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str, Any]:
+def _parse_dwa(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str, Any]:
+    """A dwa study: a pareto study's ``[nsga]``, ``[rollout]``, ``[table]`` and
+    ``[[robot]]``, with ``[dwa]`` in place of ``[pareto]`` and ``[grid]``."""
+    for name in ("pareto", "grid", "figure_8", "figure_9"):
+        if top.has(name):
+            raise StudyError(
+                f"{where}: `[{name}]` is for pareto studies; a dwa study tunes the DWA's gains "
+                f"(`[dwa]`), found `[{name}]`"
+            )
+    r = _Reader(where, "dwa", top.raw("dwa", {}))
+    d = DwaConfig()
+    dwa = DwaConfig(
+        clearance_gain_bounds=r.numbers("clearance_gain_bounds", d.clearance_gain_bounds,
+                                        length=2, low=0.0, strict=False, increasing=True),
+        speed_gain_bounds=r.numbers("speed_gain_bounds", d.speed_gain_bounds, length=2,
+                                    low=0.0, strict=False, increasing=True),
+        horizon_bounds=r.numbers("horizon_bounds", d.horizon_bounds, length=2, low=0.0,
+                                 increasing=True),
+        v_samples=r.integer("v_samples", d.v_samples),
+        w_samples=r.integer("w_samples", d.w_samples),
+    )  # fmt: skip
+    r.done()
+    parsed = _parse_pareto(where, top, data, dwa=True)
+    if parsed["table"].policy == "knee":
+        raise StudyError(
+            f'{where}: `table.policy` of a dwa study must be "min-F" or "safest"; found "knee"'
+        )
+    if parsed["rollout"].kinematics is None:
+        raise StudyError(
+            f'{where}: `rollout.kinematics` must be "unicycle" in a dwa study (the DWA '
+            f'drives a differential-drive robot); found "holonomic"'
+        )
+    return {**parsed, "dwa": dwa}
+
+
+def _parse_pareto(
+    where: str, top: _Reader, data: Mapping[str, Any], *, dwa: bool = False
+) -> dict[str, Any]:
     r = _Reader(where, "pareto", top.raw("pareto", {}))
     lb = r.numbers("lambda_bounds", (0.01, 0.99), length=2, low=0.0, increasing=True)
     if lb[1] > 1.0:
@@ -660,7 +726,7 @@ def _parse_pareto(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str
         crowding=r.string("crowding", "objectives+eta", choices=CROWDINGS),
     )
     r.done()
-    if nsga.pop_size < pareto.step_levels:
+    if nsga.pop_size < pareto.step_levels and not dwa:
         raise StudyError(
             f"{where}: `nsga.pop_size` must be at least `pareto.step_levels` "
             f"({pareto.step_levels}); got {nsga.pop_size}"
@@ -682,8 +748,9 @@ def _parse_pareto(where: str, top: _Reader, data: Mapping[str, Any]) -> dict[str
                 label=label,
                 robot_diameter=diameter,
                 safety_margin=_margin(r, diameter / 2.0),
-                grid=r.boolean("grid", True),
-                per_level=r.boolean("per_level", True),
+                grid=r.boolean("grid", not dwa),
+                per_level=r.boolean("per_level", not dwa),
+                max_speed=r.number("max_speed", low=0.0) if dwa else None,
             )
         )
         own.append(

@@ -13,12 +13,14 @@ import io
 import math
 from typing import Any
 
+from vopf_runtime.dwa import GAIN_NAMES, DwaEntry, DwaTable
 from vopf_runtime.noise import Noise
 from vopf_runtime.table import noise_to_json
 from vopf_study.optimize.algorithms import LevelFront, ParetoRun
 from vopf_study.optimize.grid import LevelScore
 from vopf_study.studies.compute import (
     CaseResult,
+    DwaStudyResult,
     ParetoStudyResult,
     RobotResult,
     SweepStudyResult,
@@ -305,3 +307,55 @@ def sweep_csv(cr: CaseResult | VariantResult, *, which: str) -> str:
             ]
         )
     return buf.getvalue()
+
+
+def dwa_json(res: DwaStudyResult) -> dict[str, Any]:
+    """``results.json`` of a dwa study: each robot's final population, front and choice."""
+    return _clean(
+        {
+            "study": res.study.name,
+            "kind": "dwa",
+            "bounds": {
+                name: list(b) for name, b in zip(GAIN_NAMES, res.study.dwa.bounds, strict=True)
+            },
+            "robots": [
+                {
+                    "label": rr.robot.label,
+                    "robot_diameter": rr.robot.robot_diameter,
+                    "safety_margin": rr.robot.safety_margin,
+                    "seed": rr.seed,
+                    **deployed_fields(res.study, rr.robot),
+                    **rr.run.to_json(),
+                }
+                for rr in res.robots
+            ],
+        }
+    )
+
+
+def dwa_table(res: DwaStudyResult, seed: int, *, created: str) -> DwaTable:
+    """``dwa-table.json``: each robot's chosen gains (:class:`vopf_runtime.dwa.DwaTable`)."""
+    study = res.study
+    kin = study.rollout.kinematics
+    assert kin is not None  # a dwa study drives a unicycle (checked when parsed)
+    entries = tuple(
+        DwaEntry(
+            rr.robot.robot_diameter,
+            rr.robot.max_speed or kin.v_max,
+            rr.robot.margin,
+            rr.robot.keep,
+            study.rollout.sensor,
+            rr.run.chosen,
+        )
+        for rr in res.robots
+    )
+    source = {
+        "study": study.name,
+        "config_sha256": study.sha256(),
+        "seed": seed,
+        "created": created,
+        "policy": study.table.policy or "min-F",
+        "kinematics": kin.to_json(),
+        "description": f"dwa study {study.name!r}: `vopf run` of its study file",
+    }
+    return DwaTable(entries, source)

@@ -89,10 +89,29 @@ _SFM_KEYS = frozenset(
 
 _DASH_KEYS = frozenset({"angle_tolerance"})  # diff only; omni's dash takes none
 
+
+def _dwa(settings: IrsimSettings) -> dict[str, Any]:
+    # the shipped, tuned gains for this robot and speed (vopf_runtime/data/dwa-table.json)
+    from vopf_runtime.dwa import shipped_dwa_table
+
+    entry = shipped_dwa_table().entry(settings.robot_diameter, top_speed(settings))
+    return {**entry.gains.to_json(), "keep": entry.keep}
+
+
+_DWA_KEYS = frozenset({"clearance_gain", "speed_gain", "horizon", "v_samples", "w_samples", "keep"})
+
 BASELINES: dict[str, Baseline] = {
     "rvo": Baseline("rvo", _rvo, "ir-sim's velocity obstacles (rvo behaviour, mode vo)", _RVO_KEYS),
     "sfm": Baseline("sfm", _sfm, "ir-sim's social force model (sfm behaviour)", _SFM_KEYS),
     "dash": Baseline("dash", {}, "ir-sim's dash: at the goal, no avoidance", _DASH_KEYS),
+    "dwa": Baseline(
+        "dwa",
+        _dwa,
+        "the dynamic window approach (Fox et al. 1997) with the shipped "
+        "tuned gains, sensing with the lidar (docs/peers.md)",
+        _DWA_KEYS,
+        module="vopf_study.simulators.irsim_dwa",
+    ),
 }
 
 
@@ -100,15 +119,16 @@ def _known() -> list[str]:
     return sorted(BASELINES)
 
 
-def parse_baselines(text: str) -> list[str]:
-    """The names of ``--baselines A,B,...``, checked against :data:`BASELINES`."""
+def parse_baselines(text: str, known: Sequence[str] | None = None) -> list[str]:
+    """The names of ``--baselines A,B,...``, checked against ``known`` (by default the
+    names of :data:`BASELINES`)."""
+    known = _known() if known is None else list(known)
     names = [n.strip() for n in text.split(",")]
     for n in names:
-        if n not in BASELINES:
+        if n not in known:
             found = "an empty name" if not n else repr(n)
             raise ValueError(
-                f"--baselines {text}: expected comma-separated names among {_known()}; "
-                f"found {found}"
+                f"--baselines {text}: expected comma-separated names among {known}; found {found}"
             )
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from vopf_runtime import _checks
+from vopf_runtime.dwa import DwaEntry, DwaGains
 from vopf_runtime.escape import ESCAPE_KIND as ESCAPE_KIND  # re-exported: the runtime's name
 from vopf_runtime.escape import Escape, EscapeSpec
 from vopf_runtime.kinematics import Unicycle
@@ -68,8 +69,11 @@ class Planner:
     escape: Escape | None = None
     description: str = ""
     keep: float = 0.0  # [m] clearance kept: sensed obstacles grown by it (docs/model.md)
+    dwa: DwaGains | None = None  # the dynamic window approach drives instead (docs/peers.md)
 
     def describe(self) -> dict[str, Any]:
+        if self.dwa is not None:
+            return {"dwa": self.dwa.to_json(), "keep": self.keep, "description": self.description}
         return {
             "levels": self.levels.tolist(),
             "virtual": self.virtual,
@@ -115,6 +119,18 @@ def entry_planner(
     return Planner("primary", levels, escape=chosen,
                    description=f"table {label}, entry for {entry.robot_diameter} m",
                    keep=entry.keep if keep is None else keep)  # fmt: skip
+
+
+BASELINES = ("classical", "paper-fixed", "dwa")
+"""The baselines ``vopf validate --baselines`` knows; ``dwa`` needs a unicycle."""
+
+
+def dwa_planner(entry: DwaEntry, label: str, primary: Planner) -> Planner:
+    """The ``dwa`` baseline: the dynamic window approach with a DWA table's entry
+    (:class:`vopf_runtime.dwa.DwaEntry`), keeping the entry's clearance."""
+    return Planner("dwa", primary.levels, escape=None, keep=entry.keep, dwa=entry.gains,
+                   description=f"DWA (Fox et al. 1997), {label}, entry for "
+                               f"{entry.robot_diameter} m at {entry.max_speed} m/s")  # fmt: skip
 
 
 def baseline_planners(primary: Planner) -> list[Planner]:
@@ -174,6 +190,7 @@ def validate(
     progress: Callable[[Sequence[Planner]], Iterable[Planner]] | None = None,
     kinematics: Unicycle | None = None,
     baselines: bool = True,
+    peers: Sequence[Planner] = (),
 ) -> Validation:
     """Drive every scene with the primary planner and (``baselines``, the default) the
     baselines.
@@ -190,7 +207,8 @@ def validate(
     sees each planner's whole batch as one step, never a single rollout.
     ``kinematics`` (:class:`vopf_runtime.kinematics.Unicycle`; ``None``: holonomic) is
     the robot model every planner drives (docs/model.md, "The unicycle"); its control
-    period must be ``control_period``, each move being one period.
+    period must be ``control_period``, each move being one period. ``peers`` are more
+    planners driven after those (e.g. :func:`dwa_planner`, which needs a unicycle).
     """
     margin = _checks.non_negative("validate()", "margin", margin)
     control_period = _checks.positive("validate()", "control_period", control_period)
@@ -202,13 +220,18 @@ def validate(
     radius = robot_diameter / 2.0
     packed = PackedScenes.of(scenes)
     runs = []
-    planners = [primary, *(baseline_planners(primary) if baselines else [])]
+    planners = [primary, *(baseline_planners(primary) if baselines else []), *peers]
+    if kinematics is None and any(p.dwa is not None for p in planners):
+        raise ValueError(
+            "validate(): the `dwa` planner drives a unicycle; expected `kinematics` (a "
+            "Unicycle), found none (holonomic)"
+        )
     for planner in progress(planners) if progress is not None else planners:
         result = evaluate_batch(
             np.array([[0.5, 1.0, policy.fastest]]), packed, robot_radius=radius, margin=radius,
             sensor=sensor, escape=planner.escape, index=True, levels=planner.levels,
             policy=policy, virtual=planner.virtual, max_steps=max_steps, noise=noise,
-            keep=planner.keep, kinematics=kinematics,
+            keep=planner.keep, kinematics=kinematics, dwa=planner.dwa,
         )  # fmt: skip
         runs.append(PlannerRun(planner, result))
     return Validation(
@@ -416,6 +439,7 @@ def paths_for(v: Validation, run: PlannerRun, indices: Sequence[int]) -> list[An
                 else dataclasses.replace(v.noise, seed=scene_seed(v.noise.seed, j)),
                 keep=run.planner.keep,
                 kinematics=v.kinematics,
+                dwa=run.planner.dwa,
             )
         )
     return out
