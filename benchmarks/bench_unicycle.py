@@ -10,6 +10,8 @@ batch is timed --repeat times after a warm-up round that compiles; the table giv
 the medians, the moves (periods) each batch simulated, and the ratio of the times
 per move. The two robots drive different paths (the unicycle's are longer in moves
 where it slows, shorter where it speeds), so the ratio is taken per move.
+The third robot is the unicycle driven by the DWA peer (docs/peers.md) with the
+shipped gains for 0.4 m at 2 m/s and the same sensing, noise and kept clearance.
 
 Run: python benchmarks/bench_unicycle.py [--repeat 5] [--threads N]
 """
@@ -24,6 +26,7 @@ import numba
 import numpy as np
 
 from vopf_runtime import Unicycle, shipped_table
+from vopf_runtime.dwa import shipped_dwa_table
 from vopf_runtime.escape import Escape
 from vopf_runtime.noise import Noise
 from vopf_runtime.sensing import Sensor
@@ -42,6 +45,7 @@ def main() -> None:
     for label, table, step, kinematics in (
         ("holonomic", "default-lidar", 0.05, None),
         ("unicycle", "default-unicycle", 0.2, Unicycle()),
+        ("dwa", "default-unicycle", 0.2, Unicycle()),
     ):
         entry = shipped_table(table).robot(0.4)
         levels = np.array([[s.step_size, s.lam, s.eta] for s in entry.steps])
@@ -49,6 +53,8 @@ def main() -> None:
               "levels": levels, "max_steps": 1000, "noise": noise,
               "escape": Escape.from_spec(entry.escape), "keep": entry.keep,
               "kinematics": kinematics}  # fmt: skip
+        if label == "dwa":  # the DWA drives instead of the field; no escape
+            kw.update(escape=None, dwa=shipped_dwa_table().entry(0.4, 2.0).gains)
         times = []
         for _ in range(args.repeat + 1):  # the first round compiles and warms
             t0 = time.perf_counter()
@@ -62,6 +68,8 @@ def main() -> None:
         print(f"| {label} | {t:.3f} s | {moves:,} | {1e6 * t / moves:.2f} us |")
     (th, mh), (tu, mu) = runs["holonomic"], runs["unicycle"]
     print(f"\nunicycle / holonomic, per move: {(tu / mu) / (th / mh):.2f}x")
+    td, md = runs["dwa"]
+    print(f"dwa / unicycle (the field), per period: {(td / md) / (tu / mu):.2f}x")
 
 
 if __name__ == "__main__":

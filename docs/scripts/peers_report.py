@@ -43,7 +43,7 @@ HELD = "BARN held-out"
 
 
 def vopf(*args: str) -> None:
-    cmd = [sys.executable, "-m", "vopf_study.cli.main", *args, "--quiet"]
+    cmd = [sys.executable, "-m", "vopf_study.cli.main", "--quiet", *args]
     print("$ vopf " + " ".join(args), file=sys.stderr, flush=True)
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
 
