@@ -167,7 +167,7 @@ def test_the_table_round_trips_and_picks_the_entry_by_size_and_speed() -> None:
 
 # --- through the commands ------------------------------------------------------------------
 
-GAP = Scene("gap", (0.0, 0.0), (6.0, 0.0), ((3.0, 0.9, 0.4), (3.0, -0.9, 0.4)),
+GAP = Scene("gap", (0.0, 0.0), (6.0, 0.0), ((3.0, 1.1, 0.4), (3.0, -1.1, 0.4)),
             reference_path_length=6.0)  # fmt: skip
 WALL = Scene("wall", (0.0, 0.0), (6.0, 0.0), ((3.0, 0.0, 0.5),), reference_path_length=6.3)
 
