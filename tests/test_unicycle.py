@@ -21,7 +21,11 @@ from test_noise_rollout import GOAL, START, NoisySensor, R, field_scene
 from vopf_runtime import Controller, TableError, dump_table, load_table
 from vopf_runtime.escape import Escape
 from vopf_runtime.kinematics import (
+    ARC_ROOM,
+    ARC_SPARE,
+    BISECTIONS,
     CREEP,
+    DEPTH,
     Unicycle,
     headway,
     integrate,
@@ -180,23 +184,50 @@ def test_headway_of_an_obstacle_overlapped_already() -> None:
 
 def test_track_brakes_for_what_lies_ahead() -> None:
     kin = (ROBOT.v_max, ROBOT.omega_max, ROBOT.a_max, ROBOT.alpha_max, ROBOT.dt)
+    tol = ROBOT.a_max * ROBOT.dt / 2**BISECTIONS  # the bisection's resolution [m/s]
     wall = [(1.0 + 0.2, 0.0, 0.0)]  # a point 1.2 m ahead: 1.0 m of room for a 0.2 m disc
     # at 2 m/s toward it: needs 0.1 + 1.0 m to stop, so the speed drops to what stops in
     # the gap (1.0 m), by at most a dt
     v, _ = track(0, 0, 0.0, 0.2, 0, 5, 0, 2.0, 0.0, 2.0, *kin, 1.2, wall, 1, 0.2)
-    assert v == pytest.approx(stopping_speed(1.0, 2.0, 0.1)) and 1.8 < v < 2.0
+    assert stopping_speed(1.0, 2.0, 0.1) - tol <= v <= stopping_speed(1.0, 2.0, 0.1)
+    assert 1.8 < v < 2.0
     # beside a wall 0.05 m off, the target 0.2 m ahead along it: the gap allows 0.35
-    # m/s; creeping on the clear arc, CREEP of room: faster than the gap, no faster than that
+    # m/s; its arc runs clear beside the wall, ARC_ROOM of room: faster than the gap
     side = [(x / 20, 0.25, 0.0) for x in range(-10, 40)]
     v, _ = track(0, 0, 0.0, 0.2, 0, 5, 0, 1.0, 0.0, 2.0, *kin, 0.25, side, len(side), 0.2)
-    assert v == pytest.approx(max(stopping_speed(CREEP, 2.0, 0.1), 1.0 - 0.2))
+    fits = stopping_speed(ARC_ROOM, 2.0, 0.1)
+    assert fits - tol <= v <= fits and v > stopping_speed(0.05, 2, 0.1)
     v, _ = track(0, 0, 0.0, 0.2, 0, 5, 0, 0.5, 0.0, 2.0, *kin, 0.25, side, len(side), 0.2)
-    assert v == pytest.approx(stopping_speed(CREEP, 2.0, 0.1)) and v > stopping_speed(0.05, 2, 0.1)
-    # a tight passage, 1 mm each side: no gap; it creeps toward its target (0.02 m ahead)
-    # no faster than it can stop short of it, and never stands
+    assert v == pytest.approx(0.7)  # stops within ARC_ROOM: it speeds up by a dt
+    # turning toward the wall, its arc meets it: slower than along it
+    v, w = track(0, 0, 0.0, 0.2, 0.05, 5, 0, 1.0, 1.0, 2.0, *kin, 0.25, side, len(side), 0.2)
+    assert w > 0.0 and v < fits - tol
+    assert stopping_distance(v, 2.0, 0.1) <= max(
+        0.05, headway(0, 0, 0.0, w / v, side, len(side), 0.2 + ARC_SPARE, 3.0)
+    )
+    # a tight passage, 1 mm each side: no gap; it creeps toward a target CREEP ahead at
+    # a dt, its own disc's arc clear that far; one nearer than that stops it until the
+    # target moves on
     lane = [(x / 10, side * 0.201, 0.0) for x in range(-5, 20) for side in (-1, 1)]
+    v, _ = track(0, 0, 0.0, CREEP, 0, 5, 0, 0.0, 0.0, 2.0, *kin, 0.201, lane, len(lane), 0.2)
+    assert v == pytest.approx(ROBOT.a_max * ROBOT.dt)
     v, _ = track(0, 0, 0.0, 0.02, 0, 5, 0, 0.0, 0.0, 2.0, *kin, 0.201, lane, len(lane), 0.2)
-    assert v == pytest.approx(stopping_speed(0.02, 2.0, 0.1)) and v > 0.1
+    assert v == 0.0
+
+
+def test_headway_lets_a_disc_run_beside_what_it_overlaps_by_less_than_depth() -> None:
+    beside = [(0.0, 0.2 - DEPTH / 2, 0.0)]  # overlapped by DEPTH / 2, abeam
+    assert headway(0.0, 0.0, 0.0, 0.0, beside, 1, 0.2, 3.0) == 3.0
+    # one ahead of it, overlapped by less than DEPTH: it meets it as a disc DEPTH smaller
+    near = [(0.1, 0.17, 0.0)]
+    assert math.hypot(0.1, 0.17) > 0.2 - DEPTH
+    for kappa in (0.0, 2.0, -2.0):
+        room = headway(0.0, 0.0, 0.0, kappa, near, 1, 0.2, 3.0)
+        assert room == headway(0.0, 0.0, 0.0, kappa, near, 1, 0.2 - DEPTH, 3.0)
+    assert 0.0 < headway(0.0, 0.0, 0.0, 0.0, near, 1, 0.2, 3.0) < 0.1
+    ahead = [(0.2 - 2 * DEPTH, 0.0, 0.0)]  # overlapped deeper than DEPTH, ahead
+    assert headway(0.0, 0.0, 0.0, 0.0, ahead, 1, 0.2, 3.0) == 0.0
+    assert headway(0.0, 0.0, math.pi, 0.0, ahead, 1, 0.2, 3.0) == 3.0
 
 
 def test_the_leash_grows_with_the_speed() -> None:

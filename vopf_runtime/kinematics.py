@@ -25,7 +25,11 @@ from . import _checks
 from .policy import CLEARANCE, clearance_step
 
 __all__ = [
+    "ARC_ROOM",
+    "ARC_SPARE",
+    "BISECTIONS",
     "CREEP",
+    "DEPTH",
     "HEADING_GAIN",
     "HOLONOMIC",
     "HOLONOMIC_ROW",
@@ -53,6 +57,10 @@ STEP_FLOOR = 0.01  # [m] the smallest step size without a table's levels (see :f
 LEASH = 0.1  # [m] the leader moves on while the robot is this close to it, at least ...
 LEASH_TIME = 0.4  # [s] ... or as close as it runs in this time (see :func:`leash`)
 CREEP = 0.1  # [m] how far, at most, a robot creeps toward its target where it has no room
+ARC_SPARE = 0.02  # [m] the braking rule sweeps a disc this much larger than the robot
+DEPTH = 0.02  # [m] how much deeper a disc may run into what it overlaps already
+ARC_ROOM = 0.3  # [m] the most room along its arc the braking rule counts
+BISECTIONS = 6  # halvings of the interval the braking rule's speed is searched in
 _SERIES = 1e-4  # [rad] below this half-turn per period, sin(u)/u is its series
 
 
@@ -133,8 +141,10 @@ def headway(
     the kept clearance as radius); ``horizon`` [m] if none within it.
 
     The arc is ``(sin(kappa s) / kappa, (1 - cos(kappa s)) / kappa)`` in the robot's
-    frame, ``s`` its length. An obstacle the disc overlaps already counts as 0 ahead
-    if the heading points toward its centre, and not at all if it points away.
+    frame, ``s`` its length. An obstacle the disc overlaps already (noise moved it
+    there) counts as a disc :data:`DEPTH` smaller; one the disc overlaps deeper than
+    that counts as 0 ahead if the heading points toward its centre, and not at all if
+    it points away.
     """
     c = math.cos(theta)
     sn = math.sin(theta)
@@ -153,10 +163,12 @@ def headway(
             continue
         f = c * dx + sn * dy  # the obstacle in the robot's frame: ahead, to the left
         left = c * dy - sn * dx
-        if d2 <= reach * reach:  # overlapping already
-            if f > 0.0:
-                return 0.0
-            continue
+        if d2 <= reach * reach:  # overlapping already: only DEPTH deeper blocks the arc
+            reach -= DEPTH
+            if not reach > 0.0 or d2 <= reach * reach:
+                if f > 0.0:
+                    return 0.0
+                continue
         if straight:
             if f <= 0.0:
                 continue
@@ -204,6 +216,42 @@ def stopping_speed(room: float, a_max: float, dt: float) -> float:
     return 0.5 * (math.sqrt(h * h + 8.0 * a_max * r) - h)
 
 
+def _room(
+    qx: float,
+    qy: float,
+    theta: float,
+    v: float,
+    w: float,
+    gap: float,
+    creep: float,
+    obstacles: Sequence[Sequence[float]],
+    n_obstacles: int,
+    radius: float,
+    a_max: float,
+    dt: float,
+    spare: float,
+) -> float:
+    """The room [m] of the command ``(v, w)``, ``v > 0``, to stop in: its whole
+    :func:`stopping_distance` if the gap ``gap`` [m] holds it (any path this short stays
+    clear), else the most of the gap, the room along its arc (curvature ``w / v``,
+    :func:`headway`) of a disc ``spare`` [m] larger than ``radius`` [m] up to
+    :data:`ARC_ROOM`, and that of the disc of ``radius`` up to ``creep`` [m]."""
+    need = stopping_distance(v, a_max, dt)
+    if need <= gap:
+        return need
+    kappa = w / v
+    reach = need if need < ARC_ROOM else ARC_ROOM
+    room = headway(qx, qy, theta, kappa, obstacles, n_obstacles, radius + spare, reach)
+    if room < gap:
+        room = gap
+    if room < creep and room < need:
+        crawl = headway(qx, qy, theta, kappa, obstacles, n_obstacles, radius,
+                        creep if creep < need else need)  # fmt: skip
+        if crawl > room:
+            room = crawl
+    return room
+
+
 def track(
     qx: float,
     qy: float,
@@ -243,13 +291,17 @@ def track(
       no faster than it can stop at the goal, and never past the target in a period;
     * each changes by at most ``a_max dt`` and ``alpha_max dt`` from the current
       command, then is clipped to ``[0, v_max]`` and ``[-omega_max, omega_max]``;
-    * the room caps the speed at :func:`stopping_speed` (no lower than ``v - a_max dt``,
-      the most it can brake): the gap ``clearance - radius`` (a path no longer than
-      that cannot touch anything, however it turns), or, where that is less, the room
-      of the disc along the arc of the command (:func:`headway`, curvature ``omega / v``)
-      up to the target but at most :data:`CREEP`: in a tight passage the robot creeps
-      toward its target, slowly enough to stop short of what lies on its arc, and never
-      stands still.
+    * then, where the speed asked for could not stop in time, the speed is the largest
+      from ``v - a_max dt`` (the most it can brake) up to it whose
+      :func:`stopping_distance` fits in its room (:func:`_room`, bisected
+      :data:`BISECTIONS` times): the gap ``clearance - radius`` (a path no longer than
+      that cannot touch anything, however it turns), or the room along the arc of the
+      command (curvature ``omega / v``, :func:`headway`) of a disc :data:`ARC_SPARE`
+      larger than the robot, counted up to :data:`ARC_ROOM`, or of its own disc up to
+      the target but at most :data:`CREEP`; a robot that cannot brake in time on the arc
+      it asks for brakes by ``a_max dt`` on it if its own disc stops in time there, else
+      on the arc of its last command where that has more room; one slower than ``a_max
+      dt`` stops (and turns in place).
     """
     dx = tx - qx
     dy = ty - qy
@@ -283,23 +335,40 @@ def track(
         v_new = 0.0
     w_new = _clip(omega + _clip(want_w - omega, alpha_max * dt), omega_max)
     if v_new > 0.0 and n_obstacles > 0:
-        need = stopping_distance(v_new, a_max, dt)
-        room = clearance - radius  # any path this short stays clear, whatever it turns
-        if room < need:  # no faster, at least, than reaching the target on the arc allows
-            reach = math.hypot(dx, dy)
-            if reach > CREEP:
-                reach = CREEP
-            if room < reach:
-                crawl = headway(qx, qy, theta, w_new / v_new, obstacles, n_obstacles, radius,
-                                reach if reach < need else need)  # fmt: skip
-                if crawl > room:
-                    room = crawl
-        if room < need:
-            safe = stopping_speed(room, a_max, dt)
-            least = v - a_max * dt
-            v_new = safe if safe > least else least
-            if v_new < 0.0:
-                v_new = 0.0
+        gap = clearance - radius  # any path this short stays clear, whatever it turns
+        creep = math.hypot(dx, dy)
+        if creep > CREEP:
+            creep = CREEP
+        args = (gap, creep, obstacles, n_obstacles, radius, a_max, dt)
+        if _room(qx, qy, theta, v_new, w_new, *args, ARC_SPARE) >= stopping_distance(
+            v_new, a_max, dt
+        ):
+            return v_new, w_new
+        least = v - a_max * dt
+        if not least > 0.0:
+            return 0.0, w_new
+        need = stopping_distance(least, a_max, dt)
+        if _room(qx, qy, theta, least, w_new, *args, ARC_SPARE) < need:
+            # cannot brake in time on this arc with the spare: on its own disc, or on the
+            # last command's arc (admitted with the spare a period ago) if that has more room
+            room = _room(qx, qy, theta, least, w_new, *args, 0.0)
+            if room >= need:
+                return least, w_new
+            w_b = _clip(omega + _clip(omega / v * least - omega, alpha_max * dt), omega_max)
+            if _room(qx, qy, theta, least, w_b, *args, 0.0) > room:
+                return least, w_b
+            return least, w_new
+        lo = least  # admitted
+        hi = v_new  # not admitted
+        for _ in range(BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            if _room(qx, qy, theta, mid, w_new, *args, ARC_SPARE) >= stopping_distance(
+                mid, a_max, dt
+            ):
+                lo = mid
+            else:
+                hi = mid
+        return lo, w_new
     return v_new, w_new
 
 

@@ -116,12 +116,12 @@ cruise = _compile_with(_kinematics.cruise, clearance_step=clearance_step)
 headway = njit(cache=True)(_kinematics.headway)
 stopping_speed = njit(cache=True)(_kinematics.stopping_speed)
 stopping_distance = njit(cache=True)(_kinematics.stopping_distance)
+_room = _compile_with(_kinematics._room, headway=headway, stopping_distance=stopping_distance)
 track = _compile_with(
     _kinematics.track,
     wrap=_wrap,
     _clip=_clip,
-    headway=headway,
-    stopping_speed=stopping_speed,
+    _room=_room,
     stopping_distance=stopping_distance,
 )
 integrate = _compile_with(_kinematics.integrate, wrap=_wrap)
