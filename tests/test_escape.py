@@ -211,3 +211,23 @@ def test_landing_refuses_a_move_into_an_obstacle_and_lets_a_leader_inside_back_o
     # but not into another obstacle it did not overlap: cut to the first part that is not
     two = [(1.0, 0.0, 0.1), (0.75, 0.55, 0.1)]
     assert land(0.75, 0.0, 0.75, 0.3, two, 2, 0.2, True) == (0.75, 0.15)
+
+
+def test_a_unicycles_leader_turns_round_once_when_the_boundary_leads_it_away():
+    """Following a boundary (not homing: the goal out of reach), a leader that finds
+    itself TURN_BACK farther from the goal than where it hit the wall follows it the other
+    way, once per stuck event; the holonomic robot (``turn_back`` False) never does."""
+    params = esc.Escape(window=0.95, progress=0.1).params(robot_radius=0.2)
+    for turn_back in (False, True):
+        state = [0.0] * esc.STATE_SIZE
+        esc.reset(state, 5.0)
+        for _ in range(10):  # stuck at 5 m from the goal: following, the left side
+            esc.steer(state, params, 0.0, 0.0, 5.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.5, 0.1, AHEAD,
+                      1, 2.0, turn_back)  # fmt: skip
+        assert state[esc.MODE] == esc.FOLLOWING and state[esc.SIDE] == 1.0
+        far = 5.0 + esc.TURN_BACK + 0.1
+        for _ in range(3):
+            esc.steer(state, params, 0.0, 0.0, far, 0.0, 1.0, 0.0, -1.0, 0.0, 0.5, 0.1, AHEAD,
+                      1, 2.0, turn_back)  # fmt: skip
+        assert state[esc.SIDE] == (-1.0 if turn_back else 1.0)
+        assert state[esc.TURNED] == (1.0 if turn_back else 0.0)

@@ -26,7 +26,10 @@ field takes over again if it does not. This finishes where the Bug2 rule cannot
 fire: a robot held within ``leave`` of the goal by the obstacle beside it, or
 orbiting an obstacle whose orbit holds the goal inside. A boundary followed for
 more than ``give_up`` [m] without leaving is followed the other way round from
-then on; every new stuck event alternates the side too. In normal mode, within
+then on; every new stuck event alternates the side too. A unicycle's leader
+(``steer(..., turn_back=True)``, docs/model.md) also turns round, once per stuck
+event, when the wall it follows has led it :data:`TURN_BACK` [m] farther from the
+goal than where it hit it. In normal mode, within
 ``gap`` [m] of contact, the part of the field that points at the obstacles is
 dropped (a guard: the robot slides, it does not close in), and every move is
 shortened, or dropped, where it would land the robot's disc inside a sensed
@@ -47,8 +50,8 @@ from . import _checks
 from .errors import TableError, describe
 
 # Indices into the state.
-MODE, SIDE, BEST, SINCE, STUCK_DIST, FOLLOWED, TARGET, EVENTS, HIT = range(9)
-STATE_SIZE = 9
+MODE, SIDE, BEST, SINCE, STUCK_DIST, FOLLOWED, TARGET, EVENTS, HIT, TURNED = range(10)
+STATE_SIZE = 10
 # Indices into the parameters.
 WINDOW, PROGRESS, LEAVE, GIVE_UP, RADIUS, GAP, HUG = range(7)
 PARAM_SIZE = 7
@@ -61,6 +64,7 @@ PROGRESS_DEFAULT = 0.1  # [m] improvement of the best goal distance that counts 
 LEAVE_DEFAULT = 0.1  # [m] how much closer than the stuck point before leaving the boundary
 GIVE_UP_DEFAULT = 30.0  # [m] boundary travel before turning round
 GAP_DEFAULT = 0.1  # [m] least surface gap the boundary-following holds beyond the robot radius
+TURN_BACK = 2.0  # [m] a unicycle's leader turns round once this much farther than where it hit
 
 ESCAPE_KIND = "boundary-following"
 """The ``kind`` of this escape in a parameter table's ``robots[i].escape`` object."""
@@ -79,6 +83,7 @@ def reset(state: MutableSequence[float], goal_distance: float) -> None:
     state[TARGET] = 0.0
     state[EVENTS] = 0.0
     state[HIT] = 0.0
+    state[TURNED] = 0.0
 
 
 def steer(
@@ -97,13 +102,15 @@ def steer(
     obstacles: Sequence[Sequence[float]],
     n_obstacles: int,
     reach: float,
+    turn_back: bool = False,
 ) -> tuple[float, float]:
     """The direction to move in, given the field ``(fx, fy)`` of eqs. 1-4 at ``(qx, qy)``.
 
     ``(rx, ry)`` is the repulsive part of the field (eq. 2 summed over the sensed
     obstacles ``obstacles[:n_obstacles]``) and ``clearance`` the nearest sensed
     surface distance [m]; ``reach`` [m] is how near the goal must be for homing
-    (``max(rho0, robot radius)``, the distance within which the robot senses). In
+    (``max(rho0, robot radius)``, the distance within which the robot senses);
+    ``turn_back`` (a unicycle's leader) turns a boundary that leads away round. In
     normal mode this returns ``(fx, fy)`` (less its inward part near contact);
     when following, a unit vector along the boundary; when homing, the vector to
     the goal. Updates ``state`` for one move of length ``step`` [m].
@@ -137,6 +144,11 @@ def steer(
         if state[FOLLOWED] > params[GIVE_UP]:
             state[SIDE] = -state[SIDE]
             state[FOLLOWED] = 0.0
+        elif turn_back and on_wall and state[TURNED] == 0.0:
+            if dist > state[STUCK_DIST] + TURN_BACK:  # led away: the other way, once
+                state[SIDE] = -state[SIDE]
+                state[FOLLOWED] = 0.0
+                state[TURNED] = 1.0
         return _along_boundary(
             state[SIDE], rx / rnorm, ry / rnorm, clearance, state[TARGET], params[RADIUS]
         )
@@ -162,6 +174,7 @@ def steer(
         state[MODE] = HOMING
         return dx, dy
     state[MODE] = FOLLOWING
+    state[TURNED] = 0.0
     if state[EVENTS] > 1.0:
         state[SIDE] = -state[SIDE]
     state[FOLLOWED] = 0.0
