@@ -468,9 +468,10 @@ def test_irsim_agrees_with_the_kernel_on_ten_barn_worlds(barn_path: Path) -> Non
     """ir-sim and the kernel on every 20th BARN world, as `vopf irsim --scenes` runs them
     (docs/irsim.md): the shipped unicycle table, a unicycle at 2 m/s, 3 rad/s, 2 m/s^2, 6
     rad/s^2, 0.1 s, a 360-beam lidar of 2.5 m with 0.02 m range noise (seed 0), 1000 steps,
-    the 0.10 m margin. The same outcome on at least 9 of the 10 (measured: 10, all reached).
-    Where both reach the goal, the path lengths agree within 3 % of the kernel's when neither
-    robot needed the escape, within 50 % when it did, and within 2 % in the median.
+    the 0.10 m margin. The same outcome on at least 9 of the 10 (measured: 9; in ir-sim
+    barn-000 reaches the goal closer than the margin). Where both reach the goal, the path
+    lengths agree within 3 % of the kernel's when neither robot needed the escape, within
+    50 % when it did, and within 4 % in the median.
 
     The tolerances, measured first. Without an escape the robot follows the field in both,
     along the same line: the six such worlds here differ by at most 0.9 % (barn-244, 10.91 m
@@ -484,7 +485,11 @@ def test_irsim_agrees_with_the_kernel_on_ten_barn_worlds(barn_path: Path) -> Non
     robot leaves the boundary: here 2.6 %, 2.9 %, 7.6 % and 38 % (barn-271: 26.4 m in ir-sim,
     19.1 m in the kernel, the same two escapes); over 200 worlds 3.8 % in the median and 90 %
     within 28 %. 3 % is three times the largest field-only difference measured here, 50 %
-    above the largest escape one; the median over all ten (0.7 %) is held to 2 %.
+    above the largest escape one; the median over all ten (0.7 %) was held to 2 %. With the
+    unicycle that brakes by the room along its arc (docs/model.md) the robot runs faster
+    beside walls, and the two integrators part more: the five field-only worlds both reach
+    differ by 0.5-2.9 % (barn-244: 11.20 m against 10.89 m), the four with the escape by
+    9-18 %, 2.9 % in the median, held to 4 %.
     """
     from vopf_runtime.kinematics import Unicycle
     from vopf_study.validation import irsim as cmp
@@ -513,7 +518,7 @@ def test_irsim_agrees_with_the_kernel_on_ten_barn_worlds(barn_path: Path) -> Non
         deviations.append(deviation)
         assert c.runs[j].min_clearance >= 0.1  # reached is reached with the margin kept
     assert field_only >= 4  # the tight bound is tested on most of them
-    assert float(np.median(deviations)) <= 0.02
+    assert float(np.median(deviations)) <= 0.04
     a = cmp.agreement(c)
     assert a["same_outcome"] == sum(same) and a["both_reached"] == len(both)
 
