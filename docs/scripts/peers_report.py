@@ -19,7 +19,7 @@ margin kept all the way; the navigation metric is BARN's) and draws
 docs/figures/peers-failures.png: where each peer fails and ours does not.
 Each run's directory is kept under --out.
 
-Run: python docs/scripts/peers_report.py [--out runs/peers] [--n 8] [--speeds 0.5,2]
+Run: python docs/scripts/peers_report.py [--out runs/peers] [--n 4] [--speeds 0.5,2]
 """
 
 from __future__ import annotations
@@ -194,7 +194,7 @@ def failures_figure(out: Path, held: Path, run_kernel: Path, run_irsim: Path, pa
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=REPO / "runs" / "peers")
-    parser.add_argument("--n", type=int, default=8, help="scenes per procedural family (8)")
+    parser.add_argument("--n", type=int, default=4, help="scenes per procedural family (4)")
     parser.add_argument("--speeds", default="0.5,2", help="top speeds [m/s] (0.5,2)")
     parser.add_argument("--first", type=int, default=None,
                         help="the first K held-out worlds only (a check; all 60)")  # fmt: skip
