@@ -39,6 +39,7 @@ the same functions with numba. Units: metres, radians, seconds.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -52,6 +53,7 @@ from .kinematics import integrate, stopping_distance, wrap
 
 __all__ = [
     "CLEARANCE_CAP",
+    "FIELDS",
     "GAIN_NAMES",
     "GOAL_TOLERANCE",
     "STALL_TIME",
@@ -120,7 +122,7 @@ class DwaGains:
     def from_json(cls, doc: Any, where: str = "dwa gains") -> DwaGains:
         if not isinstance(doc, dict):
             raise ValueError(f"{where}: expected an object of gains; found {type(doc).__name__}")
-        known = {"clearance_gain", "speed_gain", "horizon", "v_samples", "w_samples"}
+        known = set(FIELDS)
         unknown = sorted(set(doc) - known)
         if unknown:
             raise ValueError(
@@ -130,6 +132,10 @@ class DwaGains:
             return cls(**doc)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{where}: {exc}") from None
+
+
+FIELDS = tuple(f.name for f in dataclasses.fields(DwaGains))
+"""The names of :class:`DwaGains`' fields: a gains object's keys."""
 
 
 def window(

@@ -111,7 +111,7 @@ def line(worlds: str, speed: float, label: str, runs: list[tuple[str, str, float
             f"{sum(nav) / len(nav) if nav else 0.0:.3f} |")  # fmt: skip
 
 
-def failures_figure(out: Path, held: Path, run_kernel: Path, run_irsim: Path, path: Path) -> None:
+def failures_figure(held: Path, run_kernel: Path, run_irsim: Path, path: Path) -> None:
     """Where each peer fails and ours does not (2 m/s, held-out BARN): one world each,
     our path (kernel) beside the peer's (the DWA: kernel; the others: ir-sim)."""
     import matplotlib
@@ -232,7 +232,7 @@ def main() -> None:
     held = files[HELD]
     top = max(float(x) for x in args.speeds.split(","))
     k, i = made[(HELD, top)]
-    failures_figure(out, held, k, i, args.figure)
+    failures_figure(held, k, i, args.figure)
     print(f"\n{time.perf_counter() - t0:.0f} s", file=sys.stderr)
 
 

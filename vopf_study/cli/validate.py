@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import dataclasses
 import io
 import json
 import math
@@ -273,6 +272,7 @@ def run(args: argparse.Namespace) -> int:
     from vopf_study.scenes.bundled import file_sha256, resolve_scenes
     from vopf_study.scenes.format import load_scenes
     from vopf_study.validation.validate import (
+        baseline_planners,
         metrics,
         paths_for,
         per_scene_rows,
@@ -306,7 +306,9 @@ def run(args: argparse.Namespace) -> int:
     if noise is not None and noise.silent:
         noise = None
     names = _baselines(args.baselines)
-    peers = _dwa(args, primary, kinematics)
+    # the field's baselines named, in their order, then the DWA
+    peers = [p for p in baseline_planners(primary) if p.name in names]
+    peers += _dwa(args, primary, kinematics)
     prepare_dir(args.out, force=args.force, kind="validation")
     t0 = time.perf_counter()
     with Progress(quiet=bool(getattr(args, "quiet", False))) as progress:
@@ -325,11 +327,7 @@ def run(args: argparse.Namespace) -> int:
                      policy=policy, max_steps=args.max_steps, margin=args.margin,
                      widest=widest, control_period=args.control_period,
                      noise=noise, progress=track, kinematics=kinematics,
-                     baselines=bool({"classical", "paper-fixed"} & set(names)),
-                     peers=peers)  # fmt: skip
-        if {"classical", "paper-fixed"} - set(names):  # one of the two alone
-            v = dataclasses.replace(v, runs=[r for r in v.runs if r.planner.name == "primary"
-                                              or r.planner.name in names])  # fmt: skip
+                     baselines=False, peers=peers)  # fmt: skip
     elapsed = time.perf_counter() - t0
     v.settings.update(source)
     v.settings["scenes_sha256"] = file_sha256(scenes_path)

@@ -21,14 +21,14 @@ from typing import Any
 import numpy as np
 from irsim.lib.behavior.behavior_registry import behaviors_class_map, register_behavior_class
 
-from vopf_runtime.dwa import DwaGains
+from vopf_runtime.dwa import FIELDS, DwaGains
 from vopf_runtime.integrations.irsim import scan_points
 from vopf_study.engine.law import dwa_command
 
 __all__ = ["BEHAVIOR", "DwaBehavior"]
 
 BEHAVIOR = "dwa"
-_OPTIONS = ("clearance_gain", "speed_gain", "horizon", "v_samples", "w_samples", "keep")
+_OPTIONS = (*FIELDS, "keep")  # the gains, and the kept clearance [m]
 _REACH = 2.5  # [m] hits farther than this are not passed on (ir-sim's lidar range, 2.5 m)
 
 
@@ -39,7 +39,7 @@ class DwaBehavior:
         self.object_info = object_info
         unknown = sorted(set(options) - set(_OPTIONS) - {"name", "target_roles"})
         self.unknown = unknown  # ir-sim swallows errors raised here: raised at the first step
-        gains = {k: options[k] for k in _OPTIONS[:5] if k in options}
+        gains = {k: options[k] for k in FIELDS if k in options}
         self.gains_options = gains
         self.keep = float(options.get("keep", 0.0))
         self.gains: DwaGains | None = None
@@ -64,13 +64,11 @@ class DwaBehavior:
         x, y, theta = float(state[0]), float(state[1]), float(state[2])
         g = np.asarray(goal, dtype=float).ravel()
         points = scan_points(ego, _REACH)
-        obstacles = np.empty((max(len(points), 1), 3))
+        obstacles = np.full((max(len(points), 1), 3), self.keep)  # each hit grown by keep
         clearance = math.inf
-        for i, (px, py) in enumerate(points):
-            obstacles[i] = (px, py, self.keep)
-            c = math.hypot(px - x, py - y) - self.keep
-            if c < clearance:
-                clearance = c
+        if points:
+            obstacles[: len(points), :2] = points
+            clearance = min(math.hypot(px - x, py - y) for px, py in points) - self.keep
         vmax = np.asarray(ego.info.vel_max, dtype=float).ravel()
         acce = np.asarray(ego.info.acce, dtype=float).ravel()
         radius = float(ego.radius)

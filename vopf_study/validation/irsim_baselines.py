@@ -29,6 +29,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from vopf_runtime.dwa import FIELDS as DWA_FIELDS
 from vopf_study.validation.irsim_pool import IrsimSettings
 
 __all__ = [
@@ -98,7 +99,7 @@ def _dwa(settings: IrsimSettings) -> dict[str, Any]:
     return {**entry.gains.to_json(), "keep": entry.keep}
 
 
-_DWA_KEYS = frozenset({"clearance_gain", "speed_gain", "horizon", "v_samples", "w_samples", "keep"})
+_DWA_KEYS = frozenset((*DWA_FIELDS, "keep"))  # the gains, and the kept clearance [m]
 
 BASELINES: dict[str, Baseline] = {
     "rvo": Baseline("rvo", _rvo, "ir-sim's velocity obstacles (rvo behaviour, mode vo)", _RVO_KEYS),
