@@ -50,6 +50,24 @@ def test_numba_draws_the_same_bits_as_python() -> None:
         )
 
 
+def _mul32_narrow(x: int, c: int) -> int:
+    """(x * c) mod 2**32 with no product above 2**48: the form the draws were defined by."""
+    return ((x * (c & 0xFFFF)) + (((x * (c >> 16)) & 0xFFFF) << 16)) & 0xFFFFFFFF
+
+
+def test_the_wrapping_product_gives_the_draws_of_the_narrow_one() -> None:
+    # the compiled int64 product wraps past 2**63; its low 32 bits must not change a draw
+    words = [0, 1, 2**16 - 1, 2**16, 2**31 - 1, 2**31, 2**32 - 1]
+    words += [(k * 2654435761) % 2**32 for k in range(3000)]
+    for c in (0x7FEB352D, 0x846CA68B, 2**32 - 1):
+        for x in words:
+            want = _mul32_narrow(x, c)
+            assert noise._mul32(x, c) == want
+            assert jit._noise_mul32(x, c) == want
+    for x in words:
+        assert jit._noise_hash32(x) == noise.hash32(x)
+
+
 def test_a_noisy_lidar_drops_its_share_of_beams_and_keeps_ranges_in_bounds() -> None:
     out = [noise.noisy_range(5.0, 12.0, 0.02, 0.02, 3, k // 360, k % 360) for k in range(N)]
     dropped = sum(math.isinf(r) for r in out) / N

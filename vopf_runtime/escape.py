@@ -48,6 +48,7 @@ from dataclasses import dataclass
 
 from . import _checks
 from .errors import TableError, describe
+from .law import LOOSE
 
 # Indices into the state.
 MODE, SIDE, BEST, SINCE, STUCK_DIST, FOLLOWED, TARGET, EVENTS, HIT, TURNED = range(10)
@@ -290,7 +291,11 @@ def _clear(
         row = obstacles[i]
         dx = x - row[0]
         dy = y - row[1]
-        rho = math.sqrt(dx * dx + dy * dy) - row[2]
+        c2 = dx * dx + dy * dy
+        lim = radius + row[2]
+        if lim >= 0.0 and c2 > lim * lim * LOOSE:
+            continue  # surely rho >= radius: no square root (the result is the same)
+        rho = math.sqrt(c2) - row[2]
         if rho < radius:
             if not back_out:
                 return False

@@ -32,6 +32,8 @@ RHO_FLOOR = 1e-6  # [m] smallest distance that divides; bounds |f| by eta * 1e18
 RHO0_DEFAULT = 2.0  # [m] distance of influence rho_o, the paper's assumption 1)
 ZETA_DEFAULT = 1.0  # attraction gain zeta of eq. 1
 GOAL_TOLERANCE = 1e-9  # relative: |q_g - q_r| <= step * (1 + tol) is within one step
+LOOSE = 1.0 + 1e-9  # relative: a squared-distance pre-filter that skips a square root
+#   only where c2 > lim**2 * LOOSE keeps every borderline obstacle (exact results)
 
 # Outcomes of :func:`advance`, the step rule.
 MOVED, ARRIVED, STALLED = 0, 1, 2
@@ -54,10 +56,12 @@ def repulsion(
     dy = qy - oy
     centre = math.sqrt(dx * dx + dy * dy)
     rho = centre - radius
+    r = rho if rho > RHO_FLOOR else RHO_FLOOR
+    # computed before the test, and the test a choice of values: compiled, a loop of
+    # these has no branch and vectorises (vopf_study.engine.kernel); the values are the same
+    magnitude = eta * (1.0 / r - 1.0 / rho0) / (r * r)
     if rho > rho0 or centre < RHO_FLOOR:
         return 0.0, 0.0, rho
-    r = rho if rho > RHO_FLOOR else RHO_FLOOR
-    magnitude = eta * (1.0 / r - 1.0 / rho0) / (r * r)
     return magnitude * dx / centre, magnitude * dy / centre, rho
 
 
@@ -110,7 +114,6 @@ def field(
     this same function, with :func:`attraction`, :func:`repulsion` and
     :func:`virtual_force` compiled in turn.
     """
-    ax, ay = attraction(qx, qy, gx, gy, zeta)
     rx = 0.0
     ry = 0.0
     rho_min = math.inf
@@ -121,6 +124,30 @@ def field(
         ry += oy
         if rho < rho_min:
             rho_min = rho
+    return compose(qx, qy, gx, gy, rx, ry, rho_min, lam, eta, zeta, rho0, virtual)
+
+
+def compose(
+    qx: float,
+    qy: float,
+    gx: float,
+    gy: float,
+    rx: float,
+    ry: float,
+    rho_min: float,
+    lam: float,
+    eta: float,
+    zeta: float,
+    rho0: float,
+    virtual: bool,
+) -> tuple[float, float, float, float, float]:
+    """:func:`field`'s last step: eq. 1 and eqs. 3-4 added to the summed eq. 2.
+
+    ``(rx, ry)`` is eq. 2 summed over the obstacles in their order, ``rho_min`` their
+    smallest surface distance [m]. Returns :func:`field`'s ``(fx, fy, rx, ry, rho_min)``.
+    The compiled rollout sums eq. 2 its own (vectorised) way and ends with this.
+    """
+    ax, ay = attraction(qx, qy, gx, gy, zeta)
     vx = 0.0
     vy = 0.0
     if virtual:

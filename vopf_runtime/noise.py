@@ -4,9 +4,9 @@ A counter-based generator: every draw is a pure function of ``(seed, stream,
 step, index)``, so a controller that knows the seed and counts its steps draws
 exactly the numbers the study's rollout drew, with no generator state to keep
 in step, and the order in which draws are made does not matter. The hash is
-Wellons' ``lowbias32`` (two xor-shift-multiply rounds on 32-bit words), written
-with integer products below 2**48 so that plain Python and numba's int64 give
-the same bits; :mod:`vopf_study` compiles these very functions.
+Wellons' ``lowbias32`` (two xor-shift-multiply rounds on 32-bit words), whose
+products modulo 2**32 plain Python and numba's wrapping int64 give alike;
+:mod:`vopf_study` compiles these very functions.
 
 Streams keep the kinds of draw apart: a beam's range noise never shares a
 number with its dropout or with the pose.
@@ -29,8 +29,13 @@ RANGE, DROPOUT, CENTRE_X, CENTRE_Y, MISS, POSE_X, POSE_Y = range(1, 8)
 
 
 def _mul32(x: int, c: int) -> int:
-    """``(x * c) mod 2**32`` for ``x, c`` in [0, 2**32), with no product above 2**48."""
-    return ((x * (c & 0xFFFF)) + (((x * (c >> 16)) & 0xFFFF) << 16)) & _M32
+    """``(x * c) mod 2**32`` for ``x, c`` in [0, 2**32).
+
+    Exact in plain Python; compiled, the int64 product wraps modulo 2**64 (LLVM's
+    ``mul``, no overflow flag), whose low 32 bits are the same
+    (``tests/test_noise.py`` holds the two equal).
+    """
+    return (x * c) & _M32
 
 
 def hash32(x: int) -> int:

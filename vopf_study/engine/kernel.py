@@ -20,7 +20,7 @@ from numba import njit, prange
 from vopf_runtime.dwa import GOAL_TOLERANCE, STALL_TIME
 from vopf_runtime.escape import EVENTS, STATE_SIZE
 from vopf_runtime.kinematics import STEP_FLOOR, UNICYCLE
-from vopf_runtime.law import ARRIVED, MOVED
+from vopf_runtime.law import ARRIVED, LOOSE, MOVED
 from vopf_runtime.law import STALLED as STALLED_MOVE
 from vopf_runtime.policy import CLEARANCE
 from vopf_runtime.sensing import DISC, FULL, LIDAR
@@ -29,11 +29,11 @@ from vopf_study.engine.law import (
     advance,
     beam_directions,
     clearance_step,
+    compose,
     cruise,
     disc_missed,
     dwa_command,
     escape_reset,
-    field,
     integrate,
     interpolate,
     land,
@@ -45,6 +45,7 @@ from vopf_study.engine.law import (
     noisy_pose,
     noisy_range,
     pace,
+    repulsion,
     scan_start,
     steer,
     surface_distance,
@@ -61,10 +62,8 @@ WINDOW_INFLUENCE, WINDOW_A_TO_B, WINDOW_PATH = 0, 1, 2
 # Turn terms: eq. 7 (squared) or eqs. 9-11 (penalised, section 3.4).
 TURN_SQUARED, TURN_PENALISED = 0, 1
 
-LOOSE = 1.0 + 1e-9  # squared-distance pre-filters keep every borderline obstacle
 
-
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def nearest_surface(qx, qy, obstacles):
     """Smallest surface distance from ``(qx, qy)`` to any obstacle [m]; inf if none.
 
@@ -87,7 +86,7 @@ def nearest_surface(qx, qy, obstacles):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _cell_of(qx, qy, grid_meta):
     """Cell holding ``(qx, qy)``, clamped to the grid, and whether it lies inside."""
     x0 = grid_meta[0]
@@ -103,7 +102,7 @@ def _cell_of(qx, qy, grid_meta):
     return iy * nx + ix, inside
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items):
     """:func:`nearest_surface` through the index's nearest-candidate lists.
 
@@ -127,10 +126,12 @@ def nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items):
     return best
 
 
-@njit(cache=True)
-def _gather(qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, out, ids):
+@njit(cache=True, error_model="numpy")
+def _gather(qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, out, ids, cent):
     """Copy into ``out`` the obstacles whose surface may lie within ``reach``, in order,
-    and their indices into ``ids``.
+    their indices into ``ids`` and their centre distances from ``(qx, qy)`` into ``cent``
+    (``cent[i] - r`` is :func:`vopf_runtime.sensing.surface_distance` bit for bit, so a
+    caller reuses them instead of taking the square roots again).
 
     Returns ``(k, nearest)``: how many, and the exact smallest surface distance
     among them (inf if none). Without the index every obstacle is a candidate.
@@ -142,28 +143,60 @@ def _gather(qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, 
     else:
         lo, hi = 0, obstacles.shape[0]
     k = 0
-    nearest = math.inf
-    for t in range(lo, hi):
+    for t in range(lo, hi):  # without a branch: every candidate is written at k, kept if near
         i = nb_items[t] if use_index else t
-        dx = qx - obstacles[i, 0]
-        dy = qy - obstacles[i, 1]
+        ox = obstacles[i, 0]
+        oy = obstacles[i, 1]
         r = obstacles[i, 2]
+        dx = qx - ox
+        dy = qy - oy
         lim = reach + r
         c2 = dx * dx + dy * dy
-        if c2 > lim * lim * LOOSE:
-            continue
-        rho = math.sqrt(c2) - r
-        if rho < nearest:
-            nearest = rho
-        out[k, 0] = obstacles[i, 0]
-        out[k, 1] = obstacles[i, 1]
+        out[k, 0] = ox
+        out[k, 1] = oy
         out[k, 2] = r
         ids[k] = i
-        k += 1
+        cent[k] = c2
+        k += not c2 > lim * lim * LOOSE
+    for j in range(k):  # the square roots of the kept ones alone, vectorised
+        cent[j] = math.sqrt(cent[j])
+    nearest = math.inf
+    for j in range(k):
+        rho = cent[j] - out[j, 2]
+        nearest = rho if rho < nearest else nearest
     return k, nearest
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def _field(qx, qy, gx, gy, src, m, terms, lam, eta, zeta, rho0, virtual):
+    """:func:`vopf_runtime.law.field` of ``src[:m]``, bit for bit, in three passes.
+
+    The obstacles are copied into the rows 3-5 of ``terms`` (structure of arrays);
+    eq. 2 (:func:`vopf_runtime.law.repulsion`) fills rows 0-2 for every obstacle at
+    once, a loop without a dependence or a branch that the compiler vectorises; the
+    terms are then summed in the obstacles' order, as ``field`` sums them, and
+    :func:`vopf_runtime.law.compose` adds eqs. 1, 3 and 4.
+    """
+    for i in range(m):
+        terms[3, i] = src[i, 0]
+        terms[4, i] = src[i, 1]
+        terms[5, i] = src[i, 2]
+    for i in range(m):
+        terms[0, i], terms[1, i], terms[2, i] = repulsion(
+            qx, qy, terms[3, i], terms[4, i], terms[5, i], eta, rho0
+        )
+    rx = 0.0
+    ry = 0.0
+    rho_min = math.inf
+    for i in range(m):
+        rx += terms[0, i]
+        ry += terms[1, i]
+        if terms[2, i] < rho_min:
+            rho_min = terms[2, i]
+    return compose(qx, qy, gx, gy, rx, ry, rho_min, lam, eta, zeta, rho0, virtual)
+
+
+@njit(cache=True, error_model="numpy")
 def rollout(
     sx, sy, gx, gy, obstacles, lam, eta, step, robot_radius, zeta, rho0, virtual, max_steps,
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
@@ -228,7 +261,9 @@ def rollout(
     cap = n_obs if n_obs > beams else beams
     near = np.empty((n_obs if n_obs > 0 else 1, 3))
     near_ids = np.empty(n_obs if n_obs > 0 else 1, dtype=np.int64)
+    near_cent = np.empty(n_obs if n_obs > 0 else 1)  # their centre distances from the robot
     sensed = np.empty((cap if cap > 0 else 1, 3))
+    terms = np.empty((6, cap if cap > 0 else 1))  # _field's scratch
     remember = escape and keep > 0.0  # the landing check also sees the last move's obstacles
     last = np.empty((cap if remember and cap > 0 else 1, 3))
     m_last = 0
@@ -289,8 +324,19 @@ def rollout(
                     cy = qy
                 lead = not home and math.hypot(cx - qx, cy - qy) <= leash(step_k, v)
                 if lead:
-                    fx, fy, rx, ry, lead_clear = field(
-                        cx, cy, gx, gy, obstacles, lam_k, eta_k, zeta, rho0, virtual
+                    fx, fy, rx, ry, lead_clear = _field(
+                        cx,
+                        cy,
+                        gx,
+                        gy,
+                        obstacles,
+                        n_obs,
+                        terms,
+                        lam_k,
+                        eta_k,
+                        zeta,
+                        rho0,
+                        virtual,
                     )
             else:
                 if by_clearance or n_levels > 0:
@@ -299,8 +345,8 @@ def rollout(
                     step_k, lam_k, eta_k = _schedule(
                         sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels
                     )
-                fx, fy, rx, ry, rho_min = field(
-                    qx, qy, gx, gy, obstacles, lam_k, eta_k, zeta, rho0, virtual
+                fx, fy, rx, ry, rho_min = _field(
+                    qx, qy, gx, gy, obstacles, n_obs, terms, lam_k, eta_k, zeta, rho0, virtual
                 )
                 true_clear = rho_min
                 sensed_clear = rho_min
@@ -311,7 +357,17 @@ def rollout(
             if pose_sigma > 0.0:  # the pose the robot believes it is at
                 bx, by = noisy_pose(qx, qy, pose_sigma, seed, moves)
             k, true_clear = _gather(
-                qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, near, near_ids
+                qx,
+                qy,
+                obstacles,
+                use_index,
+                grid_meta,
+                nb_start,
+                nb_items,
+                reach,
+                near,
+                near_ids,
+                near_cent,
             )
             if not true_clear <= reach and n_obs > 0:
                 if use_index:
@@ -331,32 +387,39 @@ def rollout(
                         if c < sensed_clear:
                             sensed_clear = c
                 src = near
-            elif sensor == DISC:
+            elif sensor == DISC and not noisy:  # the loop below without its branches
                 m = 0
                 sensed_clear = math.inf
                 for i in range(k):
-                    c = surface_distance(qx, qy, near[i, 0], near[i, 1], near[i, 2])
-                    if c <= sensor_range:
-                        if not noisy:
-                            sensed[m, 0] = near[i, 0]
-                            sensed[m, 1] = near[i, 1]
-                        else:
-                            if disc_missed(dropout, seed, moves, near_ids[i]):
-                                continue
-                            ox, oy = noisy_centre(
-                                near[i, 0], near[i, 1], sigma, seed, moves, near_ids[i]
-                            )
-                            # relative to the robot, placed from the pose it believes
-                            sensed[m, 0] = ox + (bx - qx)
-                            sensed[m, 1] = oy + (by - qy)
-                            c = surface_distance(bx, by, sensed[m, 0], sensed[m, 1], near[i, 2])
-                        sensed[m, 2] = near[i, 2]
-                        if keep > 0.0:  # grown by keep: the surface as the law sees it
-                            sensed[m, 2] += keep
-                            c = surface_distance(bx, by, sensed[m, 0], sensed[m, 1], sensed[m, 2])
-                        m += 1
-                        if c < sensed_clear:
-                            sensed_clear = c
+                    r = near[i, 2] + keep if keep > 0.0 else near[i, 2]  # grown by keep
+                    seen = near_cent[i] - near[i, 2] <= sensor_range
+                    c = near_cent[i] - r  # surface_distance(qx, qy, *sensed[m])
+                    sensed[m, 0] = near[i, 0]
+                    sensed[m, 1] = near[i, 1]
+                    sensed[m, 2] = r
+                    sensed_clear = c if seen and c < sensed_clear else sensed_clear
+                    m += seen
+                src = sensed
+            elif sensor == DISC:  # noisy: a disc may be missed, its centre is off
+                m = 0
+                sensed_clear = math.inf
+                for i in range(k):
+                    if not near_cent[i] - near[i, 2] <= sensor_range:  # surface_distance
+                        continue
+                    if disc_missed(dropout, seed, moves, near_ids[i]):
+                        continue
+                    ox, oy = noisy_centre(near[i, 0], near[i, 1], sigma, seed, moves, near_ids[i])
+                    # relative to the robot, placed from the pose it believes
+                    sensed[m, 0] = ox + (bx - qx)
+                    sensed[m, 1] = oy + (by - qy)
+                    c = surface_distance(bx, by, sensed[m, 0], sensed[m, 1], near[i, 2])
+                    sensed[m, 2] = near[i, 2]
+                    if keep > 0.0:  # grown by keep: the surface as the law sees it
+                        sensed[m, 2] += keep
+                        c = surface_distance(bx, by, sensed[m, 0], sensed[m, 1], sensed[m, 2])
+                    m += 1
+                    if c < sensed_clear:
+                        sensed_clear = c
                 src = sensed
             else:
                 start = 0.0
@@ -392,15 +455,15 @@ def rollout(
                     cy = by
                 lead = not home and math.hypot(cx - bx, cy - by) <= leash(step_k, v)
                 if lead:
-                    fx, fy, rx, ry, lead_clear = field(
-                        cx, cy, gx, gy, src[:m], lam_k, eta_k, zeta, rho0, virtual
+                    fx, fy, rx, ry, lead_clear = _field(
+                        cx, cy, gx, gy, src, m, terms, lam_k, eta_k, zeta, rho0, virtual
                     )
             else:
                 step_k, lam_k, eta_k = _schedule(
                     sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels
                 )
-                fx, fy, rx, ry, _ = field(
-                    bx, by, gx, gy, src[:m], lam_k, eta_k, zeta, rho0, virtual
+                fx, fy, rx, ry, _ = _field(
+                    bx, by, gx, gy, src, m, terms, lam_k, eta_k, zeta, rho0, virtual
                 )
                 lead_clear = sensed_clear
         path[n, 0] = qx
@@ -488,7 +551,7 @@ def rollout(
     return n, MAX_STEPS, int(state[EVENTS])  # unreachable: the loop returns at moves == max_steps
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _schedule(sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels):
     """(step, lam, eta) of one move: the policy's step, and the table's (lam, eta) at it."""
     if policy[0] == CLEARANCE:
@@ -498,7 +561,7 @@ def _schedule(sensed_clear, robot_radius, step, lam, eta, policy, levels, n_leve
     return step, lam, eta
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _pace(
     sensed_clear, robot_radius, lam, eta, step, policy, levels, n_levels, v, floor, kinematics
 ):
@@ -518,7 +581,7 @@ def _pace(
     return covered, lam, eta, speed
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def signed_turn(ax, ay, bx, by):
     """Signed angle from segment a to segment b, in (-pi, pi] [rad]; 0 if either is empty."""
     cross = ax * by - ay * bx
@@ -531,17 +594,18 @@ def signed_turn(ax, ay, bx, by):
     return angle
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def objectives(
     path, clearance, n, robot_radius, margin, rho0, penalty, scale, window, turn,
     sharp_factor, inside_tolerance, inside_gain,
 ):  # fmt: skip
-    """Return ``(d, alphapath, min_safe)`` of ``path[:n]`` (eqs. 5-7, 9-11).
+    """Return ``(d, alphapath, min_safe, turning)`` of ``path[:n]`` (eqs. 5-7, 9-11).
 
     safe_k = clearance_k - robot_radius - margin (eq. 5). d sums
     ``(safe'/scale)**2`` over the window, safe' = penalty * safe where safe < 0
     (eq. 6). alphapath sums the turn at every inner vertex: ``(astep/pi)**2``
-    (eq. 7) or the section 3.4 form (eqs. 9-11). min_safe is over every position.
+    (eq. 7) or the section 3.4 form (eqs. 9-11). min_safe is over every position;
+    turning [rad] is the total absolute turn (the same angles, one arctangent each).
     """
     d = 0.0
     min_safe = math.inf
@@ -567,6 +631,7 @@ def objectives(
             s = safe * penalty if safe < 0.0 else safe
             d += (s / scale) ** 2
     alpha = 0.0
+    turning = 0.0
     for k in range(1, n - 1):
         a = signed_turn(
             path[k, 0] - path[k - 1, 0],
@@ -574,6 +639,7 @@ def objectives(
             path[k + 1, 0] - path[k, 0],
             path[k + 1, 1] - path[k, 1],
         )
+        turning += abs(a)
         if turn == TURN_SQUARED:
             alpha += (a / math.pi) ** 2
         else:
@@ -584,10 +650,10 @@ def objectives(
             if safe < -inside_tolerance:
                 a = a + inside_gain * (-inside_tolerance - safe) / margin  # eq. 10
             alpha += a / math.pi  # eq. 11
-    return d, alpha, min_safe
+    return d, alpha, min_safe, turning
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def evaluate_batch(
     params, obstacles, offsets, starts, goals, robot_radius, margin, zeta, rho0, virtual,
     max_steps, max_travel,
@@ -632,21 +698,13 @@ def evaluate_batch(
             near_items[near_offsets[j]:near_offsets[j + 1]], noise[j], keep, watch, kinematics,
             dwa[i], path, clearance,
         )  # fmt: skip
-        d, alpha, min_safe = objectives(
+        d, alpha, min_safe, turning = objectives(
             path, clearance, n, robot_radius, margin, rho0, penalty, scale, window, turn,
             sharp_factor, inside_tolerance, inside_gain,
         )  # fmt: skip
         length = 0.0
         for s in range(1, n):
             length += math.hypot(path[s, 0] - path[s - 1, 0], path[s, 1] - path[s - 1, 1])
-        turning = 0.0
-        for s in range(1, n - 1):
-            turning += abs(
-                signed_turn(
-                    path[s, 0] - path[s - 1, 0], path[s, 1] - path[s - 1, 1],
-                    path[s + 1, 0] - path[s, 0], path[s + 1, 1] - path[s, 1],
-                )
-            )  # fmt: skip
         out_d[i, j] = d
         out_alpha[i, j] = alpha
         out_min_safe[i, j] = min_safe

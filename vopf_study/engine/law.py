@@ -1,9 +1,14 @@
 """The runtime's law, sensing, escape, noise and kinematics, compiled: one law, two speeds.
 
 Nothing here restates an equation. Each function is the very function of
-:mod:`vopf_runtime.law`, compiled with ``numba.njit(cache=True)``; the
+:mod:`vopf_runtime.law`, compiled with ``numba.njit(cache=True, error_model="numpy")``; the
 composition :func:`vopf_runtime.law.net_force` is compiled with its callees
 rebound to their compiled twins, so the kernel and the runtime run one source.
+
+``error_model="numpy"``: a division is compiled without numba's test for a zero
+divisor (which would raise ``ZeroDivisionError``), so loops of the law have no
+branch and vectorise. The law never divides by zero (every divisor is clamped or
+tested first), so the results are the same bit for bit.
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ __all__ = [
     "attraction",
     "beam_directions",
     "clearance_step",
+    "compose",
     "cruise",
     "dwa_command",
     "escape_reset",
@@ -70,35 +76,34 @@ def _compile_with(fn: Callable[..., Any], **callees: Any) -> Any:
     twin.__qualname__ = fn.__qualname__
     twin.__module__ = fn.__module__
     twin.__doc__ = fn.__doc__
-    return njit(cache=True)(twin)
+    return njit(cache=True, error_model="numpy")(twin)
 
 
-advance = njit(cache=True)(_law.advance)
-attraction = njit(cache=True)(_law.attraction)
-repulsion = njit(cache=True)(_law.repulsion)
-virtual_force = njit(cache=True)(_law.virtual_force)
-field = _compile_with(
-    _law.field, attraction=attraction, repulsion=repulsion, virtual_force=virtual_force
-)
+advance = njit(cache=True, error_model="numpy")(_law.advance)
+attraction = njit(cache=True, error_model="numpy")(_law.attraction)
+repulsion = njit(cache=True, error_model="numpy")(_law.repulsion)
+virtual_force = njit(cache=True, error_model="numpy")(_law.virtual_force)
+compose = _compile_with(_law.compose, attraction=attraction, virtual_force=virtual_force)
+field = _compile_with(_law.field, repulsion=repulsion, compose=compose)
 net_force = _compile_with(_law.net_force, field=field)
-ray_disc = njit(cache=True)(_sensing.ray_disc)
-scan_start = njit(cache=True)(_sensing.scan_start)
-beam_directions = njit(cache=True)(_sensing.beam_directions)
-surface_distance = njit(cache=True)(_sensing.surface_distance)
+ray_disc = njit(cache=True, error_model="numpy")(_sensing.ray_disc)
+scan_start = njit(cache=True, error_model="numpy")(_sensing.scan_start)
+beam_directions = njit(cache=True, error_model="numpy")(_sensing.beam_directions)
+surface_distance = njit(cache=True, error_model="numpy")(_sensing.surface_distance)
 _cast = _compile_with(_sensing._cast, ray_disc=ray_disc)
 lidar_ranges = _compile_with(_sensing.lidar_ranges, _cast=_cast)
-steer_along = njit(cache=True)(_escape._along_boundary)
-escape_guard = njit(cache=True)(_escape._guard)
-escape_clear = njit(cache=True)(_escape._clear)
+steer_along = njit(cache=True, error_model="numpy")(_escape._along_boundary)
+escape_guard = njit(cache=True, error_model="numpy")(_escape._guard)
+escape_clear = njit(cache=True, error_model="numpy")(_escape._clear)
 land = _compile_with(_escape.land, _clear=escape_clear)
-escape_free = njit(cache=True)(_escape.free)
+escape_free = njit(cache=True, error_model="numpy")(_escape.free)
 steer = _compile_with(
     _escape.steer, _along_boundary=steer_along, _guard=escape_guard, free=escape_free
 )
-escape_reset = njit(cache=True)(_escape.reset)
-clearance_step = njit(cache=True)(_policy.clearance_step)
-interpolate = njit(cache=True)(_policy.interpolate)
-_noise_mul32 = njit(cache=True)(_noise._mul32)
+escape_reset = njit(cache=True, error_model="numpy")(_escape.reset)
+clearance_step = njit(cache=True, error_model="numpy")(_policy.clearance_step)
+interpolate = njit(cache=True, error_model="numpy")(_policy.interpolate)
+_noise_mul32 = njit(cache=True, error_model="numpy")(_noise._mul32)
 _noise_hash32 = _compile_with(_noise.hash32, _mul32=_noise_mul32)
 noise_uniform = _compile_with(_noise.uniform, hash32=_noise_hash32)
 noise_gaussian = _compile_with(_noise.gaussian, uniform=noise_uniform)
@@ -106,16 +111,16 @@ noisy_range = _compile_with(_noise.noisy_range, uniform=noise_uniform, gaussian=
 disc_missed = _compile_with(_noise.disc_missed, uniform=noise_uniform)
 noisy_centre = _compile_with(_noise.noisy_centre, gaussian=noise_gaussian)
 noisy_pose = _compile_with(_noise.noisy_pose, gaussian=noise_gaussian)
-monitor_start = njit(cache=True)(_monitor.start)
-monitor_watch = njit(cache=True)(_monitor.watch)
-_wrap = njit(cache=True)(_kinematics.wrap)
-_clip = njit(cache=True)(_kinematics._clip)
-pace = njit(cache=True)(_kinematics.pace)
-leash = njit(cache=True)(_kinematics.leash)
+monitor_start = njit(cache=True, error_model="numpy")(_monitor.start)
+monitor_watch = njit(cache=True, error_model="numpy")(_monitor.watch)
+_wrap = njit(cache=True, error_model="numpy")(_kinematics.wrap)
+_clip = njit(cache=True, error_model="numpy")(_kinematics._clip)
+pace = njit(cache=True, error_model="numpy")(_kinematics.pace)
+leash = njit(cache=True, error_model="numpy")(_kinematics.leash)
 cruise = _compile_with(_kinematics.cruise, clearance_step=clearance_step)
-headway = njit(cache=True)(_kinematics.headway)
-stopping_speed = njit(cache=True)(_kinematics.stopping_speed)
-stopping_distance = njit(cache=True)(_kinematics.stopping_distance)
+headway = njit(cache=True, error_model="numpy")(_kinematics.headway)
+stopping_speed = njit(cache=True, error_model="numpy")(_kinematics.stopping_speed)
+stopping_distance = njit(cache=True, error_model="numpy")(_kinematics.stopping_distance)
 _room = _compile_with(_kinematics._room, headway=headway, stopping_distance=stopping_distance)
 track = _compile_with(
     _kinematics.track,
@@ -125,8 +130,8 @@ track = _compile_with(
     stopping_distance=stopping_distance,
 )
 integrate = _compile_with(_kinematics.integrate, wrap=_wrap)
-dwa_window = njit(cache=True)(_dwa.window)
-_dwa_near_segment = njit(cache=True)(_dwa._near_segment)
+dwa_window = njit(cache=True, error_model="numpy")(_dwa.window)
+_dwa_near_segment = njit(cache=True, error_model="numpy")(_dwa._near_segment)
 dwa_arc_clearance = _compile_with(
     _dwa.arc_clearance, integrate=integrate, _near_segment=_dwa_near_segment
 )

@@ -131,7 +131,7 @@ def path_objectives(
     robot_radius = _checks.non_negative(where, "robot_radius", robot_radius)
     margin = check_margin(where, margin, spec)
     rho0 = _checks.positive(where, "rho0", rho0)
-    d, alpha, min_safe = kernel.objectives(
+    d, alpha, min_safe, _ = kernel.objectives(
         path, clearance, path.shape[0], robot_radius, margin, rho0, *spec.kernel_args()
     )
     return PathObjectives(float(d), float(alpha), float(spec.fitness(d, alpha)), float(min_safe))
