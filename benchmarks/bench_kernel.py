@@ -72,6 +72,7 @@ def time_numba(obs: np.ndarray, goal: tuple[float, float], repeat: int) -> tuple
         0.0,  # no keep
         np.array([0.1, np.inf]),  # no stuck rule
         np.zeros(6),  # holonomic
+        np.zeros(6),  # the field, not the DWA
         path,
         clearance,
     )  # fmt: skip: the kernel's arguments, plain loop, paper's law

@@ -34,6 +34,7 @@ from vopf_study.engine.law import (
     disc_missed,
     dwa_command,
     escape_reset,
+    field,
     integrate,
     interpolate,
     land,
@@ -63,7 +64,7 @@ WINDOW_INFLUENCE, WINDOW_A_TO_B, WINDOW_PATH = 0, 1, 2
 TURN_SQUARED, TURN_PENALISED = 0, 1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def nearest_surface(qx, qy, obstacles):
     """Smallest surface distance from ``(qx, qy)`` to any obstacle [m]; inf if none.
 
@@ -86,7 +87,7 @@ def nearest_surface(qx, qy, obstacles):
     return best
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _cell_of(qx, qy, grid_meta):
     """Cell holding ``(qx, qy)``, clamped to the grid, and whether it lies inside."""
     x0 = grid_meta[0]
@@ -102,7 +103,7 @@ def _cell_of(qx, qy, grid_meta):
     return iy * nx + ix, inside
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items):
     """:func:`nearest_surface` through the index's nearest-candidate lists.
 
@@ -126,7 +127,7 @@ def nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items):
     return best
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _gather(qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, out, ids, cent):
     """Copy into ``out`` the obstacles whose surface may lie within ``reach``, in order,
     their indices into ``ids`` and their centre distances from ``(qx, qy)`` into ``cent``
@@ -167,7 +168,7 @@ def _gather(qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, 
     return k, nearest
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _field(qx, qy, gx, gy, src, m, terms, lam, eta, zeta, rho0, virtual):
     """:func:`vopf_runtime.law.field` of ``src[:m]``, bit for bit, in three passes.
 
@@ -302,6 +303,15 @@ def rollout(
     lead = True  # the field moves (the leader, or the holonomic robot) this period
     lead_clear = 0.0
     fx = fy = rx = ry = 0.0
+    # what the law, the escape and the landing check see: chosen once, not at every move
+    # (an array assigned in the loop costs two atomic reference counts per move)
+    if plain:
+        src = obstacles
+    elif sensor == FULL:
+        src = near
+    else:
+        src = sensed
+    m = n_obs
     for moves in range(max_steps + 1):
         lam_k = lam
         eta_k = eta
@@ -324,19 +334,9 @@ def rollout(
                     cy = qy
                 lead = not home and math.hypot(cx - qx, cy - qy) <= leash(step_k, v)
                 if lead:
-                    fx, fy, rx, ry, lead_clear = _field(
-                        cx,
-                        cy,
-                        gx,
-                        gy,
-                        obstacles,
-                        n_obs,
-                        terms,
-                        lam_k,
-                        eta_k,
-                        zeta,
-                        rho0,
-                        virtual,
+                    # every obstacle, most of them far: the scalar law, which skips them
+                    fx, fy, rx, ry, lead_clear = field(
+                        cx, cy, gx, gy, obstacles, lam_k, eta_k, zeta, rho0, virtual
                     )
             else:
                 if by_clearance or n_levels > 0:
@@ -345,13 +345,13 @@ def rollout(
                     step_k, lam_k, eta_k = _schedule(
                         sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels
                     )
-                fx, fy, rx, ry, rho_min = _field(
-                    qx, qy, gx, gy, obstacles, n_obs, terms, lam_k, eta_k, zeta, rho0, virtual
+                # every obstacle, most of them far: the scalar law, which skips them
+                fx, fy, rx, ry, rho_min = field(
+                    qx, qy, gx, gy, obstacles, lam_k, eta_k, zeta, rho0, virtual
                 )
                 true_clear = rho_min
                 sensed_clear = rho_min
                 lead_clear = rho_min
-            src = obstacles
             m = n_obs
         else:
             if pose_sigma > 0.0:  # the pose the robot believes it is at
@@ -386,7 +386,6 @@ def rollout(
                         c = surface_distance(bx, by, near[i, 0], near[i, 1], near[i, 2])
                         if c < sensed_clear:
                             sensed_clear = c
-                src = near
             elif sensor == DISC and not noisy:  # the loop below without its branches
                 m = 0
                 sensed_clear = math.inf
@@ -399,7 +398,6 @@ def rollout(
                     sensed[m, 2] = r
                     sensed_clear = c if seen and c < sensed_clear else sensed_clear
                     m += seen
-                src = sensed
             elif sensor == DISC:  # noisy: a disc may be missed, its centre is off
                 m = 0
                 sensed_clear = math.inf
@@ -420,7 +418,6 @@ def rollout(
                     m += 1
                     if c < sensed_clear:
                         sensed_clear = c
-                src = sensed
             else:
                 start = 0.0
                 if not full_scan:
@@ -442,7 +439,6 @@ def rollout(
                         m += 1
                         if c < sensed_clear:
                             sensed_clear = c
-                src = sensed
             if use_dwa:
                 pass  # the window needs the sensing alone
             elif unicycle:
@@ -551,7 +547,7 @@ def rollout(
     return n, MAX_STEPS, int(state[EVENTS])  # unreachable: the loop returns at moves == max_steps
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _schedule(sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels):
     """(step, lam, eta) of one move: the policy's step, and the table's (lam, eta) at it."""
     if policy[0] == CLEARANCE:
@@ -561,7 +557,7 @@ def _schedule(sensed_clear, robot_radius, step, lam, eta, policy, levels, n_leve
     return step, lam, eta
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _pace(
     sensed_clear, robot_radius, lam, eta, step, policy, levels, n_levels, v, floor, kinematics
 ):

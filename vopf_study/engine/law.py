@@ -68,6 +68,22 @@ __all__ = [
 ]
 
 
+# Functions that take arrays are inlined where the rollout calls them (not track, which
+# calls _room with *args, which numba cannot inline): a call that is
+# not inlined counts a reference up and down for every array argument, two atomic
+# operations each, at every move (about a fifth of a move's cost before).
+TAKES_ARRAYS = frozenset(
+    {"field", "net_force", "_cast", "lidar_ranges", "_clear", "land", "free", "steer",
+     "reset", "interpolate", "start", "watch"}
+)  # fmt: skip
+
+
+def _jit(fn: Callable[..., Any]) -> Any:
+    """``fn`` compiled: cached, numpy's error model, inlined if it takes arrays."""
+    inline = "always" if fn.__name__ in TAKES_ARRAYS else "never"
+    return njit(cache=True, error_model="numpy", inline=inline)(fn)
+
+
 def _compile_with(fn: Callable[..., Any], **callees: Any) -> Any:
     """Compile ``fn`` with the global names in ``callees`` bound to compiled functions."""
     scope = dict(fn.__globals__)
@@ -76,34 +92,34 @@ def _compile_with(fn: Callable[..., Any], **callees: Any) -> Any:
     twin.__qualname__ = fn.__qualname__
     twin.__module__ = fn.__module__
     twin.__doc__ = fn.__doc__
-    return njit(cache=True, error_model="numpy")(twin)
+    return _jit(twin)
 
 
-advance = njit(cache=True, error_model="numpy")(_law.advance)
-attraction = njit(cache=True, error_model="numpy")(_law.attraction)
-repulsion = njit(cache=True, error_model="numpy")(_law.repulsion)
-virtual_force = njit(cache=True, error_model="numpy")(_law.virtual_force)
+advance = _jit(_law.advance)
+attraction = _jit(_law.attraction)
+repulsion = _jit(_law.repulsion)
+virtual_force = _jit(_law.virtual_force)
 compose = _compile_with(_law.compose, attraction=attraction, virtual_force=virtual_force)
 field = _compile_with(_law.field, repulsion=repulsion, compose=compose)
 net_force = _compile_with(_law.net_force, field=field)
-ray_disc = njit(cache=True, error_model="numpy")(_sensing.ray_disc)
-scan_start = njit(cache=True, error_model="numpy")(_sensing.scan_start)
-beam_directions = njit(cache=True, error_model="numpy")(_sensing.beam_directions)
-surface_distance = njit(cache=True, error_model="numpy")(_sensing.surface_distance)
+ray_disc = _jit(_sensing.ray_disc)
+scan_start = _jit(_sensing.scan_start)
+beam_directions = _jit(_sensing.beam_directions)
+surface_distance = _jit(_sensing.surface_distance)
 _cast = _compile_with(_sensing._cast, ray_disc=ray_disc)
 lidar_ranges = _compile_with(_sensing.lidar_ranges, _cast=_cast)
-steer_along = njit(cache=True, error_model="numpy")(_escape._along_boundary)
-escape_guard = njit(cache=True, error_model="numpy")(_escape._guard)
-escape_clear = njit(cache=True, error_model="numpy")(_escape._clear)
+steer_along = _jit(_escape._along_boundary)
+escape_guard = _jit(_escape._guard)
+escape_clear = _jit(_escape._clear)
 land = _compile_with(_escape.land, _clear=escape_clear)
-escape_free = njit(cache=True, error_model="numpy")(_escape.free)
+escape_free = _jit(_escape.free)
 steer = _compile_with(
     _escape.steer, _along_boundary=steer_along, _guard=escape_guard, free=escape_free
 )
-escape_reset = njit(cache=True, error_model="numpy")(_escape.reset)
-clearance_step = njit(cache=True, error_model="numpy")(_policy.clearance_step)
-interpolate = njit(cache=True, error_model="numpy")(_policy.interpolate)
-_noise_mul32 = njit(cache=True, error_model="numpy")(_noise._mul32)
+escape_reset = _jit(_escape.reset)
+clearance_step = _jit(_policy.clearance_step)
+interpolate = _jit(_policy.interpolate)
+_noise_mul32 = _jit(_noise._mul32)
 _noise_hash32 = _compile_with(_noise.hash32, _mul32=_noise_mul32)
 noise_uniform = _compile_with(_noise.uniform, hash32=_noise_hash32)
 noise_gaussian = _compile_with(_noise.gaussian, uniform=noise_uniform)
@@ -111,16 +127,16 @@ noisy_range = _compile_with(_noise.noisy_range, uniform=noise_uniform, gaussian=
 disc_missed = _compile_with(_noise.disc_missed, uniform=noise_uniform)
 noisy_centre = _compile_with(_noise.noisy_centre, gaussian=noise_gaussian)
 noisy_pose = _compile_with(_noise.noisy_pose, gaussian=noise_gaussian)
-monitor_start = njit(cache=True, error_model="numpy")(_monitor.start)
-monitor_watch = njit(cache=True, error_model="numpy")(_monitor.watch)
-_wrap = njit(cache=True, error_model="numpy")(_kinematics.wrap)
-_clip = njit(cache=True, error_model="numpy")(_kinematics._clip)
-pace = njit(cache=True, error_model="numpy")(_kinematics.pace)
-leash = njit(cache=True, error_model="numpy")(_kinematics.leash)
+monitor_start = _jit(_monitor.start)
+monitor_watch = _jit(_monitor.watch)
+_wrap = _jit(_kinematics.wrap)
+_clip = _jit(_kinematics._clip)
+pace = _jit(_kinematics.pace)
+leash = _jit(_kinematics.leash)
 cruise = _compile_with(_kinematics.cruise, clearance_step=clearance_step)
-headway = njit(cache=True, error_model="numpy")(_kinematics.headway)
-stopping_speed = njit(cache=True, error_model="numpy")(_kinematics.stopping_speed)
-stopping_distance = njit(cache=True, error_model="numpy")(_kinematics.stopping_distance)
+headway = _jit(_kinematics.headway)
+stopping_speed = _jit(_kinematics.stopping_speed)
+stopping_distance = _jit(_kinematics.stopping_distance)
 _room = _compile_with(_kinematics._room, headway=headway, stopping_distance=stopping_distance)
 track = _compile_with(
     _kinematics.track,
@@ -130,8 +146,8 @@ track = _compile_with(
     stopping_distance=stopping_distance,
 )
 integrate = _compile_with(_kinematics.integrate, wrap=_wrap)
-dwa_window = njit(cache=True, error_model="numpy")(_dwa.window)
-_dwa_near_segment = njit(cache=True, error_model="numpy")(_dwa._near_segment)
+dwa_window = _jit(_dwa.window)
+_dwa_near_segment = _jit(_dwa._near_segment)
 dwa_arc_clearance = _compile_with(
     _dwa.arc_clearance, integrate=integrate, _near_segment=_dwa_near_segment
 )
