@@ -64,7 +64,7 @@ WINDOW_INFLUENCE, WINDOW_A_TO_B, WINDOW_PATH = 0, 1, 2
 TURN_SQUARED, TURN_PENALISED = 0, 1
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def nearest_surface(qx, qy, obstacles):
     """Smallest surface distance from ``(qx, qy)`` to any obstacle [m]; inf if none.
 
@@ -87,7 +87,7 @@ def nearest_surface(qx, qy, obstacles):
     return best
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _cell_of(qx, qy, grid_meta):
     """Cell holding ``(qx, qy)``, clamped to the grid, and whether it lies inside."""
     x0 = grid_meta[0]
@@ -103,7 +103,7 @@ def _cell_of(qx, qy, grid_meta):
     return iy * nx + ix, inside
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items):
     """:func:`nearest_surface` through the index's nearest-candidate lists.
 
@@ -547,7 +547,7 @@ def rollout(
     return n, MAX_STEPS, int(state[EVENTS])  # unreachable: the loop returns at moves == max_steps
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _schedule(sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels):
     """(step, lam, eta) of one move: the policy's step, and the table's (lam, eta) at it."""
     if policy[0] == CLEARANCE:
@@ -557,7 +557,7 @@ def _schedule(sensed_clear, robot_radius, step, lam, eta, policy, levels, n_leve
     return step, lam, eta
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _pace(
     sensed_clear, robot_radius, lam, eta, step, policy, levels, n_levels, v, floor, kinematics
 ):

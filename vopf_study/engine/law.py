@@ -68,14 +68,13 @@ __all__ = [
 ]
 
 
-# Functions that take arrays are inlined where the rollout calls them (not track, which
-# calls _room with *args, which numba cannot inline): a call that is
-# not inlined counts a reference up and down for every array argument, two atomic
-# operations each, at every move (about a fifth of a move's cost before).
-TAKES_ARRAYS = frozenset(
-    {"field", "net_force", "_cast", "lidar_ranges", "_clear", "land", "free", "steer",
-     "reset", "interpolate", "start", "watch"}
-)  # fmt: skip
+# Small functions that take arrays are inlined where the rollout calls them: a call
+# that is not inlined counts a reference up and down for every array argument, two
+# atomic operations each. The larger ones (the escape's steer, the loops over obstacles:
+# field, _clear, free, _cast) stay calls: inlined into the rollout they cost as much
+# (numba no longer prunes the counts of their row views) and compile for longer
+# (measured; docs/performance.md). track calls _room with *args, which numba cannot inline.
+TAKES_ARRAYS = frozenset({"reset", "interpolate", "start", "watch"})
 
 
 def _jit(fn: Callable[..., Any]) -> Any:
