@@ -6,8 +6,9 @@ study's answer arrives as a parameter table (:mod:`vopf_runtime.table`, read by
 :mod:`vopf_runtime.codec`: :func:`load_table`, :func:`default_table`), which a :class:`Controller`
 (:mod:`vopf_runtime.controller`) consults at every step, with the local-minimum
 escape of :mod:`vopf_runtime.escape` (:class:`Escape`) when the table or the
-caller switches it on; :func:`scan_to_points` turns a lidar scan into the points
-it takes. See docs/runtime.md.
+caller switches it on, and the disc memory of :mod:`vopf_runtime.memory`
+(:class:`Memory`) when the caller does; :func:`scan_to_points` turns a lidar scan
+into the points it takes. See docs/runtime.md.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from .errors import TableError
 from .escape import Escape
 from .kinematics import Unicycle
 from .law import RHO0_DEFAULT, RHO_FLOOR, ZETA_DEFAULT, net_force
+from .memory import Memory
 from .sensing import scan_to_points
 from .table import SCHEMA_VERSION, ParameterTable, Params
 
@@ -43,6 +45,7 @@ __all__ = [
     "Command",
     "Controller",
     "Escape",
+    "Memory",
     "ParameterTable",
     "Params",
     "StepResult",

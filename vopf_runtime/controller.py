@@ -31,8 +31,9 @@ from .escape import (
     reset,
     steer,
 )
-from .kinematics import Unicycle, cruise, leash, pace, track
+from .kinematics import Unicycle, cruise, integrate, leash, pace, track
 from .law import ARRIVED, MOVED, RHO0_DEFAULT, STALLED, ZETA_DEFAULT, advance, field
+from .memory import CAPACITY, TRACK_SIZE, Memory, believe, update
 from .policy import CONSTANT, StepPolicy
 from .sensing import SENSING_RANGE_DEFAULT, surface_distance
 from .table import ParameterTable, Params, RobotEntry, _interpolate
@@ -159,9 +160,18 @@ class Controller:
     command ``(v, omega)`` as state for the rate limits; that state starts at rest
     when the escape's does (first command, after ``"reached"``, a new goal,
     :meth:`reset`).
+
+    ``memory``: a :class:`~vopf_runtime.memory.Memory` makes the controller remember
+    the discs it is given (disc sensing: ``(x, y, radius)`` rows, world frame) and
+    plan among the remembered ones, each centre averaged over the steps it was seen
+    (docs/model.md, "Remembering discs: memory"); ``None`` (the default) plans
+    among each step's discs. The memory starts afresh when the escape's state does.
+    Feed it the discs the sensor reports within :attr:`reach` (the study's disc
+    sensor reports those), in a steady order.
     """
 
     __slots__ = (
+        "_believed",
         "_driving",
         "_entry",
         "_escape",
@@ -173,15 +183,22 @@ class Controller:
         "_led",
         "_levels",
         "_margin",
+        "_memory",
+        "_n_tracks",
         "_omega",
         "_params",
+        "_pred",
         "_progress",
         "_radius",
         "_range",
+        "_recalling",
         "_rho0",
         "_state",
         "_stuck_after",
         "_table",
+        "_taken",
+        "_tick",
+        "_tracks",
         "_v",
         "_watch",
         "_watching",
@@ -200,6 +217,7 @@ class Controller:
         margin: float | None = None,
         kinematics: Unicycle | Literal["holonomic"] | None = None,
         accept_kinematics: bool = False,
+        memory: Memory | None = None,
     ) -> None:
         where = "Controller()"
         if not isinstance(table, ParameterTable):
@@ -219,6 +237,20 @@ class Controller:
                 f"{where}: `escape` must be a vopf_runtime.escape.Escape, True, False or None "
                 f"(as the table says); got {escape!r:.80}"
             )
+        if memory is not None and not isinstance(memory, Memory):
+            raise ValueError(
+                f"{where}: `memory` must be a vopf_runtime.memory.Memory or None (no memory); "
+                f"got {memory!r:.80}"
+            )
+        self._memory = memory
+        # the disc memory's tracks, preallocated as the kernel's (vopf_runtime.memory)
+        self._tracks = [[0.0] * TRACK_SIZE for _ in range(CAPACITY if memory else 0)]
+        self._taken = [0.0] * len(self._tracks)
+        self._n_tracks = 0
+        self._tick = 0  # the memory's step counter: moves since it started afresh
+        self._recalling: tuple[float, float] | None = None  # the goal the memory is for
+        self._pred: tuple[float, float] | None = None  # [m] where the last move leaves it
+        self._believed: tuple[float, float] | None = None  # [m] the smoothed pose
         index = table.robot_index(2.0 * self._radius)
         entry = table.robots[index]
         self._entry = entry
@@ -336,6 +368,20 @@ class Controller:
         return (self._rho0 if self._rho0 > self._radius else self._radius) + self._keep
 
     @property
+    def memory(self) -> Memory | None:
+        """The disc memory's parameters, or ``None`` without one."""
+        return self._memory
+
+    @property
+    def believed(self) -> tuple[float, float] | None:
+        """With the pose smoothed (a :class:`~vopf_runtime.memory.Memory` whose
+        ``pose_gain`` < 1): the position [m] the controller believed the robot was at in
+        its last step or command, which its move starts from (the robot moves by
+        ``StepResult.position - believed``); ``None`` otherwise (the move starts from
+        the position given)."""
+        return self._believed
+
+    @property
     def kinematics(self) -> Unicycle | None:
         """The robot model: a :class:`~vopf_runtime.kinematics.Unicycle`, or ``None``
         (holonomic: :meth:`step` moves the robot onto each target)."""
@@ -374,6 +420,8 @@ class Controller:
         self._led = None
         self._v = 0.0
         self._omega = 0.0
+        self._recalling = None
+        self._believed = None
 
     def __repr__(self) -> str:
         return (
@@ -381,6 +429,7 @@ class Controller:
             f"{self._entry.robot_diameter!r} m, sensing_range={self._range!r}, "
             f"zeta={self._zeta!r}, rho0={self._rho0!r}, escape={self._escape!r}, "
             f"margin={self._margin!r}, keep={self._keep!r}, kinematics={self._kinematics!r}, "
+            f"memory={self._memory!r}, "
             f"table {self._table.content_sha256[:12]})"
         )
 
@@ -540,9 +589,8 @@ class Controller:
             _point(where, "position", (qx, qy))
         if not (gx - gx == 0.0 and gy - gy == 0.0):
             _point(where, "goal", (gx, gy))
-        keep = self._keep
         if type(step_size) is not float and isinstance(step_size, StepPolicy):
-            sensed = self._sense(where, qx, qy, obstacles, keep)
+            qx, qy, sensed = self._perceive(where, qx, qy, gx, gy, obstacles)
             nearest = _INF
             for row in sensed:
                 c = surface_distance(qx, qy, row[0], row[1], row[2])
@@ -557,8 +605,56 @@ class Controller:
                     f"{where}: `step_size` must be a finite number > 0 [m] or a StepPolicy; "
                     f"got {step_size!r}"
                 ) from None
-            sensed = self._sense(where, qx, qy, obstacles, keep)
-        return self._move(qx, qy, gx, gy, sensed, p)
+            qx, qy, sensed = self._perceive(where, qx, qy, gx, gy, obstacles)
+        out = self._move(qx, qy, gx, gy, sensed, p)
+        if self._believed is not None:  # the pose smoothed: the move's end is the prediction
+            self._pred = out.position
+        if out.status == "reached":
+            self._recalling = None  # the next step starts afresh, as a new rollout
+        return out
+
+    def _perceive(
+        self,
+        where: str,
+        qx: float,
+        qy: float,
+        gx: float,
+        gy: float,
+        obstacles: Iterable[Sequence[float]],
+    ) -> tuple[float, float, list[Sequence[float]]]:
+        """Where the robot believes it is and what the law sees there, from ``(qx, qy)``
+        (the localisation's position [m]) and the obstacles placed from it: ``(qx, qy)``
+        and the sensed rows or, with the memory, the remembered discs once this step's
+        are folded in, each grown by ``keep``; with the pose smoothed as well, the pose
+        it believes (:func:`vopf_runtime.memory.believe`) and the discs placed from it."""
+        keep = self._keep
+        memory = self._memory
+        if memory is None:
+            return qx, qy, self._sense(where, qx, qy, obstacles, keep)
+        sensed = self._sense(where, qx, qy, obstacles)
+        recalling = self._recalling
+        if recalling is None or recalling[0] != gx or recalling[1] != gy:
+            self._n_tracks = 0  # as a rollout starts: nothing remembered
+            self._tick = 0
+            self._recalling = (gx, gy)
+            self._pred = None
+        depth, gate, forget, gain = memory.params()
+        px = qx
+        py = qy
+        if gain < 1.0:
+            pred = self._pred
+            if pred is not None:
+                px, py = believe(qx, qy, pred[0], pred[1], gain)
+            dx = px - qx
+            dy = py - qy
+            sensed = [(r[0] + dx, r[1] + dy, r[2]) for r in sensed]
+            self._believed = (px, py)
+        tracks = self._tracks
+        n = update(tracks, self._n_tracks, sensed, len(sensed), px, py, self._tick, depth, gate,
+                   forget, self.reach, self._taken)  # fmt: skip
+        self._n_tracks = n
+        self._tick += 1
+        return px, py, [(t[0], t[1], t[2] + keep) for t in tracks[:n]]
 
     def _move(
         self, qx: float, qy: float, gx: float, gy: float, sensed: list[Sequence[float]], p: Params
@@ -660,7 +756,7 @@ class Controller:
             self._driving = (gx, gy)
             self._leader = None
             self._led = None
-        sensed = self._sense(where, qx, qy, obstacles, self._keep)
+        qx, qy, sensed = self._perceive(where, qx, qy, gx, gy, obstacles)
         kind = CONSTANT
         nearest = _INF
         slowest = within = 0.0
@@ -695,9 +791,13 @@ class Controller:
             kin.v_max, kin.omega_max, kin.a_max, kin.alpha_max, dt, nearest, sensed,
             len(sensed), self._radius,
         )  # fmt: skip
+        if self._believed is not None:  # the pose smoothed: the arc commanded predicts it
+            ex, ey, _ = integrate(qx, qy, heading, v, omega, dt)
+            self._pred = (ex, ey)
         arrived = home and math.hypot(gx - qx, gy - qy) <= step
         if arrived:
             self._driving = None  # the next command starts afresh, at rest
+            self._recalling = None
         else:
             self._v = v
             self._omega = omega

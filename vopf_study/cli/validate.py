@@ -20,6 +20,13 @@ from vopf_runtime._atomic import atomic_write_text
 from vopf_runtime.dwa import load_dwa_table, shipped_dwa_table
 from vopf_runtime.escape import Escape
 from vopf_runtime.kinematics import Unicycle
+from vopf_runtime.memory import (
+    DEPTH_DEFAULT,
+    FORGET_DEFAULT,
+    GATE_DEFAULT,
+    POSE_GAIN_DEFAULT,
+    Memory,
+)
 from vopf_runtime.noise import Noise
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
@@ -165,6 +172,23 @@ def register(sub: Any) -> None:
     p.add_argument("--keep", type=non_negative_float, default=None, metavar="K",
                    help="clearance [m] the primary keeps: it plans with every sensed obstacle "
                         "grown by K (default: the table entry's; 0 with --params)")  # fmt: skip
+    p.add_argument("--memory", action="store_true",
+                   help="disc sensing: the primary plans among the discs it remembers, each "
+                        "centre averaged over the steps it was seen (docs/model.md, "
+                        "\"Remembering discs: memory\"); the options below set it")  # fmt: skip
+    p.add_argument("--memory-depth", type=int_at_least(1), default=None, metavar="N",
+                   help=f"with --memory: sightings a disc's centre averages, at most "
+                        f"({DEPTH_DEFAULT})")  # fmt: skip
+    p.add_argument("--memory-gate", type=positive_float, default=None, metavar="G",
+                   help=f"with --memory: largest distance [m] between a sensed centre and the "
+                        f"remembered disc it is taken for ({GATE_DEFAULT})")  # fmt: skip
+    p.add_argument("--memory-forget", type=int_at_least(0), default=None, metavar="N",
+                   help=f"with --memory: steps a remembered disc may go unseen before it is "
+                        f"forgotten ({FORGET_DEFAULT})")  # fmt: skip
+    p.add_argument("--memory-pose-gain", type=positive_float, default=None, metavar="G",
+                   help="with --memory: weight in (0, 1] of the localisation's pose against "
+                        "the one the last move predicts; below 1 the pose the discs are seen "
+                        "from is smoothed (1: not)")  # fmt: skip
     p.add_argument("--range-noise", type=non_negative_float, default=0.0, metavar="SIGMA",
                    help="Gaussian noise [m] on each lidar range, or on each sensed disc's "
                         "centre (0)")  # fmt: skip
@@ -208,20 +232,45 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
+def _memory(args: argparse.Namespace) -> Memory | None:
+    """The disc memory of ``--memory`` and its options, or ``None``."""
+    given = {"depth": args.memory_depth, "gate": args.memory_gate, "forget": args.memory_forget,
+             "pose_gain": args.memory_pose_gain}  # fmt: skip
+    if not args.memory:
+        for name, value in given.items():
+            if value is not None:
+                flag = "--memory-" + name.replace("_", "-")
+                raise ValueError(f"{flag} {value}: expected with --memory; found none")
+        return None
+    if args.sensor != "disc":
+        raise ValueError(
+            f"--memory: the disc memory remembers sensed discs; expected --sensor disc; "
+            f"found --sensor {args.sensor}"
+        )
+    defaults = {"depth": DEPTH_DEFAULT, "gate": GATE_DEFAULT, "forget": FORGET_DEFAULT,
+                "pose_gain": POSE_GAIN_DEFAULT}  # fmt: skip
+    gain = args.memory_pose_gain
+    if gain is not None and gain > 1.0:  # the argument type saw to > 0
+        raise ValueError(f"--memory-pose-gain {gain}: expected a number in (0, 1]; found {gain}")
+    return Memory(**{k: defaults[k] if v is None else v for k, v in given.items()})
+
+
 def _primary(args: argparse.Namespace) -> tuple[Any, dict[str, Any], Unicycle | None]:
     # numpy and numba load when the command runs, not for `vopf --help`
     from vopf_study.validation.validate import Planner, entry_planner, fixed_levels
 
+    memory = _memory(args)
     if args.params is not None:
         lam, eta = args.params
         escape = Escape() if args.escape else None
         planner = Planner("primary", fixed_levels(lam, eta), escape=escape,
                           description=f"fixed lam = {lam}, eta = {eta}",
-                          keep=0.0 if args.keep is None else args.keep)  # fmt: skip
+                          keep=0.0 if args.keep is None else args.keep,
+                          memory=memory)  # fmt: skip
         return planner, {"params": [lam, eta]}, None
     table, label = load_named_table(args.table, sensor=args.sensor, kinematics=args.kinematics)
     entry = table.robot(args.robot_diameter)
-    planner = entry_planner(entry, label, escape=args.escape, keep=args.keep)
+    planner = entry_planner(entry, label, escape=args.escape, keep=args.keep, memory=memory)
     return planner, {"table": label, "table_sha256": table.content_sha256,
                      "table_entry_diameter": entry.robot_diameter}, entry.kinematics  # fmt: skip
 

@@ -22,6 +22,8 @@ from vopf_runtime.escape import EVENTS, STATE_SIZE
 from vopf_runtime.kinematics import STEP_FLOOR, UNICYCLE
 from vopf_runtime.law import ARRIVED, LOOSE, MOVED
 from vopf_runtime.law import STALLED as STALLED_MOVE
+from vopf_runtime.memory import CAPACITY as TRACKS
+from vopf_runtime.memory import TRACK_SIZE
 from vopf_runtime.policy import CLEARANCE
 from vopf_runtime.sensing import DISC, FULL, LIDAR
 from vopf_study.engine._cache import invalidate_stale_kernels
@@ -40,6 +42,8 @@ from vopf_study.engine.law import (
     land,
     leash,
     lidar_ranges,
+    memory_believe,
+    memory_update,
     monitor_start,
     monitor_watch,
     noisy_centre,
@@ -201,8 +205,8 @@ def _field(qx, qy, gx, gy, src, m, terms, lam, eta, zeta, rho0, virtual):
 def rollout(
     sx, sy, gx, gy, obstacles, lam, eta, step, robot_radius, zeta, rho0, virtual, max_steps,
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
-    use_index, grid_meta, nb_start, nb_items, near_start, near_items, noise, keep, watch,
-    kinematics, dwa, path, clearance,
+    use_index, grid_meta, nb_start, nb_items, near_start, near_items, noise, keep, memory,
+    watch, kinematics, dwa, path, clearance,
 ):  # fmt: skip
     """Fill ``path[:n]`` and ``clearance[:n]``; return ``(n, status, escapes)``.
 
@@ -228,6 +232,15 @@ def rollout(
     and the landing check also refuses the grown obstacles sensed at the move
     before (a disc or beam lost for one step is not walked into); 0 is the plain
     law. ``clearance`` stays the true surface distance.
+
+    ``memory`` = (depth, gate, forget, pose_gain) (:mod:`vopf_runtime.memory`): with disc
+    sensing and depth > 0, the discs sensed at each move are folded into a memory of
+    tracks (centres averaged over the moves each was seen, associated by nearest centre
+    within ``gate`` [m], never by obstacle index), and the law, the escape and the
+    landing check see the remembered discs within ``reach``; depth 0: the move's own.
+    With ``pose_gain`` < 1 (not with the DWA) the pose the robot believes is the one its
+    last move predicts (the target, or the unicycle's commanded arc) blended with the
+    noisy one by ``pose_gain``, and the discs are placed from it.
 
     ``watch`` = (progress, limit) [m]: the rollout ends ``STUCK`` once the robot has
     travelled ``limit`` without coming ``progress`` closer to the goal than its best
@@ -260,6 +273,15 @@ def rollout(
     reach = (rho0 if rho0 > robot_radius else robot_radius) + keep
     plain = sensor == FULL and not use_index and keep == 0.0
     cap = n_obs if n_obs > beams else beams
+    remembering = sensor == DISC and memory[0] > 0.0  # the disc memory (vopf_runtime.memory)
+    pose_gain = memory[3]
+    smoothing = remembering and pose_gain < 1.0 and not use_dwa  # the pose smoothed too
+    pred_x = pred_y = 0.0  # [m] where the last move leaves the robot, as it believes
+    if remembering and cap < TRACKS:
+        cap = TRACKS  # the law sees up to TRACKS remembered discs
+    tracks = np.empty((TRACKS if remembering else 1, TRACK_SIZE))
+    taken = np.empty(tracks.shape[0])
+    n_tracks = 0
     near = np.empty((n_obs if n_obs > 0 else 1, 3))
     near_ids = np.empty(n_obs if n_obs > 0 else 1, dtype=np.int64)
     near_cent = np.empty(n_obs if n_obs > 0 else 1)  # their centre distances from the robot
@@ -356,6 +378,10 @@ def rollout(
         else:
             if pose_sigma > 0.0:  # the pose the robot believes it is at
                 bx, by = noisy_pose(qx, qy, pose_sigma, seed, moves)
+            lx = bx  # the pose its localisation gives, from which the discs are placed
+            ly = by
+            if smoothing and moves > 0:  # blended with the pose its last move predicts
+                bx, by = memory_believe(bx, by, pred_x, pred_y, pose_gain)
             k, true_clear = _gather(
                 qx,
                 qy,
@@ -386,6 +412,24 @@ def rollout(
                         c = surface_distance(bx, by, near[i, 0], near[i, 1], near[i, 2])
                         if c < sensed_clear:
                             sensed_clear = c
+            elif sensor == DISC and remembering:  # the law sees the memory's discs
+                m = _sense_discs(lx, ly, qx, qy, near, near_ids, near_cent, k, sensor_range,
+                                 noisy, sigma, dropout, seed, moves, sensed)  # fmt: skip
+                if smoothing:  # placed again from the pose the robot believes
+                    for i in range(m):
+                        sensed[i, 0] = sensed[i, 0] + (bx - lx)
+                        sensed[i, 1] = sensed[i, 1] + (by - ly)
+                n_tracks = memory_update(tracks, n_tracks, sensed, m, bx, by, moves,
+                                         memory[0], memory[1], memory[2], reach, taken)  # fmt: skip
+                m = n_tracks
+                sensed_clear = math.inf
+                for i in range(m):
+                    sensed[i, 0] = tracks[i, 0]
+                    sensed[i, 1] = tracks[i, 1]
+                    sensed[i, 2] = tracks[i, 2] + keep
+                    c = surface_distance(bx, by, sensed[i, 0], sensed[i, 1], sensed[i, 2])
+                    if c < sensed_clear:
+                        sensed_clear = c
             elif sensor == DISC and not noisy:  # the loop below without its branches
                 m = 0
                 sensed_clear = math.inf
@@ -530,13 +574,17 @@ def rollout(
                 bx, by, theta, cx, cy, gx, gy, v, omega, speed, v_max, w_max, a_max, alpha_max,
                 dt, sensed_clear, src, m, robot_radius,
             )  # fmt: skip
+            if smoothing:  # the arc it commands, from where it believes it is
+                pred_x, pred_y, _ = integrate(bx, by, theta, v, omega, dt)
             qx, qy, theta = integrate(qx, qy, theta, v, omega, dt)
             hx = math.cos(theta)  # the lidar's scan is centred on the heading
             hy = math.sin(theta)
             continue
-        if pose_sigma > 0.0:  # the move it computed where it believes it is, made where it is
-            qx = qx + (tx - bx)
+        if pose_sigma > 0.0 or smoothing:  # the move computed where it believes it is,
+            qx = qx + (tx - bx)  # made where it is
             qy = qy + (ty - by)
+            pred_x = tx
+            pred_y = ty
         else:
             qx = tx
             qy = ty
@@ -545,6 +593,30 @@ def rollout(
             hx = qx - px
             hy = qy - py
     return n, MAX_STEPS, int(state[EVENTS])  # unreachable: the loop returns at moves == max_steps
+
+
+@njit(cache=True, error_model="numpy")
+def _sense_discs(bx, by, qx, qy, near, near_ids, near_cent, k, sensor_range, noisy, sigma,
+                 dropout, seed, moves, sensed):  # fmt: skip
+    """Fill ``sensed[:m]`` with the discs of ``near[:k]`` (centre distances ``near_cent``
+    from the true position ``(qx, qy)``) the disc sensor reports, placed from the believed
+    position ``(bx, by)``, not grown; return m. The disc branch's sensing, for the memory."""
+    m = 0
+    for i in range(k):
+        if not near_cent[i] - near[i, 2] <= sensor_range:  # surface_distance
+            continue
+        if not noisy:
+            sensed[m, 0] = near[i, 0]
+            sensed[m, 1] = near[i, 1]
+        else:
+            if disc_missed(dropout, seed, moves, near_ids[i]):
+                continue
+            ox, oy = noisy_centre(near[i, 0], near[i, 1], sigma, seed, moves, near_ids[i])
+            sensed[m, 0] = ox + (bx - qx)  # relative to the robot, placed from its belief
+            sensed[m, 1] = oy + (by - qy)
+        sensed[m, 2] = near[i, 2]
+        m += 1
+    return m
 
 
 @njit(cache=True, error_model="numpy")
@@ -656,7 +728,7 @@ def evaluate_batch(
     penalty, scale, window, turn, sharp_factor, inside_tolerance, inside_gain,
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
     use_index, grid_meta, nb_start, start_offsets, nb_items, nb_offsets, near_start,
-    near_items, near_offsets, noise, keep, watch, kinematics, dwa,
+    near_items, near_offsets, noise, keep, memory, watch, kinematics, dwa,
     out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes, out_turn,
 ):  # fmt: skip
     """Roll out every (candidate, scene) pair in parallel; fill the ``out_*`` arrays.
@@ -691,8 +763,8 @@ def evaluate_batch(
             policy, use_index, grid_meta[j], nb_start[start_offsets[j]:start_offsets[j + 1]],
             nb_items[nb_offsets[j]:nb_offsets[j + 1]],
             near_start[start_offsets[j]:start_offsets[j + 1]],
-            near_items[near_offsets[j]:near_offsets[j + 1]], noise[j], keep, watch, kinematics,
-            dwa[i], path, clearance,
+            near_items[near_offsets[j]:near_offsets[j + 1]], noise[j], keep, memory, watch,
+            kinematics, dwa[i], path, clearance,
         )  # fmt: skip
         d, alpha, min_safe, turning = objectives(
             path, clearance, n, robot_radius, margin, rho0, penalty, scale, window, turn,

@@ -23,6 +23,7 @@ from vopf_runtime import dwa as _dwa
 from vopf_runtime import escape as _escape
 from vopf_runtime import kinematics as _kinematics
 from vopf_runtime import law as _law
+from vopf_runtime import memory as _memory
 from vopf_runtime import monitor as _monitor
 from vopf_runtime import noise as _noise
 from vopf_runtime import policy as _policy
@@ -47,6 +48,8 @@ __all__ = [
     "land",
     "leash",
     "lidar_ranges",
+    "memory_believe",
+    "memory_update",
     "monitor_start",
     "monitor_watch",
     "net_force",
@@ -107,6 +110,8 @@ beam_directions = _jit(_sensing.beam_directions)
 surface_distance = _jit(_sensing.surface_distance)
 _cast = _compile_with(_sensing._cast, ray_disc=ray_disc)
 lidar_ranges = _compile_with(_sensing.lidar_ranges, _cast=_cast)
+memory_update = _jit(_memory.update)
+memory_believe = _jit(_memory.believe)
 steer_along = _jit(_escape._along_boundary)
 escape_guard = _jit(_escape._guard)
 escape_clear = _jit(_escape._clear)

@@ -19,6 +19,7 @@ from vopf_runtime.dwa import DwaGains
 from vopf_runtime.escape import GIVE_UP, PROGRESS, WINDOW, Escape
 from vopf_runtime.kinematics import HOLONOMIC_ROW, Unicycle
 from vopf_runtime.law import RHO0_DEFAULT, ZETA_DEFAULT
+from vopf_runtime.memory import Memory
 from vopf_runtime.noise import Noise, scene_seed
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
@@ -239,6 +240,22 @@ def noise_array(where: str, noise: Noise | None, sensor: Sensor | None) -> np.nd
     return np.array([noise.range_sigma, noise.dropout, noise.pose_sigma, float(noise.seed)])
 
 
+def memory_array(where: str, memory: Memory | None, sensor: Sensor | None) -> np.ndarray:
+    """(depth, gate, forget, pose_gain) for the kernel; None (depth 0) is no memory."""
+    if memory is None:
+        return np.array([0.0, 0.0, 0.0, 1.0])
+    if not isinstance(memory, Memory):
+        raise ValueError(
+            f"{where}: `memory` must be a vopf_runtime.memory.Memory or None; got {memory!r:.80}"
+        )
+    if sensor is None or sensor.kind != "disc":
+        raise ValueError(
+            f"{where}: `memory` needs disc sensing (`sensor`); got "
+            f"{'no sensor' if sensor is None else sensor.kind + ' sensing'}"
+        )
+    return np.array(memory.params())
+
+
 def policy_array(where: str, policy: StepPolicy | None, step: float) -> np.ndarray:
     """(kind, slowest, fastest, slow_within) for the kernel; None is a constant ``step``."""
     if policy is None:
@@ -318,6 +335,7 @@ def simulate(
     policy: StepPolicy | None = None,
     noise: Noise | None = None,
     keep: float = 0.0,
+    memory: Memory | None = None,
     stop_stuck: bool = True,
     kinematics: Unicycle | None = None,
     dwa: DwaGains | None = None,
@@ -349,7 +367,10 @@ def simulate(
     give_up, or the defaults) without coming ``progress`` closer to the goal than
     its best ends ``"stuck"``, unless ``stop_stuck`` is False. ``keep`` [m] is the
     clearance the controller keeps (docs/model.md): it plans with every
-    sensed obstacle grown by ``keep`` (0: the plain law).
+    sensed obstacle grown by ``keep`` (0: the plain law). ``memory``
+    (:class:`vopf_runtime.memory.Memory`, with disc sensing) makes the robot plan
+    among the discs it remembers, each centre averaged over the steps it was seen
+    (docs/model.md, "Remembering discs: memory"); ``None``: the step's discs.
 
     ``kinematics`` (:class:`vopf_runtime.kinematics.Unicycle`; ``None``: holonomic)
     makes the robot a unicycle that tracks the field's targets within its limits,
@@ -395,8 +416,8 @@ def simulate(
         sx, sy, gx, gy, obs, lam, eta, step, robot_radius, zeta, rho0, bool(virtual), max_steps,
         *options, table, table.shape[0], pol, bool(index), grid.meta, grid.start, grid.items,
         grid.near_start,
-        grid.near_items, noise_row, keep, watch_array(options, stop_stuck), kin, dwa_row, path,
-        clearance,
+        grid.near_items, noise_row, keep, memory_array(where, memory, sensor),
+        watch_array(options, stop_stuck), kin, dwa_row, path, clearance,
     )  # fmt: skip
     return Rollout(path[:n].copy(), clearance[:n].copy(), STATUS_NAMES[status], int(escapes))
 
@@ -557,6 +578,7 @@ def evaluate_batch(
     max_travel: float | None = None,
     noise: Noise | None = None,
     keep: float = 0.0,
+    memory: Memory | None = None,
     stop_stuck: bool = True,
     kinematics: Unicycle | None = None,
     dwa: Any = None,
@@ -573,9 +595,10 @@ def evaluate_batch(
     ``noise`` is as in :func:`simulate`, scene j's seed being
     :func:`vopf_runtime.noise.scene_seed` of ``noise.seed`` and j (its number in the
     packing it was taken from, :attr:`PackedScenes.ids`, also in a subset): every
-    candidate meets the same noise in a scene (common random numbers). ``keep`` and
-    ``kinematics`` are as in :func:`simulate` (with a unicycle, ``moves`` counts control
-    periods and a candidate's step column is its commanded speed, per period). ``dwa``
+    candidate meets the same noise in a scene (common random numbers). ``keep``,
+    ``memory`` and ``kinematics`` are as in :func:`simulate` (with a unicycle, ``moves``
+    counts control periods and a candidate's step column is its commanded speed, per
+    period). ``dwa``
     (a :class:`vopf_runtime.dwa.DwaGains`, or one row of gains per candidate, see
     :func:`dwa_array`) drives every rollout by the dynamic window approach instead.
     """
@@ -634,7 +657,7 @@ def evaluate_batch(
         p, packed.obstacles, packed.offsets, packed.starts, packed.goals, robot_radius, margin,
         zeta, rho0, bool(virtual), max_steps, travel, *spec.kernel_args(), *options, tables,
         tables.shape[1], pol, bool(index), *grids, noise_rows, keep,
-        watch_array(options, stop_stuck), kin, dwa_rows,
+        memory_array(where, memory, sensor), watch_array(options, stop_stuck), kin, dwa_rows,
         out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
         out_turn,
     )  # fmt: skip

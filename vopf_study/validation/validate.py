@@ -24,6 +24,7 @@ from vopf_runtime.dwa import DwaEntry, DwaGains
 from vopf_runtime.escape import ESCAPE_KIND as ESCAPE_KIND  # re-exported: the runtime's name
 from vopf_runtime.escape import Escape, EscapeSpec
 from vopf_runtime.kinematics import Unicycle
+from vopf_runtime.memory import Memory
 from vopf_runtime.noise import Noise, scene_seed
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
@@ -70,17 +71,21 @@ class Planner:
     description: str = ""
     keep: float = 0.0  # [m] clearance kept: sensed obstacles grown by it (docs/model.md)
     dwa: DwaGains | None = None  # the dynamic window approach drives instead (docs/peers.md)
+    memory: Memory | None = None  # disc sensing: the disc memory (vopf_runtime.memory)
 
     def describe(self) -> dict[str, Any]:
         if self.dwa is not None:
             return {"dwa": self.dwa.to_json(), "keep": self.keep, "description": self.description}
-        return {
+        out = {
             "levels": self.levels.tolist(),
             "virtual": self.virtual,
             "escape": None if self.escape is None else escape_to_json(self.escape),
             "keep": self.keep,
             "description": self.description,
         }
+        if self.memory is not None:  # absent without one: earlier metrics files unchanged
+            out["memory"] = dataclasses.asdict(self.memory)
+        return out
 
 
 def escape_to_json(escape: Escape) -> dict[str, Any]:
@@ -103,11 +108,17 @@ def fixed_levels(lam: float, eta: float) -> np.ndarray:
 
 
 def entry_planner(
-    entry: Any, label: str, *, escape: bool | None = None, keep: float | None = None
+    entry: Any,
+    label: str,
+    *,
+    escape: bool | None = None,
+    keep: float | None = None,
+    memory: Memory | None = None,
 ) -> Planner:
     """The primary planner of a table entry (:class:`vopf_runtime.RobotEntry`): its step
     levels, its escape (``escape`` True or False forces one on or off; True keeps the
-    entry's own, or the defaults) and its kept clearance (``keep`` [m] replaces it)."""
+    entry's own, or the defaults), its kept clearance (``keep`` [m] replaces it) and,
+    with disc sensing, the disc memory ``memory`` (``None``: none)."""
     levels = np.array([[s.step_size, s.lam, s.eta] for s in entry.steps])
     chosen = None
     if entry.escape is not None:
@@ -118,7 +129,7 @@ def entry_planner(
         chosen = None
     return Planner("primary", levels, escape=chosen,
                    description=f"table {label}, entry for {entry.robot_diameter} m",
-                   keep=entry.keep if keep is None else keep)  # fmt: skip
+                   keep=entry.keep if keep is None else keep, memory=memory)  # fmt: skip
 
 
 BASELINES = ("classical", "paper-fixed", "dwa")
@@ -231,7 +242,7 @@ def validate(
             np.array([[0.5, 1.0, policy.fastest]]), packed, robot_radius=radius, margin=radius,
             sensor=sensor, escape=planner.escape, index=True, levels=planner.levels,
             policy=policy, virtual=planner.virtual, max_steps=max_steps, noise=noise,
-            keep=planner.keep, kinematics=kinematics, dwa=planner.dwa,
+            keep=planner.keep, memory=planner.memory, kinematics=kinematics, dwa=planner.dwa,
         )  # fmt: skip
         runs.append(PlannerRun(planner, result))
     return Validation(
@@ -438,6 +449,7 @@ def paths_for(v: Validation, run: PlannerRun, indices: Sequence[int]) -> list[An
                 if v.noise is None
                 else dataclasses.replace(v.noise, seed=scene_seed(v.noise.seed, j)),
                 keep=run.planner.keep,
+                memory=run.planner.memory,
                 kinematics=v.kinematics,
                 dwa=run.planner.dwa,
             )
