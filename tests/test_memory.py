@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import random
+from collections.abc import MutableSequence, Sequence
 from typing import Any
 
 import numpy as np
@@ -22,7 +23,18 @@ from test_noise_rollout import GOAL, MODELS, START, NoisySensor, R, drive_with_n
 from test_unicycle import ESCAPE, ROBOT, drive_unicycle
 
 from vopf_runtime import Controller, Memory
-from vopf_runtime.memory import CAPACITY, COUNT, SEEN, TRACK_SIZE, X, Y, believe, update
+from vopf_runtime.memory import (
+    CAPACITY,
+    COUNT,
+    RADIUS,
+    SEEN,
+    TRACK_SIZE,
+    X,
+    Y,
+    believe,
+    scratch_size,
+    update,
+)
 from vopf_runtime.noise import Noise
 from vopf_runtime.sensing import Sensor
 from vopf_study import Scene, evaluate_batch, simulate
@@ -31,12 +43,121 @@ DISC = Sensor.disc(2.0)
 
 
 def empty(capacity: int = CAPACITY) -> tuple[list[list[float]], list[float]]:
-    return [[0.0] * TRACK_SIZE for _ in range(capacity)], [0.0] * capacity
+    return [[0.0] * TRACK_SIZE for _ in range(capacity)], [0.0] * scratch_size(capacity)
 
 
 def fold(tracks: Any, n: int, sensed: Any, step: int, taken: Any, m: Memory | None = None) -> int:
     depth, gate, forget, _ = (m or Memory()).params()
     return update(tracks, n, sensed, len(sensed), 0.0, 0.0, step, depth, gate, forget, 2.0, taken)
+
+
+def brute_update(
+    tracks: Sequence[MutableSequence[float]],
+    n: int,
+    sensed: Sequence[Sequence[float]],
+    m: int,
+    qx: float,
+    qy: float,
+    step: int,
+    depth: float,
+    gate: float,
+    forget: float,
+    horizon: float,
+    taken: MutableSequence[float],
+) -> int:
+    """The association :func:`update` makes, by comparing each disc with every track (the
+    reference the hash grid must agree with); folds the discs ``sensed[:m]`` (rows ``(x, y, radius)`` [m], world frame) seen at
+    ``step`` from ``(qx, qy)`` into ``tracks[:n]``; return how many tracks remain.
+
+    Each disc, in order, updates the nearest track within ``gate`` [m] not yet taken
+    at this step (the running mean over at most ``depth`` sightings), or starts a
+    track. Then the tracks not seen for more than ``forget`` steps, or whose surface
+    lies farther than ``horizon`` [m] from ``(qx, qy)``, are dropped; the others keep
+    their order (new ones last). ``taken`` is scratch space, one number per track.
+    """
+    capacity = len(tracks)
+    for i in range(n):
+        taken[i] = 0.0
+    g2 = gate * gate
+    for j in range(m):
+        row = sensed[j]
+        sx = row[0]
+        sy = row[1]
+        best = -1
+        best_d2 = math.inf
+        for i in range(n):
+            t = tracks[i]
+            dx = sx - t[X]
+            if dx > gate or dx < -gate:
+                continue
+            dy = sy - t[Y]
+            if dy > gate or dy < -gate:
+                continue
+            d2 = dx * dx + dy * dy
+            if d2 <= g2 and d2 < best_d2 and taken[i] == 0.0:
+                best = i
+                best_d2 = d2
+        if best < 0:  # a disc not seen before, or one the gate lost: a new track
+            if n < capacity:
+                best = n
+                n += 1
+            else:  # full: the track seen longest ago (the first of them) makes room
+                best = 0
+                for i in range(1, n):
+                    if tracks[i][SEEN] < tracks[best][SEEN]:
+                        best = i
+            t = tracks[best]
+            t[X] = sx
+            t[Y] = sy
+            t[RADIUS] = row[2]
+            t[COUNT] = 1.0
+        else:
+            t = tracks[best]
+            c = t[COUNT] + 1.0
+            if c > depth:
+                c = depth
+            t[X] += (sx - t[X]) / c
+            t[Y] += (sy - t[Y]) / c
+            t[RADIUS] += (row[2] - t[RADIUS]) / c
+            t[COUNT] = c
+        t[SEEN] = step
+        taken[best] = 1.0
+    k = 0
+    for i in range(n):
+        t = tracks[i]
+        if step - t[SEEN] > forget:
+            continue
+        dx = qx - t[X]
+        dy = qy - t[Y]
+        if math.sqrt(dx * dx + dy * dy) - t[RADIUS] > horizon:
+            continue
+        if k != i:
+            u = tracks[k]
+            for col in range(TRACK_SIZE):
+                u[col] = t[col]
+        k += 1
+    return k
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_hash_grid_finds_what_comparing_every_track_finds(seed: int) -> None:
+    """Random discs, some on a grid 0.15 m apart, some anywhere, some twice at a distance
+    of exactly the gate or on a cell's edge; the grid's association is the brute one's."""
+    rng = random.Random(seed)
+    memory = Memory(gate=0.07, forget=3, depth=8)
+    depth, gate, forget, _ = memory.params()
+    a, sa = empty(64)
+    b, sb = empty(64)
+    na = nb = 0
+    base = [(0.15 * rng.randint(-8, 8), 0.15 * rng.randint(-8, 8), 0.075) for _ in range(40)]
+    for k in range(60):
+        seen = [(x + rng.gauss(0.0, 0.03), y + rng.gauss(0.0, 0.03), r) for x, y, r in base
+                if rng.random() > 0.2]  # fmt: skip
+        seen += [(rng.uniform(-1.2, 1.2), rng.uniform(-1.2, 1.2), 0.05) for _ in range(5)]
+        seen += [(seen[0][0] + gate, seen[0][1], 0.05), (7 * gate, -3 * gate, 0.05)]
+        na = update(a, na, seen, len(seen), 0.0, 0.0, k, depth, gate, forget, 2.0, sa)
+        nb = brute_update(b, nb, seen, len(seen), 0.0, 0.0, k, depth, gate, forget, 2.0, sb)
+        assert na == nb and a[:na] == b[:nb]
 
 
 @pytest.mark.parametrize("sightings", [1, 4, 16, 50])

@@ -33,7 +33,7 @@ from .escape import (
 )
 from .kinematics import Unicycle, cruise, integrate, leash, pace, track
 from .law import ARRIVED, MOVED, RHO0_DEFAULT, STALLED, ZETA_DEFAULT, advance, field
-from .memory import CAPACITY, TRACK_SIZE, Memory, believe, update
+from .memory import CAPACITY, TRACK_SIZE, Memory, believe, scratch_size, update
 from .policy import CONSTANT, StepPolicy
 from .sensing import SENSING_RANGE_DEFAULT, surface_distance
 from .table import ParameterTable, Params, RobotEntry, _interpolate
@@ -245,7 +245,7 @@ class Controller:
         self._memory = memory
         # the disc memory's tracks, preallocated as the kernel's (vopf_runtime.memory)
         self._tracks = [[0.0] * TRACK_SIZE for _ in range(CAPACITY if memory else 0)]
-        self._taken = [0.0] * len(self._tracks)
+        self._taken = [0.0] * (scratch_size(CAPACITY) if memory else 0)  # update's scratch
         self._n_tracks = 0
         self._tick = 0  # the memory's step counter: moves since it started afresh
         self._recalling: tuple[float, float] | None = None  # the goal the memory is for

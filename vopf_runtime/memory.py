@@ -34,6 +34,8 @@ from . import _checks
 X, Y, RADIUS, COUNT, SEEN = range(5)
 TRACK_SIZE = 5
 CAPACITY = 1024  # tracks: far more discs than a sensor sees at once in any bundled world
+BUCKETS = 256  # the hash grid's buckets (a power of 2)
+CELL_SLACK = 1.0 + 1e-9  # the grid's cells are this much wider than the gate: 3 x 3 cover it
 
 DEPTH_DEFAULT = 50  # sightings averaged: the noise of a track falls to 1/sqrt(50) of a sighting's
 GATE_DEFAULT = 0.07  # [m] below half the 0.15 m spacing of BARN's cylinders
@@ -86,6 +88,16 @@ class Memory:
         return float(self.depth), self.gate, float(self.forget), self.pose_gain
 
 
+def scratch_size(capacity: int) -> int:
+    """The scratch space :func:`update` takes for a table of ``capacity`` tracks."""
+    return 2 * capacity + BUCKETS
+
+
+def _bucket(cx: int, cy: int) -> int:
+    """The hash grid's bucket of cell ``(cx, cy)``."""
+    return (cx * 7919 + cy) & (BUCKETS - 1)
+
+
 def believe(
     x: float, y: float, predicted_x: float, predicted_y: float, gain: float
 ) -> tuple[float, float]:
@@ -106,20 +118,31 @@ def update(
     gate: float,
     forget: float,
     horizon: float,
-    taken: MutableSequence[float],
+    scratch: MutableSequence[float],
 ) -> int:
     """Fold the discs ``sensed[:m]`` (rows ``(x, y, radius)`` [m], world frame) seen at
     ``step`` from ``(qx, qy)`` into ``tracks[:n]``; return how many tracks remain.
 
     Each disc, in order, updates the nearest track within ``gate`` [m] not yet taken
-    at this step (the running mean over at most ``depth`` sightings), or starts a
-    track. Then the tracks not seen for more than ``forget`` steps, or whose surface
-    lies farther than ``horizon`` [m] from ``(qx, qy)``, are dropped; the others keep
-    their order (new ones last). ``taken`` is scratch space, one number per track.
+    at this step (the first of them on a tie; the running mean over at most ``depth``
+    sightings), or starts a track. Then the tracks not seen for more than ``forget``
+    steps, or whose surface lies farther than ``horizon`` [m] from ``(qx, qy)``, are
+    dropped; the others keep their order (new ones last). ``scratch`` is scratch
+    space of :func:`scratch_size` numbers: the step's taken marks and a hash grid of
+    the tracks (cells a little wider than the gate), so that a disc is compared with
+    the tracks of the nine cells around it rather than with every track.
     """
     capacity = len(tracks)
+    heads = 2 * capacity  # scratch: taken[capacity], next[capacity], head[BUCKETS]
+    for b in range(BUCKETS):
+        scratch[heads + b] = -1.0
+    cell = gate * CELL_SLACK
     for i in range(n):
-        taken[i] = 0.0
+        scratch[i] = 0.0  # not taken
+        t = tracks[i]
+        b = _bucket(math.floor(t[X] / cell), math.floor(t[Y] / cell))
+        scratch[capacity + i] = scratch[heads + b]
+        scratch[heads + b] = i
     g2 = gate * gate
     for j in range(m):
         row = sensed[j]
@@ -127,18 +150,22 @@ def update(
         sy = row[1]
         best = -1
         best_d2 = math.inf
-        for i in range(n):
-            t = tracks[i]
-            dx = sx - t[X]
-            if dx > gate or dx < -gate:
-                continue
-            dy = sy - t[Y]
-            if dy > gate or dy < -gate:
-                continue
-            d2 = dx * dx + dy * dy
-            if d2 <= g2 and d2 < best_d2 and taken[i] == 0.0:
-                best = i
-                best_d2 = d2
+        cx = math.floor(sx / cell)
+        cy = math.floor(sy / cell)
+        for ox in range(-1, 2):
+            for oy in range(-1, 2):
+                i = int(scratch[heads + _bucket(cx + ox, cy + oy)])
+                while i >= 0:
+                    t = tracks[i]
+                    dx = sx - t[X]
+                    dy = sy - t[Y]
+                    if dx <= gate and dx >= -gate and dy <= gate and dy >= -gate:
+                        d2 = dx * dx + dy * dy
+                        if d2 <= g2 and scratch[i] == 0.0:
+                            if d2 < best_d2 or (d2 == best_d2 and i < best):
+                                best = i
+                                best_d2 = d2
+                    i = int(scratch[capacity + i])
         if best < 0:  # a disc not seen before, or one the gate lost: a new track
             if n < capacity:
                 best = n
@@ -163,7 +190,7 @@ def update(
             t[RADIUS] += (row[2] - t[RADIUS]) / c
             t[COUNT] = c
         t[SEEN] = step
-        taken[best] = 1.0
+        scratch[best] = 1.0  # taken: a track moved or made this step is out of the grid's reach
     k = 0
     for i in range(n):
         t = tracks[i]

@@ -23,7 +23,7 @@ from vopf_runtime.kinematics import STEP_FLOOR, UNICYCLE
 from vopf_runtime.law import ARRIVED, LOOSE, MOVED
 from vopf_runtime.law import STALLED as STALLED_MOVE
 from vopf_runtime.memory import CAPACITY as TRACKS
-from vopf_runtime.memory import TRACK_SIZE
+from vopf_runtime.memory import TRACK_SIZE, scratch_size
 from vopf_runtime.policy import CLEARANCE
 from vopf_runtime.sensing import DISC, FULL, LIDAR
 from vopf_study.engine._cache import invalidate_stale_kernels
@@ -58,6 +58,8 @@ from vopf_study.engine.law import (
 )
 
 invalidate_stale_kernels()
+
+SCRATCH = scratch_size(TRACKS)
 
 REACHED, COLLISION, STALLED, MAX_STEPS, STUCK = 0, 1, 2, 3, 4
 STATUS_NAMES = ("reached", "collision", "stalled", "max_steps", "stuck")
@@ -280,7 +282,7 @@ def rollout(
     if remembering and cap < TRACKS:
         cap = TRACKS  # the law sees up to TRACKS remembered discs
     tracks = np.empty((TRACKS if remembering else 1, TRACK_SIZE))
-    taken = np.empty(tracks.shape[0])
+    taken = np.empty(SCRATCH if remembering else 1)  # memory_update's scratch
     n_tracks = 0
     near = np.empty((n_obs if n_obs > 0 else 1, 3))
     near_ids = np.empty(n_obs if n_obs > 0 else 1, dtype=np.int64)
