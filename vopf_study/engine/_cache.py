@@ -51,6 +51,7 @@ _SOURCES = (
     "policy.py",
     "noise.py",
     "monitor.py",
+    "memory.py",
     "kinematics.py",
     "dwa.py",
 )
