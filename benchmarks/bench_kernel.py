@@ -70,6 +70,7 @@ def time_numba(obs: np.ndarray, goal: tuple[float, float], repeat: int) -> tuple
         g.near_items,
         np.zeros(4),  # no noise
         0.0,  # no keep
+        np.array([0.0, 0.0, 0.0, 1.0]),  # no disc memory
         np.array([0.1, np.inf]),  # no stuck rule
         np.zeros(6),  # holonomic
         np.zeros(6),  # the field, not the DWA
