@@ -18,8 +18,14 @@ The unicycle's table (`--part unicycle` runs it alone) drives the shipped
 `default-lidar` entry as a unicycle on the held-out and on all 200 worlds, with the
 same noise and margin 0.10 m, at 2 m/s.
 
+The disc memory's figures (`--part memory` runs them alone; docs/model.md,
+"Remembering discs"): disc sensing with the same noise at 0.4, 0.5 and 0.6 m, on the
+training worlds and on the held-out worlds, without the memory (the entry's keep), with
+`--memory --memory-pose-gain 0.1` at the keep chosen on the training worlds (0.11 m;
+0.06 m at 0.6 m), and without any noise at keep = margin.
+
 Run: python docs/scripts/validation_report.py [--out runs/validation] [--n 40]
-     [--seeds 1,2,3] [--part all|margin|unicycle]
+     [--seeds 1,2,3] [--part all|margin|unicycle|memory]
 """
 
 from __future__ import annotations
@@ -150,14 +156,52 @@ def family_table(runs: dict[tuple[str, str, int], Path], seeds: list[int], n: in
     return "\n".join(lines)
 
 
-def write_held_out(path: Path) -> None:
-    """The 60 BARN worlds the training split leaves out (index % 10 >= 7)."""
+def write_held_out(path: Path, *, training: bool = False) -> None:
+    """The 60 BARN worlds the training split leaves out (index % 10 >= 7); with
+    ``training``, the 140 it trains on (index % 10 < 7)."""
     from vopf_study.scenes.bundled import load_barn
     from vopf_study.scenes.format import save_scenes
 
+    if training:
+        scenes = [s for i, s in enumerate(load_barn()) if i % 10 < 7]
+        save_scenes(path, scenes, source="BARN worlds of studies/barn_train.toml's training",
+                    note="index % 10 < 7 of barn-200.json")  # fmt: skip
+        return
     scenes = [s for i, s in enumerate(load_barn()) if i % 10 >= 7]
     save_scenes(path, scenes, source="BARN worlds held out of studies/barn_train.toml",
                 note="index % 10 >= 7 of barn-200.json")  # fmt: skip
+
+
+MEMORY_KEEP = {0.4: 0.11, 0.5: 0.11, 0.6: 0.06}  # [m] chosen on the training worlds
+
+
+def memory_part(out: Path, held: Path) -> None:
+    """The disc memory against the plain controller and the noiseless ceiling."""
+    import json
+
+    train = out / "scenes" / "barn-training.json"
+    write_held_out(train, training=True)
+    print("| worlds | D [m] | no memory, entry's keep | memory + pose gain 0.1, keep | "
+          "no noise, keep = margin |\n|---|---:|---:|---:|---:|")  # fmt: skip
+    for label, scenes in (("training 140", train), ("held-out 60", held)):
+        for diameter, keep in MEMORY_KEEP.items():
+            margin = margin_of(diameter)
+            cells = []
+            for tag, extra in (
+                ("plain", [*NOISE]),
+                ("memory", [*NOISE, "--memory", "--memory-pose-gain", "0.1", "--keep",
+                            str(keep)]),
+                ("exact", ["--keep", str(margin)]),
+            ):  # fmt: skip
+                d = out / f"barn-memory-{label.split()[0]}-d{round(100 * diameter):03d}-{tag}"
+                vopf("validate", "--scenes", str(scenes), "--table", "default", "--sensor",
+                     "disc", "--robot-diameter", str(diameter), "--margin", str(margin),
+                     "--baselines", "none", *extra, "--out", str(d), "--force")  # fmt: skip
+                m = json.loads((d / "metrics.json").read_text())["planners"]["primary"]
+                cells.append(f"{100 * m['success_rate']:.1f} % ({100 * m['unsafe_rate']:.1f} % "
+                             f"unsafe)")  # fmt: skip
+            cells[1] += f", {keep:.2f}"
+            print(f"| {label} | {diameter:.1f} | " + " | ".join(cells) + " |")
 
 
 def main() -> None:
@@ -170,15 +214,19 @@ def main() -> None:
         "--seeds", default="1,2,3", help="procedural families' seeds, comma-separated (1,2,3)"
     )
     parser.add_argument("--diameter", type=float, default=0.4)
-    parser.add_argument("--part", choices=["all", "margin", "unicycle"], default="all",
-                        help="every table, the margin-and-noise table alone, or the "
-                             "unicycle's")  # fmt: skip
+    parser.add_argument("--part", choices=["all", "margin", "unicycle", "memory"],
+                        default="all", help="every table, the margin-and-noise table alone, "
+                        "the unicycle's or the disc memory's")  # fmt: skip
     args = parser.parse_args()
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     held = out / "scenes" / "barn-held-out.json"
     held.parent.mkdir(parents=True, exist_ok=True)
     write_held_out(held)
+    if args.part in ("all", "memory"):
+        memory_part(out, held)
+        if args.part == "memory":
+            return
     if args.part in ("all", "unicycle"):
         uni: list[tuple[str, float, Path]] = []
         for scenes, label in ((str(held), "held-out"), ("barn", "all 200")):
