@@ -46,8 +46,10 @@ steps = compute.step_levels(robot.robot_radius, study.pareto.step_levels)
 m = int(sys.argv[2])
 rng = np.random.default_rng(0)
 lo, hi = study.pareto.lambda_bounds, study.pareto.eta_bounds
+lam = rng.uniform(*lo, m)  # the draws in this order: the candidates of docs/performance.md
+eta = rng.uniform(*hi, m)
 k = rng.integers(0, steps.size, m)
-X = np.column_stack([rng.uniform(*lo, m), rng.uniform(*hi, m), steps[k]])
+X = np.column_stack([lam, eta, steps[k]])
 numba.set_num_threads(1)
 setting.evaluate(X[:1])  # compile or load
 best = float("inf")
