@@ -19,14 +19,14 @@ import numpy as np
 import pytest
 from test_controller_escape import fixed_table
 from test_escape import u_trap
-from test_noise_rollout import GOAL, MODELS, START, NoisySensor, R, drive_with_noise, field_scene
+from test_noise_rollout import GOAL, MODELS, START, R, drive_with_noise, field_scene
 from test_unicycle import ESCAPE, ROBOT, drive_unicycle
 
 from vopf_runtime import Controller, Memory
+from vopf_runtime import memory as tracking
 from vopf_runtime.memory import (
     CAPACITY,
     COUNT,
-    RADIUS,
     SEEN,
     TRACK_SIZE,
     X,
@@ -75,7 +75,6 @@ def brute_update(
     lies farther than ``horizon`` [m] from ``(qx, qy)``, are dropped; the others keep
     their order (new ones last). ``taken`` is scratch space, one number per track.
     """
-    capacity = len(tracks)
     for i in range(n):
         taken[i] = 0.0
     g2 = gate * gate
@@ -97,46 +96,9 @@ def brute_update(
             if d2 <= g2 and d2 < best_d2 and taken[i] == 0.0:
                 best = i
                 best_d2 = d2
-        if best < 0:  # a disc not seen before, or one the gate lost: a new track
-            if n < capacity:
-                best = n
-                n += 1
-            else:  # full: the track seen longest ago (the first of them) makes room
-                best = 0
-                for i in range(1, n):
-                    if tracks[i][SEEN] < tracks[best][SEEN]:
-                        best = i
-            t = tracks[best]
-            t[X] = sx
-            t[Y] = sy
-            t[RADIUS] = row[2]
-            t[COUNT] = 1.0
-        else:
-            t = tracks[best]
-            c = t[COUNT] + 1.0
-            if c > depth:
-                c = depth
-            t[X] += (sx - t[X]) / c
-            t[Y] += (sy - t[Y]) / c
-            t[RADIUS] += (row[2] - t[RADIUS]) / c
-            t[COUNT] = c
-        t[SEEN] = step
+        best, n = tracking.fold(tracks, n, best, sx, sy, row[2], step, depth)
         taken[best] = 1.0
-    k = 0
-    for i in range(n):
-        t = tracks[i]
-        if step - t[SEEN] > forget:
-            continue
-        dx = qx - t[X]
-        dy = qy - t[Y]
-        if math.sqrt(dx * dx + dy * dy) - t[RADIUS] > horizon:
-            continue
-        if k != i:
-            u = tracks[k]
-            for col in range(TRACK_SIZE):
-                u[col] = t[col]
-        k += 1
-    return k
+    return tracking.prune(tracks, n, qx, qy, step, forget, horizon)
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -253,39 +215,6 @@ def test_the_controller_with_a_memory_follows_the_kernel(
     assert not np.array_equal(plain.path, sim.path)  # the memory changes what the law sees
 
 
-def test_the_unicycle_with_a_memory_follows_the_kernel() -> None:
-    model = MODELS[0]
-    memory = Memory(depth=20)
-    sim = simulate(START, GOAL, u_trap(), 0.6, 1.0, ROBOT.v_max * ROBOT.dt, robot_radius=R,
-                   max_steps=600, sensor=DISC, escape=True, noise=model, keep=0.1,
-                   kinematics=ROBOT, levels=[(0.05, 0.6, 1.0)], memory=memory)  # fmt: skip
-    table = fixed_table(0.6, 1.0, ESCAPE, margin=0.1, keep=0.1, kinematics=ROBOT.to_json())
-    controller = Controller(table, R, sensing_range=math.inf, memory=memory)
-    moves = sim.path.shape[0] - 1 + (sim.status == "stalled")
-    path, _ = drive_unicycle(controller, u_trap(), DISC, model, max(moves, 1))
-    assert path.shape == sim.path.shape and np.array_equal(path, sim.path)
-
-
-def drive_smoothed(controller: Controller, obstacles: Any, model: Noise, moves: int) -> np.ndarray:
-    """:func:`test_noise_rollout.drive_with_noise`, the robot moved from where the controller
-    believes it is (``Controller.believed``): its move is ``position - believed``."""
-    eyes = NoisySensor(obstacles, DISC, model, controller.reach)
-    q, g = START, GOAL
-    path = [q]
-    for k in range(moves):
-        b = eyes.believed(q, k)
-        out = controller.step(b, g, eyes.sense(q, b, k), 0.05)
-        if out.status == "stalled":
-            break
-        start = controller.believed
-        assert start is not None
-        q = (q[0] + (out.position[0] - start[0]), q[1] + (out.position[1] - start[1]))
-        path.append(q)
-        if out.status == "reached":
-            break
-    return np.array(path)
-
-
 @pytest.mark.parametrize("model", [MODELS[0], MODELS[2], Noise()], ids=str)
 @pytest.mark.parametrize("escape", [False, True])
 def test_the_controller_smoothing_its_pose_follows_the_kernel(model: Noise, escape: bool) -> None:
@@ -296,7 +225,7 @@ def test_the_controller_smoothing_its_pose_follows_the_kernel(model: Noise, esca
     table = fixed_table(0.6, 1.0, ESCAPE if escape else None, margin=0.1, keep=0.1)
     controller = Controller(table, R, sensing_range=math.inf, memory=memory)
     moves = sim.path.shape[0] - 1 + (sim.status == "stalled")
-    path = drive_smoothed(controller, obs, model, max(moves, 1))
+    path = drive_with_noise(controller, obs, DISC, model, max(moves, 1), from_believed=True)
     assert path.shape == sim.path.shape and np.array_equal(path, sim.path)
     if model.pose_sigma > 0.0:
         alone = simulate(START, GOAL, obs, 0.6, 1.0, 0.05, robot_radius=R, max_steps=1500,
@@ -304,9 +233,10 @@ def test_the_controller_smoothing_its_pose_follows_the_kernel(model: Noise, esca
         assert not np.array_equal(alone.path, sim.path)
 
 
-def test_the_unicycle_smoothing_its_pose_follows_the_kernel() -> None:
+@pytest.mark.parametrize("memory", [Memory(depth=20), Memory(pose_gain=0.2)], ids=str)
+def test_the_unicycle_with_a_memory_follows_the_kernel(memory: Memory) -> None:
+    """With the memory alone, and smoothing its pose too."""
     model = MODELS[0]
-    memory = Memory(pose_gain=0.2)
     sim = simulate(START, GOAL, u_trap(), 0.6, 1.0, ROBOT.v_max * ROBOT.dt, robot_radius=R,
                    max_steps=600, sensor=DISC, escape=True, noise=model, keep=0.1,
                    kinematics=ROBOT, levels=[(0.05, 0.6, 1.0)], memory=memory)  # fmt: skip

@@ -71,9 +71,19 @@ class NoisySensor:
 
 
 def drive_with_noise(
-    controller: Controller, obstacles: Any, sensor: Sensor, model: Noise, moves: int
+    controller: Controller,
+    obstacles: Any,
+    sensor: Sensor,
+    model: Noise,
+    moves: int,
+    *,
+    from_believed: bool = False,
 ) -> np.ndarray:
-    """The kernel's noisy loop in plain Python around ``Controller.step``; the true path."""
+    """The kernel's noisy loop in plain Python around ``Controller.step``; the true path.
+
+    ``from_believed``: the move starts where the controller believes it is
+    (``Controller.believed``, a memory that smooths the pose), not at the noisy pose.
+    """
     eyes = NoisySensor(obstacles, sensor, model, controller.reach)
     q, g = START, GOAL
     path = [q]
@@ -82,6 +92,9 @@ def drive_with_noise(
         out = controller.step(b, g, eyes.sense(q, b, k), 0.05)
         if out.status == "stalled":
             break
+        if from_believed:
+            assert controller.believed is not None
+            b = controller.believed
         q = (q[0] + (out.position[0] - b[0]), q[1] + (out.position[1] - b[1]))
         path.append(q)
         if out.status == "reached":

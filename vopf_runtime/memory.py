@@ -166,31 +166,64 @@ def update(
                                 best = i
                                 best_d2 = d2
                     i = int(scratch[capacity + i])
-        if best < 0:  # a disc not seen before, or one the gate lost: a new track
-            if n < capacity:
-                best = n
-                n += 1
-            else:  # full: the track seen longest ago (the first of them) makes room
-                best = 0
-                for i in range(1, n):
-                    if tracks[i][SEEN] < tracks[best][SEEN]:
-                        best = i
-            t = tracks[best]
-            t[X] = sx
-            t[Y] = sy
-            t[RADIUS] = row[2]
-            t[COUNT] = 1.0
-        else:
-            t = tracks[best]
-            c = t[COUNT] + 1.0
-            if c > depth:
-                c = depth
-            t[X] += (sx - t[X]) / c
-            t[Y] += (sy - t[Y]) / c
-            t[RADIUS] += (row[2] - t[RADIUS]) / c
-            t[COUNT] = c
-        t[SEEN] = step
+        best, n = fold(tracks, n, best, sx, sy, row[2], step, depth)
         scratch[best] = 1.0  # taken: a track moved or made this step is out of the grid's reach
+    return prune(tracks, n, qx, qy, step, forget, horizon)
+
+
+def fold(
+    tracks: Sequence[MutableSequence[float]],
+    n: int,
+    best: int,
+    sx: float,
+    sy: float,
+    radius: float,
+    step: int,
+    depth: float,
+) -> tuple[int, int]:
+    """Fold one sighting ``(sx, sy, radius)`` [m] at ``step`` into track ``best`` (its
+    running mean over at most ``depth`` sightings), or, with ``best`` < 0, start a track
+    (in place of the one seen longest ago when ``tracks`` is full); return the track it
+    went to and how many tracks there are now."""
+    if best < 0:  # a disc not seen before, or one the gate lost: a new track
+        if n < len(tracks):
+            best = n
+            n += 1
+        else:  # full: the track seen longest ago (the first of them) makes room
+            best = 0
+            for i in range(1, n):
+                if tracks[i][SEEN] < tracks[best][SEEN]:
+                    best = i
+        t = tracks[best]
+        t[X] = sx
+        t[Y] = sy
+        t[RADIUS] = radius
+        t[COUNT] = 1.0
+    else:
+        t = tracks[best]
+        c = t[COUNT] + 1.0
+        if c > depth:
+            c = depth
+        t[X] += (sx - t[X]) / c
+        t[Y] += (sy - t[Y]) / c
+        t[RADIUS] += (radius - t[RADIUS]) / c
+        t[COUNT] = c
+    t[SEEN] = step
+    return best, n
+
+
+def prune(
+    tracks: Sequence[MutableSequence[float]],
+    n: int,
+    qx: float,
+    qy: float,
+    step: int,
+    forget: float,
+    horizon: float,
+) -> int:
+    """Drop the tracks of ``tracks[:n]`` not seen for more than ``forget`` steps, or whose
+    surface lies farther than ``horizon`` [m] from ``(qx, qy)``; the others keep their
+    order. Return how many remain."""
     k = 0
     for i in range(n):
         t = tracks[i]

@@ -77,7 +77,7 @@ __all__ = [
 # field, _clear, free, _cast) stay calls: inlined into the rollout they cost as much
 # (numba no longer prunes the counts of their row views) and compile for longer
 # (measured; docs/performance.md). track calls _room with *args, which numba cannot inline.
-TAKES_ARRAYS = frozenset({"reset", "interpolate", "start", "watch"})
+TAKES_ARRAYS = frozenset({"reset", "interpolate", "start", "watch", "fold", "prune"})
 
 
 def _jit(fn: Callable[..., Any]) -> Any:
@@ -111,7 +111,11 @@ surface_distance = _jit(_sensing.surface_distance)
 _cast = _compile_with(_sensing._cast, ray_disc=ray_disc)
 lidar_ranges = _compile_with(_sensing.lidar_ranges, _cast=_cast)
 _memory_bucket = _jit(_memory._bucket)
-memory_update = _compile_with(_memory.update, _bucket=_memory_bucket)
+_memory_fold = _jit(_memory.fold)
+_memory_prune = _jit(_memory.prune)
+memory_update = _compile_with(
+    _memory.update, _bucket=_memory_bucket, fold=_memory_fold, prune=_memory_prune
+)
 memory_believe = _jit(_memory.believe)
 steer_along = _jit(_escape._along_boundary)
 escape_guard = _jit(_escape._guard)
