@@ -213,21 +213,57 @@ def test_landing_refuses_a_move_into_an_obstacle_and_lets_a_leader_inside_back_o
     assert land(0.75, 0.0, 0.75, 0.3, two, 2, 0.2, True) == (0.75, 0.15)
 
 
-def test_a_unicycles_leader_turns_round_once_when_the_boundary_leads_it_away():
-    """Following a boundary (not homing: the goal out of reach), a leader that finds
-    itself TURN_BACK farther from the goal than where it hit the wall follows it the other
-    way, once per stuck event; the holonomic robot (``turn_back`` False) never does."""
+def test_a_boundary_that_leads_away_is_turned_round_by_doubling():
+    """Following a boundary (not homing: the goal out of reach), a robot that finds itself
+    TURN_BACK farther from the goal than where it hit the wall follows it the other way;
+    the next turn comes at twice that, then four times: the side alternates only there."""
     params = esc.Escape(window=0.95, progress=0.1).params(robot_radius=0.2)
-    for turn_back in (False, True):
+    state = [0.0] * esc.STATE_SIZE
+    esc.reset(state, 5.0)
+    for _ in range(10):  # stuck at 5 m from the goal: following, the left side
+        esc.steer(state, params, 0.0, 0.0, 5.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.5, 0.1, AHEAD, 1,
+                  2.0)  # fmt: skip
+    assert state[esc.MODE] == esc.FOLLOWING and state[esc.SIDE] == 1.0
+    assert state[esc.STUCK_DIST] == 5.0
+    side = 1.0
+    for turns, farther in enumerate((1.0, 2.0, 4.0)):
+        limit = 5.0 + farther * esc.TURN_BACK
+        for gx in (limit - 0.05, limit + 0.05):  # just within the limit, then beyond it
+            esc.steer(state, params, 0.0, 0.0, gx, 0.0, 1.0, 0.0, -1.0, 0.0, 0.5, 0.1, AHEAD,
+                      1, 2.0)  # fmt: skip
+            if gx < limit:
+                assert state[esc.SIDE] == side and state[esc.TURNED] == turns
+        side = -side
+        assert state[esc.SIDE] == side and state[esc.TURNED] == turns + 1
+        assert state[esc.MODE] == esc.FOLLOWING and state[esc.FOLLOWED] == 0.0
+
+
+def test_on_the_wall_the_robot_follows_the_nearest_surface_not_the_summed_field():
+    """Beside the nearer of two discs, the robot moves along that disc's tangent; the summed
+    repulsion, pulled round by the farther disc, would turn it away from the gap between
+    them. Farther out than twice the held clearance it follows the summed field."""
+    params = esc.Escape(window=0.1, gap=0.02).params(robot_radius=0.2, hug=True)
+    obstacles = [(0.0, 0.5, 0.1), (0.6, 0.5, 0.1)]  # the robot 0.2 m below the first
+
+    def follow(q: tuple[float, float], clearance: float) -> tuple[tuple[float, float], tuple]:
         state = [0.0] * esc.STATE_SIZE
-        esc.reset(state, 5.0)
-        for _ in range(10):  # stuck at 5 m from the goal: following, the left side
-            esc.steer(state, params, 0.0, 0.0, 5.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.5, 0.1, AHEAD,
-                      1, 2.0, turn_back)  # fmt: skip
-        assert state[esc.MODE] == esc.FOLLOWING and state[esc.SIDE] == 1.0
-        far = 5.0 + esc.TURN_BACK + 0.1
-        for _ in range(3):
-            esc.steer(state, params, 0.0, 0.0, far, 0.0, 1.0, 0.0, -1.0, 0.0, 0.5, 0.1, AHEAD,
-                      1, 2.0, turn_back)  # fmt: skip
-        assert state[esc.SIDE] == (-1.0 if turn_back else 1.0)
-        assert state[esc.TURNED] == (1.0 if turn_back else 0.0)
+        esc.reset(state, 10.0)
+        state[esc.MODE] = esc.FOLLOWING
+        state[esc.TARGET] = 0.2
+        state[esc.HIT] = 1.0
+        state[esc.STUCK_DIST] = math.hypot(q[0], 10.0 - q[1])  # neither leaving nor turning
+        rx = ry = 0.0
+        for ox, oy, r in obstacles:  # eq. 2's directions, weighted by 1 / rho^2
+            c = math.hypot(q[0] - ox, q[1] - oy)
+            rx += (q[0] - ox) / c / (c - r) ** 2
+            ry += (q[1] - oy) / c / (c - r) ** 2
+        got = esc.steer(state, params, q[0], q[1], 0.0, 10.0, 0.0, 1.0, rx, ry, clearance,
+                        0.05, obstacles, 2, 2.0)  # fmt: skip
+        n = math.hypot(rx, ry)
+        return got, esc._along_boundary(1.0, rx / n, ry / n, clearance, 0.2, 0.2)
+
+    got, summed = follow((0.0, 0.2), 0.2)  # on the wall, at the held clearance: no tilt
+    assert got == pytest.approx((1.0, 0.0), abs=1e-15)  # the near disc's tangent, left side
+    assert summed[1] < -0.05  # the summed tangent turns away, down from the gap
+    got, summed = follow((0.0, -0.3), 0.7)  # 0.7 >= 2 x 0.2: the summed field's tangent
+    assert got == summed

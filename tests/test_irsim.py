@@ -64,10 +64,11 @@ def test_walled_worlds_agree_with_the_kernel() -> None:
     twins = load_scenes(WORLDS / "walls-scenes.json")
     assert [s.name for s in twins] == ["u_trap", "corridor"]
     for escape in (True, False):
-        expected = _kernel(twins, beams=360, max_steps=600, escape=escape)
+        # 800 periods: ir-sim's scan, not bit for bit the kernel's, takes the trap in 621
+        expected = _kernel(twins, beams=360, max_steps=800, escape=escape)
         got = [
             vi.run_world(WORLDS / f"{s.name}.yaml", escape=None if escape else False,
-                         max_steps=600).outcome
+                         max_steps=800).outcome
             for s in twins
         ]  # fmt: skip
         assert got == expected, (escape, got, expected)
@@ -84,12 +85,14 @@ def test_ten_barn_scenes_agree_with_the_kernel(barn_path: Path, tmp_path: Path) 
     convert = _convert_barn()
     scenes = load_scenes(barn_path)[::20]
     assert len(scenes) == 10
-    expected = _kernel(scenes, beams=beams, max_steps=1000)
+    # 2000 moves (100 m): the kernel's boundary-following out of barn-271's start box
+    # takes more than 1000 (ir-sim's scan, not bit for bit the kernel's, finds another way)
+    expected = _kernel(scenes, beams=beams, max_steps=2000)
     got = []
     for s in scenes:
         world = tmp_path / f"{s.name}.yaml"
         world.write_text(convert.world_yaml(s, beams=beams))
-        r = vi.run_world(world, max_steps=1000)
+        r = vi.run_world(world, max_steps=2000)
         got.append(r.outcome)
         if r.outcome == "reached":
             assert r.min_clearance > 0.0

@@ -201,7 +201,7 @@ def test_the_batch_and_simulate_follow_the_wall_when_keeping() -> None:
         if out.status != "moving":
             break
     assert a.status == "reached" and a.escapes == 1 and np.array_equal(np.array(path), a.path)
-    assert float(a.clearance.min()) - R == pytest.approx(0.0777, abs=1e-3)  # >= keep
+    assert float(a.clearance.min()) - R == pytest.approx(0.0809, abs=1e-3)  # >= keep
 
 
 def test_the_studys_constraint_counts_an_unsafe_arrival_as_a_failure() -> None:

@@ -48,12 +48,12 @@ def _setting(scenes, tolerance, racing=True):
 
 
 def test_racing_leaves_every_feasible_candidate_bit_for_bit(barn, monkeypatch):
-    setting = _setting(barn, 0.25)
-    assert setting.allowed_failures() == 11  # 11 / 47 <= 0.25 < 12 / 47
+    setting = _setting(barn, 0.15)
+    assert setting.allowed_failures() == 7  # 7 / 47 <= 0.15 < 8 / 47
     assert [r.size for r in setting.rounds()] == [16, 16, 15]
     params = _params(0, 40)
     moves = _counting(monkeypatch)
-    full = score(setting.evaluate(params), failure_tolerance=0.25)
+    full = score(setting.evaluate(params), failure_tolerance=0.15)
     full_moves = moves.pop()[2]
     raced = setting.race(params)
     feasible = full.feasible
@@ -68,9 +68,9 @@ def test_racing_leaves_every_feasible_candidate_bit_for_bit(barn, monkeypatch):
 
 
 def test_a_raced_out_candidate_scores_over_the_scenes_it_ran_on(barn):
-    setting = _setting(barn, 0.25)
+    setting = _setting(barn, 0.15)
     params = _params(0, 40)
-    full = score(setting.evaluate(params), failure_tolerance=0.25)
+    full = score(setting.evaluate(params), failure_tolerance=0.15)
     raced = setting.race(params)
     out = ~full.feasible
     assert np.all(raced.violation[out] > 0.0)  # never as good as a feasible candidate
@@ -81,7 +81,7 @@ def test_a_raced_out_candidate_scores_over_the_scenes_it_ran_on(barn):
     gone = (fails > setting.allowed_failures()) | (early.status == 1).any(axis=1)
     assert gone.sum() >= 3 and np.all(out[gone])
     np.testing.assert_array_equal(
-        raced.violation[gone], score(early, failure_tolerance=0.25).violation[gone]
+        raced.violation[gone], score(early, failure_tolerance=0.15).violation[gone]
     )
     # G ranks them as the full evaluation does, up to the noise of fewer scenes:
     # the candidates failing most on all scenes are the ones raced out worst
@@ -115,7 +115,7 @@ def test_racing_with_no_tolerance_drops_at_the_first_failure():
 
 def test_racing_off_by_default_and_the_problem_races_when_on(barn, monkeypatch):
     params = _params(1, 24)
-    off = _setting(barn, 0.25, racing=False)
+    off = _setting(barn, 0.15, racing=False)
     assert Setting(barn, 0.2, 0.2).racing is False  # off unless asked for
     full = off.score(off.evaluate(params))
     moves = _counting(monkeypatch)
@@ -124,7 +124,7 @@ def test_racing_off_by_default_and_the_problem_races_when_on(barn, monkeypatch):
     for name in FIELDS:
         np.testing.assert_array_equal(getattr(not_raced, name), getattr(full, name))
     moves.clear()
-    on = _setting(barn, 0.25)
+    on = _setting(barn, 0.15)
     problem = VOPFProblem(on, [0.04, 0.1, 0.2])
     X = np.column_stack(
         [params[:, 0], params[:, 1], np.searchsorted([0.04, 0.1, 0.2], params[:, 2])]

@@ -688,7 +688,7 @@ class Controller:
         reach = (self._rho0 if self._rho0 > self._radius else self._radius) + keep
         dx, dy = steer(
             state, self._params, qx, qy, gx, gy, fx, fy, rx, ry, rho_min, step,
-            sensed, len(sensed), reach, self._kinematics is not None,
+            sensed, len(sensed), reach,
         )  # fmt: skip
         x, y, outcome = advance(qx, qy, gx, gy, dx, dy, step)
         if outcome == MOVED:

@@ -26,10 +26,16 @@ field takes over again if it does not. This finishes where the Bug2 rule cannot
 fire: a robot held within ``leave`` of the goal by the obstacle beside it, or
 orbiting an obstacle whose orbit holds the goal inside. A boundary followed for
 more than ``give_up`` [m] without leaving is followed the other way round from
-then on; every new stuck event alternates the side too. A unicycle's leader
-(``steer(..., turn_back=True)``, docs/model.md) also turns round, once per stuck
-event, when the wall it follows has led it :data:`TURN_BACK` [m] farther from the
-goal than where it hit it. In normal mode, within
+then on; every new stuck event alternates the side too. A boundary that leads
+away is turned round as well, by doubling (the search of a line for a point
+whose side is unknown): the robot follows it the other way once the wall has led
+it :data:`TURN_BACK` [m] farther from the goal than where it hit it, then once
+it has led it twice that far, four times, and so on within a stuck event (in
+BARN, the wall that leads away is the arena's, round the box the robot starts
+in). On the wall, within twice the held clearance, the robot follows the nearest
+sensed surface (its normal, not the summed repulsion's): the summed field's
+contour bridges a gap between two obstacles that the robot fits through, and
+the nearest surface's does not. In normal mode, within
 ``gap`` [m] of contact, the part of the field that points at the obstacles is
 dropped (a guard: the robot slides, it does not close in), and every move is
 shortened, or dropped, where it would land the robot's disc inside a sensed
@@ -65,7 +71,7 @@ PROGRESS_DEFAULT = 0.1  # [m] improvement of the best goal distance that counts 
 LEAVE_DEFAULT = 0.1  # [m] how much closer than the stuck point before leaving the boundary
 GIVE_UP_DEFAULT = 30.0  # [m] boundary travel before turning round
 GAP_DEFAULT = 0.1  # [m] least surface gap the boundary-following holds beyond the robot radius
-TURN_BACK = 2.0  # [m] a unicycle's leader turns round once this much farther than where it hit
+TURN_BACK = 2.0  # [m] first turn-round of a boundary that leads away (then 2x, 4x, ...)
 
 ESCAPE_KIND = "boundary-following"
 """The ``kind`` of this escape in a parameter table's ``robots[i].escape`` object."""
@@ -103,15 +109,13 @@ def steer(
     obstacles: Sequence[Sequence[float]],
     n_obstacles: int,
     reach: float,
-    turn_back: bool = False,
 ) -> tuple[float, float]:
     """The direction to move in, given the field ``(fx, fy)`` of eqs. 1-4 at ``(qx, qy)``.
 
     ``(rx, ry)`` is the repulsive part of the field (eq. 2 summed over the sensed
     obstacles ``obstacles[:n_obstacles]``) and ``clearance`` the nearest sensed
     surface distance [m]; ``reach`` [m] is how near the goal must be for homing
-    (``max(rho0, robot radius)``, the distance within which the robot senses);
-    ``turn_back`` (a unicycle's leader) turns a boundary that leads away round. In
+    (``max(rho0, robot radius)``, the distance within which the robot senses). In
     normal mode this returns ``(fx, fy)`` (less its inward part near contact);
     when following, a unit vector along the boundary; when homing, the vector to
     the goal. Updates ``state`` for one move of length ``step`` [m].
@@ -145,14 +149,15 @@ def steer(
         if state[FOLLOWED] > params[GIVE_UP]:
             state[SIDE] = -state[SIDE]
             state[FOLLOWED] = 0.0
-        elif turn_back and on_wall and state[TURNED] == 0.0:
-            if dist > state[STUCK_DIST] + TURN_BACK:  # led away: the other way, once
-                state[SIDE] = -state[SIDE]
-                state[FOLLOWED] = 0.0
-                state[TURNED] = 1.0
-        return _along_boundary(
-            state[SIDE], rx / rnorm, ry / rnorm, clearance, state[TARGET], params[RADIUS]
-        )
+        elif on_wall and dist > state[STUCK_DIST] + TURN_BACK * 2.0 ** state[TURNED]:
+            state[SIDE] = -state[SIDE]  # led away: the other way, twice as far next time
+            state[FOLLOWED] = 0.0
+            state[TURNED] += 1.0
+        nx = rx / rnorm
+        ny = ry / rnorm
+        if clearance < 2.0 * state[TARGET]:  # on the wall: the nearest surface's tangent
+            nx, ny = _nearest_normal(qx, qy, obstacles, n_obstacles, nx, ny)
+        return _along_boundary(state[SIDE], nx, ny, clearance, state[TARGET], params[RADIUS])
     if dist <= reach:
         # a move along the field would bring the robot no closer to a goal within reach
         # (|q + step F/|F| - g| >= |q - g|): go straight for it if the way is free
@@ -304,6 +309,33 @@ def _clear(
             if rho < math.sqrt(ex * ex + ey * ey) - row[2]:
                 return False
     return True
+
+
+def _nearest_normal(
+    qx: float,
+    qy: float,
+    obstacles: Sequence[Sequence[float]],
+    n_obstacles: int,
+    nx: float,
+    ny: float,
+) -> tuple[float, float]:
+    """The unit normal at ``(qx, qy)`` of the nearest of ``obstacles[:n_obstacles]``.
+
+    Pointing from the obstacle's centre to the robot (eq. 2's direction for that
+    obstacle alone); ``(nx, ny)`` if no obstacle has a centre apart from the robot's.
+    """
+    best = math.inf
+    for i in range(n_obstacles):
+        row = obstacles[i]
+        dx = qx - row[0]
+        dy = qy - row[1]
+        c = math.sqrt(dx * dx + dy * dy)
+        rho = c - row[2]
+        if rho < best and c > 0.0:
+            best = rho
+            nx = dx / c
+            ny = dy / c
+    return nx, ny
 
 
 def _guard(

@@ -547,7 +547,7 @@ def rollout(
             if escape:
                 fx, fy = steer(
                     state, escape_params, ax, ay, gx, gy, fx, fy, rx, ry, lead_clear, step_k,
-                    src, m, reach, unicycle,
+                    src, m, reach,
                 )  # fmt: skip
             tx, ty, outcome = advance(ax, ay, gx, gy, fx, fy, step_k)
             if outcome == STALLED_MOVE:

@@ -122,8 +122,13 @@ escape_guard = _jit(_escape._guard)
 escape_clear = _jit(_escape._clear)
 land = _compile_with(_escape.land, _clear=escape_clear)
 escape_free = _jit(_escape.free)
+escape_nearest_normal = _jit(_escape._nearest_normal)
 steer = _compile_with(
-    _escape.steer, _along_boundary=steer_along, _guard=escape_guard, free=escape_free
+    _escape.steer,
+    _along_boundary=steer_along,
+    _guard=escape_guard,
+    free=escape_free,
+    _nearest_normal=escape_nearest_normal,
 )
 escape_reset = _jit(_escape.reset)
 clearance_step = _jit(_policy.clearance_step)
