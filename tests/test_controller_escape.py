@@ -622,7 +622,7 @@ def test_the_schema_documents_the_escape_with_the_runtime_defaults() -> None:
     for name in ESCAPE_OPTIONS:
         assert props[name]["default"] == getattr(Escape(), name), name
         assert props[name]["description"].startswith("[m]")
-    assert SCHEMA_VERSION == "1.2.0"
+    assert SCHEMA_VERSION == "1.3.0"
     # a 1.0 table still loads, and 1.1 ones with every escape form
     one_o = seal_table({**TABLE.to_json(), "schema_version": "1.0.0"})
     assert load_table(one_o).robots == TABLE.robots
@@ -630,7 +630,7 @@ def test_the_schema_documents_the_escape_with_the_runtime_defaults() -> None:
     assert Controller(load_table(seal_table(one_o)), 0.2).escape == Escape()
     for escape in (None, {"kind": ESCAPE_KIND}, Escape(gap=0.3).to_spec().to_json()):
         doc = table_with_escape(escape).to_json()
-        assert doc["schema_version"] == "1.2.0"
+        assert doc["schema_version"] == SCHEMA_VERSION
         assert_schema_valid(json.loads(json.dumps(doc)))
 
 

@@ -213,6 +213,37 @@ def test_landing_refuses_a_move_into_an_obstacle_and_lets_a_leader_inside_back_o
     assert land(0.75, 0.0, 0.75, 0.3, two, 2, 0.2, True) == (0.75, 0.15)
 
 
+def test_a_robot_leaves_a_boundary_only_closer_than_it_ever_left_one():
+    """Bug2's leave rule with a record: a leave point 0.15 m closer than the hit point is
+    taken, and the record kept; stuck again farther away (the field led it into another
+    pocket), the robot passes a point as close as that leave point and leaves only once it
+    is `leave` closer than it, so it cannot shuttle between two pockets."""
+    params = esc.Escape(window=0.25, progress=0.1, leave=0.1).params(robot_radius=0.2)
+
+    def at(state, dist):  # one move 0.1 m long, the goal `dist` ahead, the wall beside it
+        return esc.steer(state, params, 0.0, 0.0, dist, 0.0, 1e-9, 0.0, -1.0, 0.0, 0.5, 0.1,
+                         AHEAD, 1, 2.0)  # fmt: skip
+
+    state = [0.0] * esc.STATE_SIZE
+    esc.reset(state, 8.0)
+    assert state[esc.RECORD] == math.inf
+    while state[esc.MODE] != esc.FOLLOWING:  # no progress at 8 m: stuck, following
+        at(state, 8.0)
+    assert state[esc.HIT] == 1.0 and state[esc.RECORD] == 8.0
+    at(state, 7.95)
+    assert state[esc.MODE] == esc.FOLLOWING  # 0.05 m closer: on the wall still
+    at(state, 7.85)
+    assert state[esc.MODE] == esc.NORMAL and state[esc.RECORD] == 7.85  # left, and recorded
+    while state[esc.MODE] != esc.FOLLOWING:  # led to another pocket, 8.2 m from the goal
+        at(state, 8.2)
+    assert state[esc.STUCK_DIST] == 8.2 and state[esc.RECORD] == 7.85
+    for dist in (8.0, 7.85, 7.76):  # closer than where it got stuck, not than its record
+        at(state, dist)
+        assert state[esc.MODE] == esc.FOLLOWING, dist
+    at(state, 7.74)
+    assert state[esc.MODE] == esc.NORMAL and state[esc.RECORD] == 7.74
+
+
 def test_a_boundary_that_leads_away_is_turned_round_by_doubling():
     """Following a boundary (not homing: the goal out of reach), a robot that finds itself
     TURN_BACK farther from the goal than where it hit the wall follows it the other way;
@@ -252,6 +283,7 @@ def test_on_the_wall_the_robot_follows_the_nearest_surface_not_the_summed_field(
         state[esc.TARGET] = 0.2
         state[esc.HIT] = 1.0
         state[esc.STUCK_DIST] = math.hypot(q[0], 10.0 - q[1])  # neither leaving nor turning
+        state[esc.RECORD] = state[esc.STUCK_DIST]
         rx = ry = 0.0
         for ox, oy, r in obstacles:  # eq. 2's directions, weighted by 1 / rho^2
             c = math.hypot(q[0] - ox, q[1] - oy)

@@ -319,3 +319,86 @@ def test_the_memory_starts_afresh_with_a_new_goal_and_on_reset() -> None:
     controller.reset()
     controller.step((0.0, 0.0), (2.0, 2.0), [(1.02, 1.0, 0.1)], 0.05)
     assert controller._tick == 1 and controller._tracks[0][X] == 1.02
+
+
+# --- the table entry's memory (schema 1.3) ----------------------------------------------
+
+
+def test_a_table_entry_carries_its_memory_and_round_trips() -> None:
+    """An entry's ``memory`` loads into a Memory, writes back the same JSON, and stamps the
+    table 1.3.0; a table without one stays 1.2.0."""
+    from vopf_runtime.codec import load_table, seal_table  # the document layer
+    from vopf_runtime.table import memory_to_json, schema_version_for
+
+    memory = Memory(depth=20, gate=0.05, forget=3, pose_gain=0.1)
+    table = fixed_table(0.6, 1.0, ESCAPE, margin=0.1, keep=0.11, memory=memory_to_json(memory))
+    entry = table.robots[0]
+    assert entry.memory == memory
+    doc = table.to_json()
+    assert doc["robots"][0]["memory"] == {"depth": 20, "gate": 0.05, "forget": 3,
+                                          "pose_gain": 0.1}  # fmt: skip
+    assert load_table(seal_table(doc)).robots == table.robots
+    assert schema_version_for(doc["robots"]) == "1.3.0"
+    assert schema_version_for(fixed_table(0.6, 1.0).to_json()["robots"]) == "1.2.0"
+
+
+def test_the_controller_takes_the_entrys_memory_unless_told_otherwise() -> None:
+    """``memory=None`` takes the entry's and ``False`` none; with the entry's, the Controller
+    drives the kernel's path with that memory, bit for bit, under noise."""
+    from vopf_runtime.table import memory_to_json  # the entry's JSON form
+
+    memory = Memory(pose_gain=0.1)
+    table = fixed_table(0.6, 1.0, ESCAPE, margin=0.1, keep=0.1, memory=memory_to_json(memory))
+    assert Controller(table, R).memory == memory
+    assert Controller(table, R, memory=True).memory == memory
+    assert Controller(table, R, memory=False).memory is None
+    other = Memory(depth=10)
+    assert Controller(table, R, memory=other).memory is other
+    assert Controller(fixed_table(0.6, 1.0), R).memory is None  # an entry without one
+    assert Controller(fixed_table(0.6, 1.0), R, memory=True).memory == Memory()
+    model = MODELS[2]
+    obs = u_trap()
+    sim = simulate(START, GOAL, obs, 0.6, 1.0, 0.05, robot_radius=R, max_steps=1500,
+                   sensor=DISC, escape=True, noise=model, keep=0.1, memory=memory)  # fmt: skip
+    controller = Controller(table, R, sensing_range=math.inf)
+    moves = sim.path.shape[0] - 1 + (sim.status == "stalled")
+    path = drive_with_noise(controller, obs, DISC, model, max(moves, 1), from_believed=True)
+    assert sim.status == "reached" and np.array_equal(path, sim.path)
+
+
+def test_vopf_validate_takes_the_entrys_memory_and_no_memory_switches_it_off(tmp_path) -> None:
+    """The primary of ``vopf validate --table FILE`` plans with the entry's memory (the
+    metrics record it, and its runs differ from --no-memory's under noise); the
+    ``--memory-*`` options change it."""
+    import csv
+    import json
+
+    from vopf_runtime.codec import dump_table  # the table file a user passes
+    from vopf_runtime.table import memory_to_json
+    from vopf_study.cli.main import main
+    from vopf_study.scenes.bundled import load_barn
+    from vopf_study.scenes.format import save_scenes
+
+    memory = Memory(pose_gain=0.1)
+    table = fixed_table(0.6, 1.0, ESCAPE, margin=0.1, keep=0.11, memory=memory_to_json(memory))
+    path = tmp_path / "table.json"
+    path.write_text(dump_table(table))
+    scenes = tmp_path / "scenes.json"
+    save_scenes(scenes, load_barn()[:6], source="the first six BARN worlds", note="a test")
+    common = ["validate", "--scenes", str(scenes), "--table", str(path), "--robot-diameter",
+              "0.4", "--baselines", "none", "--range-noise", "0.02", "--pose-noise", "0.01",
+              "--seed", "1", "--max-steps", "600"]  # fmt: skip
+    runs = {}
+    for tag, extra in (("entry", []), ("off", ["--no-memory"]),
+                       ("gain", ["--memory-pose-gain", "1"])):  # fmt: skip
+        out = tmp_path / tag
+        assert main([*common, *extra, "--out", str(out)]) == 0
+        doc = json.loads((out / "metrics.json").read_text())
+        runs[tag] = (
+            doc["settings"]["planners"]["primary"].get("memory"),
+            [row["moves"] for row in csv.DictReader((out / "scenes.csv").open())],
+        )
+    assert runs["entry"][0] == {"depth": 50, "gate": 0.07, "forget": 5, "pose_gain": 0.1}
+    assert runs["off"][0] is None
+    assert runs["gain"][0] == {"depth": 50, "gate": 0.07, "forget": 5, "pose_gain": 1.0}
+    assert runs["entry"][1] != runs["off"][1] and runs["entry"][1] != runs["gain"][1]

@@ -41,6 +41,20 @@ def test_resolved_config_hash_is_stable_and_sensitive(tmp_path: Path) -> None:
     assert a.to_json()["nsga"]["mutation_eta"] == 20.0  # defaults filled in
 
 
+def test_a_rollout_memory_is_read_and_a_file_without_one_keeps_its_hash(tmp_path: Path) -> None:
+    from vopf_runtime.memory import Memory  # what the keys build
+
+    plain = PARETO + '\n[rollout]\nsensor = "disc"\n'
+    a = load_study(write(tmp_path, "a.toml", plain))
+    assert a.rollout.memory is None and "memory" not in a.to_json()["rollout"]
+    b = load_study(write(tmp_path, "b.toml", plain + "memory = false\n"))
+    assert b.sha256() == a.sha256()
+    c = load_study(write(tmp_path, "c.toml", plain + "memory = true\nmemory_pose_gain = 0.1\n"))
+    assert c.rollout.memory == Memory(pose_gain=0.1) and c.sha256() != a.sha256()
+    assert c.to_json()["rollout"]["memory"] == {"depth": 50, "gate": 0.07, "forget": 5,
+                                                 "pose_gain": 0.1}  # fmt: skip
+
+
 BAD = [
     # (description, text transform, message fragments)
     ("unknown top key", lambda t: t + "\n[extra]\nx = 1\n", ["unknown key `extra`"]),
@@ -121,6 +135,21 @@ BAD = [
             "step_levels = 3", "step_levels = 6"
         ),
         ["`nsga.pop_size` must be at least"],
+    ),
+    (
+        "memory options without the memory",
+        lambda t: t + '\n[rollout]\nsensor = "disc"\nmemory_gate = 0.05\n',
+        ["`rollout.memory_gate` must be given only with `memory = true`", "0.05"],
+    ),
+    (
+        "memory with the lidar",
+        lambda t: t + '\n[rollout]\nsensor = "lidar"\nmemory = true\n',
+        ['`rollout.sensor` must be "disc" with `memory = true`', "'lidar'"],
+    ),
+    (
+        "memory pose gain above 1",
+        lambda t: t + '\n[rollout]\nsensor = "disc"\nmemory = true\nmemory_pose_gain = 1.5\n',
+        ["`rollout.memory_pose_gain` must be a finite number > 0 and <= 1", "1.5"],
     ),
     (
         "label naming files",

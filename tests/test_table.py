@@ -235,7 +235,7 @@ MESSAGES = [
         "robots[0].colour",
         "red",
         "<mapping>: robots[0].colour: expected only the fields robot_diameter, safety_margin, "
-        "steps, escape, margin, keep, noise, kinematics in robots[0]; found an unknown field",
+        "steps, escape, margin, keep, noise, kinematics, memory in robots[0]; found an unknown field",
     ),
     (
         "schema_version",
@@ -297,9 +297,9 @@ def test_messages_name_field_expectation_and_finding(path: str, value: Any, mess
 
 def test_a_newer_minor_version_names_the_unknown_field() -> None:
     doc = edited(default_doc(), "robots[0].wheelbase", 0.3)
-    doc["schema_version"] = "1.4.0"
+    doc["schema_version"] = "1.4.0"  # newer than this reader
     with pytest.raises(
-        TableError, match=r"robots\[0\]\.wheelbase: .*knows schema 1\.2; the table's is newer"
+        TableError, match=r"robots\[0\]\.wheelbase: .*knows schema 1\.3; the table's is newer"
     ):
         load_table(doc)
 

@@ -29,6 +29,7 @@ from .errors import TableError
 from .errors import describe as _describe
 from .escape import ESCAPE_KIND, EscapeSpec, JSONScalar, option_problem
 from .kinematics import Unicycle
+from .memory import Memory
 from .noise import SEED_LIMIT, Noise
 from .table import (
     PARAMETERS,
@@ -265,8 +266,9 @@ _TOP = ("schema_version", "generator", "created", "content_sha256", "policy", "r
 _TOP_OPTIONAL = ("smoothing",)  # 1.2
 _GEN = ("package", "version", "config_sha256", "seed", "description")
 _ROBOT = ("robot_diameter", "safety_margin", "steps")
-ROBOT_OPTIONAL = ("escape", "margin", "keep", "noise", "kinematics")
-"""A robot entry's optional fields, in the order a table is written (1.1: escape; 1.2 the rest)."""
+ROBOT_OPTIONAL = ("escape", "margin", "keep", "noise", "kinematics", "memory")
+"""A robot entry's optional fields, in the order a table is written (1.1: escape; 1.3:
+memory; 1.2 the rest)."""
 _STEP = ("step_size", "lambda", "eta", "d", "alphapath", "pareto")
 _STEP_OPTIONAL = ("undetermined",)  # 1.2
 _SMOOTHING = ("tolerance", "undetermined_span")  # 1.2
@@ -380,7 +382,31 @@ def _robot(ck: _Checker, path: str, value: Any) -> RobotEntry:
     kinematics = None
     if "kinematics" in r and r["kinematics"] is not None:
         kinematics = _kinematics(ck, _join(path, "kinematics"), r["kinematics"])
-    return RobotEntry(diameter, margin, steps, escape, keeps[0], keeps[1], noise, kinematics)
+    memory = None
+    if "memory" in r and r["memory"] is not None:
+        memory = _memory(ck, _join(path, "memory"), r["memory"])
+    return RobotEntry(
+        diameter, margin, steps, escape, keeps[0], keeps[1], noise, kinematics, memory
+    )
+
+
+_MEMORY = ("depth", "gate", "forget", "pose_gain")
+
+
+def _memory(ck: _Checker, path: str, value: Any) -> Memory:
+    """An entry's disc memory (schema 1.3): the parameters of vopf_runtime.memory.Memory."""
+    m = ck.obj(path, value, _MEMORY)
+    counts = []
+    for key, low in (("depth", 1), ("forget", 0)):
+        v = m[key]
+        if isinstance(v, bool) or not isinstance(v, int) or v < low:
+            ck.fail(_join(path, key), f"an integer >= {low}", _describe(v))
+        counts.append(v)
+    gate = ck.positive(_join(path, "gate"), m["gate"], "a distance > 0 [m]")
+    gain = ck.number(_join(path, "pose_gain"), m["pose_gain"])
+    if not 0.0 < gain <= 1.0:
+        ck.fail(_join(path, "pose_gain"), "a weight in (0, 1]", _describe(gain))
+    return Memory(depth=counts[0], gate=gate, forget=counts[1], pose_gain=gain)
 
 
 _UNICYCLE = ("max_speed", "max_turn_rate", "max_accel", "max_turn_accel", "control_period")

@@ -164,8 +164,11 @@ class Controller:
     ``memory``: a :class:`~vopf_runtime.memory.Memory` makes the controller remember
     the discs it is given (disc sensing: ``(x, y, radius)`` rows, world frame) and
     plan among the remembered ones, each centre averaged over the steps it was seen
-    (docs/model.md, "Remembering discs: memory"); ``None`` (the default) plans
-    among each step's discs. The memory starts afresh when the escape's state does.
+    (docs/model.md, "Remembering discs: memory"). ``None`` (the default) takes the
+    entry's (:attr:`RobotEntry.memory`, schema 1.3: the memory it was trained with;
+    none if it has none), ``True`` the entry's or else the defaults, ``False`` none:
+    the controller plans among each step's discs. The memory starts afresh when the
+    escape's state does.
     Feed it the discs the sensor reports within :attr:`reach` (the study's disc
     sensor reports those), in a steady order.
     """
@@ -217,7 +220,7 @@ class Controller:
         margin: float | None = None,
         kinematics: Unicycle | Literal["holonomic"] | None = None,
         accept_kinematics: bool = False,
-        memory: Memory | None = None,
+        memory: Memory | bool | None = None,
     ) -> None:
         where = "Controller()"
         if not isinstance(table, ParameterTable):
@@ -237,11 +240,17 @@ class Controller:
                 f"{where}: `escape` must be a vopf_runtime.escape.Escape, True, False or None "
                 f"(as the table says); got {escape!r:.80}"
             )
-        if memory is not None and not isinstance(memory, Memory):
+        if not (memory is None or isinstance(memory, (bool, Memory))):
             raise ValueError(
-                f"{where}: `memory` must be a vopf_runtime.memory.Memory or None (no memory); "
-                f"got {memory!r:.80}"
+                f"{where}: `memory` must be a vopf_runtime.memory.Memory, True, False or None "
+                f"(as the table says); got {memory!r:.80}"
             )
+        index = table.robot_index(2.0 * self._radius)
+        entry = table.robots[index]
+        if memory is None or memory is True:
+            memory = entry.memory if entry.memory is not None else (Memory() if memory else None)
+        elif memory is False:
+            memory = None
         self._memory = memory
         # the disc memory's tracks, preallocated as the kernel's (vopf_runtime.memory)
         self._tracks = [[0.0] * TRACK_SIZE for _ in range(CAPACITY if memory else 0)]
@@ -251,8 +260,6 @@ class Controller:
         self._recalling: tuple[float, float] | None = None  # the goal the memory is for
         self._pred: tuple[float, float] | None = None  # [m] where the last move leaves it
         self._believed: tuple[float, float] | None = None  # [m] the smoothed pose
-        index = table.robot_index(2.0 * self._radius)
-        entry = table.robots[index]
         self._entry = entry
         self._table = table
         self._levels = table._levels[index]

@@ -16,9 +16,14 @@ stuck (at least ``radius + gap``). A robot that keeps a clearance (``hug``:
 obstacles: a hand on the nearest wall, which follows a pocket's wall out of it
 where holding the clearance of the pocket's middle orbits inside it. It
 leaves the boundary as soon as it is ``leave`` [m] closer to the goal than
-where it got stuck (the Bug2 leave rule), and the field of eqs. 1-4 takes
-over again. A goal within ``reach`` [m] (max(rho0, radius): where the robot
-senses everything that can act on it) that a straight segment reaches freely
+where it got stuck (the Bug2 leave rule) and than wherever it left a boundary
+before in the rollout (:data:`RECORD`), and the field of eqs. 1-4 takes over
+again. Bug2's moves between a leave point and the next hit follow the line to
+the goal and only come closer; the field's may lead away, into a pocket farther
+than the leave point, so without the record a robot can shuttle between two
+pockets for ever. With it the leave points come closer by ``leave`` each time.
+A goal within ``reach`` [m] (max(rho0, radius): where the robot senses everything
+that can act on it) that a straight segment reaches freely
 (:func:`free`) is gone for straight (homing) when the robot gets stuck, at
 every move while it follows the boundary, and at a normal move that would bring
 it no closer to the goal; it goes on while the segment stays free, and the
@@ -57,8 +62,9 @@ from .errors import TableError, describe
 from .law import LOOSE
 
 # Indices into the state.
-MODE, SIDE, BEST, SINCE, STUCK_DIST, FOLLOWED, TARGET, EVENTS, HIT, TURNED = range(10)
-STATE_SIZE = 10
+# RECORD: the least goal distance [m] at which the robot hit or left a boundary this rollout
+MODE, SIDE, BEST, SINCE, STUCK_DIST, FOLLOWED, TARGET, EVENTS, HIT, TURNED, RECORD = range(11)
+STATE_SIZE = 11
 # Indices into the parameters.
 WINDOW, PROGRESS, LEAVE, GIVE_UP, RADIUS, GAP, HUG = range(7)
 PARAM_SIZE = 7
@@ -91,6 +97,7 @@ def reset(state: MutableSequence[float], goal_distance: float) -> None:
     state[EVENTS] = 0.0
     state[HIT] = 0.0
     state[TURNED] = 0.0
+    state[RECORD] = math.inf
 
 
 def steer(
@@ -137,9 +144,12 @@ def steer(
         if state[HIT] == 0.0 and clearance <= state[TARGET] + params[LEAVE]:
             state[HIT] = 1.0  # on the wall: Bug2's hit point, what leaving is measured from
             state[STUCK_DIST] = dist
+            if dist < state[RECORD]:
+                state[RECORD] = dist
         on_wall = state[HIT] != 0.0
-        if (on_wall and dist < state[STUCK_DIST] - params[LEAVE]) or not rnorm > 0.0:
+        if (on_wall and dist < state[RECORD] - params[LEAVE]) or not rnorm > 0.0:
             state[MODE] = NORMAL  # closer than where it got stuck, or nothing to follow
+            state[RECORD] = dist
             state[BEST] = dist
             state[SINCE] = 0.0
             return fx, fy
@@ -189,6 +199,8 @@ def steer(
     state[TARGET] = least if params[HUG] > 0.0 or not clearance > least else clearance
     # with a hand on the wall, it leaves only once it has reached the wall (the hit point)
     state[HIT] = 0.0 if params[HUG] > 0.0 else 1.0
+    if state[HIT] != 0.0 and dist < state[RECORD]:
+        state[RECORD] = dist
     return _along_boundary(
         state[SIDE], rx / rnorm, ry / rnorm, clearance, state[TARGET], params[RADIUS]
     )

@@ -16,13 +16,14 @@ from __future__ import annotations
 import math
 import numbers
 from bisect import bisect_left, bisect_right
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 from .errors import TableError
 from .escape import EscapeSpec
 from .kinematics import Unicycle
+from .memory import Memory
 from .noise import Noise
 
 __all__ = [
@@ -41,12 +42,16 @@ __all__ = [
     "TableError",
 ]
 
-SCHEMA_VERSION = "1.2.0"
-"""The format version this module writes; it reads every ``1.x.y``.
+SCHEMA_VERSION = "1.3.0"
+"""The newest format version this module writes; it reads every ``1.x.y``.
 
-1.2 added the optional ``robots[i].margin``, ``robots[i].keep`` and
-``robots[i].noise`` (the clearance an entry was trained to keep, the clearance
-its controller keeps, and the noise it was trained under), ``robots[i].kinematics``
+1.3 added the optional ``robots[i].memory`` (the disc memory the entry was trained
+with, :class:`~vopf_runtime.memory.Memory`). A table is stamped with the oldest
+version that holds its content (:func:`schema_version_for`): one without a memory
+is 1.2.0, readable by 1.2 readers. 1.2 added the optional ``robots[i].margin``,
+``robots[i].keep`` and ``robots[i].noise`` (the clearance an entry was trained to
+keep, the clearance its controller keeps, and the noise it was trained under),
+``robots[i].kinematics``
 (the robot model it was trained for: a unicycle's limits), the ``smoothing``
 record and ``steps[j].undetermined``. 1.1 gave ``robots[i].escape`` of kind
 ``"boundary-following"`` its options (:mod:`vopf_runtime.escape`); 1.0 had
@@ -54,7 +59,13 @@ reserved the object.
 """
 
 SCHEMA_MAJOR = 1
-SCHEMA_MINOR = 2
+SCHEMA_MINOR = 3
+
+
+def schema_version_for(robots: Sequence[Mapping[str, Any]]) -> str:
+    """The oldest schema version that holds a table with these ``robots`` entries (JSON)."""
+    return SCHEMA_VERSION if any(r.get("memory") is not None for r in robots) else "1.2.0"
+
 
 PARAMETERS = ("lambda", "eta")
 """The tuned parameters, as named in ``steps[j].undetermined`` (schema 1.2)."""
@@ -129,6 +140,9 @@ class RobotEntry:
     (``None``: exact sensing). All three are schema 1.2; a 1.1 entry has 0, 0, None.
     ``kinematics`` (schema 1.2) the robot model it was trained for: a
     :class:`~vopf_runtime.kinematics.Unicycle`, or ``None`` for the holonomic point.
+    ``memory`` (schema 1.3) the disc memory its rollouts planned with
+    (:class:`~vopf_runtime.memory.Memory`; ``None``: each step's discs), which a
+    :class:`~vopf_runtime.Controller` takes unless told otherwise.
     """
 
     robot_diameter: float
@@ -139,6 +153,7 @@ class RobotEntry:
     keep: float = 0.0
     noise: Noise | None = None
     kinematics: Unicycle | None = None
+    memory: Memory | None = None
 
     def to_json(self) -> dict[str, Any]:
         out: dict[str, Any] = {
@@ -155,7 +170,19 @@ class RobotEntry:
             out["noise"] = noise_to_json(self.noise)
         if self.kinematics is not None:
             out["kinematics"] = self.kinematics.to_json()
+        if self.memory is not None:
+            out["memory"] = memory_to_json(self.memory)
         return out
+
+
+def memory_to_json(memory: Memory) -> dict[str, Any]:
+    """A table's ``memory`` object: ``depth``, ``gate``, ``forget`` and ``pose_gain``."""
+    return {
+        "depth": memory.depth,
+        "gate": memory.gate,
+        "forget": memory.forget,
+        "pose_gain": memory.pose_gain,
+    }
 
 
 def noise_to_json(noise: Noise) -> dict[str, Any]:

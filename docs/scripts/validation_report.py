@@ -19,10 +19,10 @@ The unicycle's table (`--part unicycle` runs it alone) drives the shipped
 same noise and margin 0.10 m, at 2 m/s.
 
 The disc memory's figures (`--part memory` runs them alone; docs/model.md,
-"Remembering discs"): disc sensing with the same noise at 0.4, 0.5 and 0.6 m, on the
-training worlds and on the held-out worlds, without the memory (the entry's keep), with
-`--memory --memory-pose-gain 0.1` at the keep chosen on the training worlds (0.11 m;
-0.06 m at 0.6 m), and without any noise at keep = margin.
+"Remembering discs"): disc sensing with the same noise at 0.3 to 0.6 m, on the
+training worlds and on the held-out worlds, the shipped `default` entries as they are
+(they plan with the memory, pose gain 0.1), the same entries with `--no-memory`, and
+without any noise or memory at keep = margin.
 
 Run: python docs/scripts/validation_report.py [--out runs/validation] [--n 40]
      [--seeds 1,2,3] [--part all|margin|unicycle|memory]
@@ -172,36 +172,36 @@ def write_held_out(path: Path, *, training: bool = False) -> None:
                 note="index % 10 >= 7 of barn-200.json")  # fmt: skip
 
 
-MEMORY_KEEP = {0.4: 0.11, 0.5: 0.11, 0.6: 0.06}  # [m] chosen on the training worlds
-
-
 def memory_part(out: Path, held: Path) -> None:
-    """The disc memory against the plain controller and the noiseless ceiling."""
+    """The shipped disc table (its entries plan with the disc memory) against the same
+    entries without the memory and against the noiseless ceiling, 0.3 to 0.6 m."""
     import json
 
     train = out / "scenes" / "barn-training.json"
     write_held_out(train, training=True)
-    print("| worlds | D [m] | no memory, entry's keep | memory + pose gain 0.1, keep | "
-          "no noise, keep = margin |\n|---|---:|---:|---:|---:|")  # fmt: skip
+    print("| worlds | D [m] | margin / keep [m] | entry without memory | entry (memory) | "
+          "no noise, no memory, keep = margin |\n|---|---:|---:|---:|---:|---:|")  # fmt: skip
     for label, scenes in (("training 140", train), ("held-out 60", held)):
-        for diameter, keep in MEMORY_KEEP.items():
+        for diameter in (0.3, 0.4, 0.5, 0.6):
             margin = margin_of(diameter)
             cells = []
+            keep = None
             for tag, extra in (
-                ("plain", [*NOISE]),
-                ("memory", [*NOISE, "--memory", "--memory-pose-gain", "0.1", "--keep",
-                            str(keep)]),
-                ("exact", ["--keep", str(margin)]),
-            ):  # fmt: skip
+                ("plain", [*NOISE, "--no-memory"]),
+                ("memory", [*NOISE]),
+                ("exact", ["--no-memory", "--keep", str(margin)]),
+            ):
                 d = out / f"barn-memory-{label.split()[0]}-d{round(100 * diameter):03d}-{tag}"
                 vopf("validate", "--scenes", str(scenes), "--table", "default", "--sensor",
                      "disc", "--robot-diameter", str(diameter), "--margin", str(margin),
                      "--baselines", "none", *extra, "--out", str(d), "--force")  # fmt: skip
-                m = json.loads((d / "metrics.json").read_text())["planners"]["primary"]
+                doc = json.loads((d / "metrics.json").read_text())
+                m = doc["planners"]["primary"]
+                keep = doc["keep"] if keep is None else keep
                 cells.append(f"{100 * m['success_rate']:.1f} % ({100 * m['unsafe_rate']:.1f} % "
-                             f"unsafe)")  # fmt: skip
-            cells[1] += f", {keep:.2f}"
-            print(f"| {label} | {diameter:.1f} | " + " | ".join(cells) + " |")
+                             f"unsafe, path ratio {m['mean_path_ratio']:.2f})")  # fmt: skip
+            print(f"| {label} | {diameter:.1f} | {margin:.2f} / {keep:.2f} | "
+                  + " | ".join(cells) + " |")  # fmt: skip
 
 
 def main() -> None:

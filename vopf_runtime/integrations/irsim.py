@@ -379,6 +379,7 @@ class VopfBehavior:
                 table, radius, sensing_range=math.inf, escape=escape,
                 kinematics="holonomic" if unicycle is None else unicycle,
                 accept_kinematics=accept or (unicycle is None and model is None),
+                memory=False,  # it senses with a lidar: the disc memory remembers discs
                 **kw,
             )  # fmt: skip
         except TableError as exc:

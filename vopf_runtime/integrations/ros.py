@@ -284,8 +284,9 @@ def build_controller(s: Settings) -> Controller:
             f"parameter ~table: expected 'default', 'paper' or a table file; {exc}"
         ) from None
     try:
+        # the node senses with a lidar: the disc memory (it remembers discs) stays off
         return Controller(table, s.robot_radius, sensing_range=math.inf, escape=s.escape,
-                          zeta=s.zeta, rho0=s.rho0)  # fmt: skip
+                          zeta=s.zeta, rho0=s.rho0, memory=False)  # fmt: skip
     except (TableError, ValueError) as exc:
         raise ParamError(f"parameters ~table and ~robot_radius: {exc}") from None
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -172,10 +173,16 @@ def register(sub: Any) -> None:
     p.add_argument("--keep", type=non_negative_float, default=None, metavar="K",
                    help="clearance [m] the primary keeps: it plans with every sensed obstacle "
                         "grown by K (default: the table entry's; 0 with --params)")  # fmt: skip
-    p.add_argument("--memory", action="store_true",
-                   help="disc sensing: the primary plans among the discs it remembers, each "
-                        "centre averaged over the steps it was seen (docs/model.md, "
-                        "\"Remembering discs: memory\"); the options below set it")  # fmt: skip
+    mem = p.add_mutually_exclusive_group()
+    mem.add_argument("--memory", dest="memory", action="store_true", default=None,
+                     help="disc sensing: the primary plans among the discs it remembers, "
+                          "each centre averaged over the steps it was seen (docs/model.md, "
+                          "\"Remembering discs: memory\"): the table entry's memory, or the "
+                          "defaults; the options below change it (default: as the table "
+                          "says)")  # fmt: skip
+    mem.add_argument("--no-memory", dest="memory", action="store_false",
+                     help="plan among each step's sensed discs, whatever the table "
+                          "says")  # fmt: skip
     p.add_argument("--memory-depth", type=int_at_least(1), default=None, metavar="N",
                    help=f"with --memory: sightings a disc's centre averages, at most "
                         f"({DEPTH_DEFAULT})")  # fmt: skip
@@ -232,35 +239,40 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _memory(args: argparse.Namespace) -> Memory | None:
-    """The disc memory of ``--memory`` and its options, or ``None``."""
+def _memory(args: argparse.Namespace, trained: Memory | None = None) -> Memory | None:
+    """The disc memory: the table entry's (``trained``) unless ``--memory`` or
+    ``--no-memory`` says otherwise, changed by the ``--memory-*`` options; or ``None``."""
     given = {"depth": args.memory_depth, "gate": args.memory_gate, "forget": args.memory_forget,
              "pose_gain": args.memory_pose_gain}  # fmt: skip
-    if not args.memory:
+    base = None if args.memory is False else trained
+    if base is None and args.memory:
+        base = Memory(DEPTH_DEFAULT, GATE_DEFAULT, FORGET_DEFAULT, POSE_GAIN_DEFAULT)
+    if base is None:
         for name, value in given.items():
             if value is not None:
                 flag = "--memory-" + name.replace("_", "-")
-                raise ValueError(f"{flag} {value}: expected with --memory; found none")
+                found = "--no-memory" if args.memory is False else "no memory"
+                raise ValueError(f"{flag} {value}: expected with --memory or a table entry "
+                                 f"that has a memory; found {found}")  # fmt: skip
         return None
     if args.sensor != "disc":
+        flag = "--memory" if args.memory else "the table entry's memory"
         raise ValueError(
-            f"--memory: the disc memory remembers sensed discs; expected --sensor disc; "
-            f"found --sensor {args.sensor}"
+            f"{flag}: the disc memory remembers sensed discs; expected --sensor disc "
+            f"(or --no-memory); found --sensor {args.sensor}"
         )
-    defaults = {"depth": DEPTH_DEFAULT, "gate": GATE_DEFAULT, "forget": FORGET_DEFAULT,
-                "pose_gain": POSE_GAIN_DEFAULT}  # fmt: skip
     gain = args.memory_pose_gain
     if gain is not None and gain > 1.0:  # the argument type saw to > 0
         raise ValueError(f"--memory-pose-gain {gain}: expected a number in (0, 1]; found {gain}")
-    return Memory(**{k: defaults[k] if v is None else v for k, v in given.items()})
+    return dataclasses.replace(base, **{k: v for k, v in given.items() if v is not None})
 
 
 def _primary(args: argparse.Namespace) -> tuple[Any, dict[str, Any], Unicycle | None]:
     # numpy and numba load when the command runs, not for `vopf --help`
     from vopf_study.validation.validate import Planner, entry_planner, fixed_levels
 
-    memory = _memory(args)
     if args.params is not None:
+        memory = _memory(args)
         lam, eta = args.params
         escape = Escape() if args.escape else None
         planner = Planner("primary", fixed_levels(lam, eta), escape=escape,
@@ -270,6 +282,7 @@ def _primary(args: argparse.Namespace) -> tuple[Any, dict[str, Any], Unicycle | 
         return planner, {"params": [lam, eta]}, None
     table, label = load_named_table(args.table, sensor=args.sensor, kinematics=args.kinematics)
     entry = table.robot(args.robot_diameter)
+    memory = _memory(args, entry.memory)
     planner = entry_planner(entry, label, escape=args.escape, keep=args.keep, memory=memory)
     return planner, {"table": label, "table_sha256": table.content_sha256,
                      "table_entry_diameter": entry.robot_diameter}, entry.kinematics  # fmt: skip

@@ -68,7 +68,7 @@ from typing import Any
 from vopf_runtime import __version__, dump_table, load_table
 from vopf_runtime._atomic import atomic_write_text
 from vopf_runtime.codec import ROBOT_OPTIONAL, seal_table
-from vopf_runtime.table import SCHEMA_VERSION
+from vopf_runtime.table import schema_version_for
 from vopf_study.studies.formats import PARETO_FORMAT
 
 __all__ = [
@@ -450,7 +450,7 @@ def export_table(
     if created is None:
         created = datetime.now(UTC).replace(microsecond=0).isoformat().replace("+00:00", "Z")
     doc: dict[str, Any] = {
-        "schema_version": SCHEMA_VERSION,
+        "schema_version": schema_version_for(robots),
         "generator": _generator(generator_info),
         "created": created,
         "policy": policy,

@@ -48,6 +48,7 @@ from vopf_runtime import _checks
 from vopf_runtime.dwa import DwaGains
 from vopf_runtime.escape import Escape
 from vopf_runtime.kinematics import Unicycle
+from vopf_runtime.memory import Memory
 from vopf_runtime.noise import Noise
 from vopf_runtime.sensing import Sensor
 from vopf_study.engine.kernel import COLLISION
@@ -91,6 +92,7 @@ class Setting:
     success_margin: float = 0.0  # [m] a reached run closer than this is a failure (unsafe)
     kinematics: Unicycle | None = None  # the robot model; None: holonomic
     dwa: DwaGains | None = None  # rows are DWA gains (clearance, speed, horizon); its samples
+    memory: Memory | None = None  # the disc memory (disc sensing); None: each step's discs
     packed: PackedScenes = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -239,6 +241,7 @@ class Setting:
             keep=self.keep,
             kinematics=self.kinematics,
             dwa=dwa,
+            memory=self.memory,
         )
 
     def successes(self, result: BatchResult) -> np.ndarray:

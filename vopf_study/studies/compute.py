@@ -356,7 +356,7 @@ def setting_of(study: Study, scenes: list[Scene], robot: Robot, spec: ObjectiveS
         keep=robot.keep, success_margin=robot.margin,
         failure_tolerance=r.failure_tolerance, max_travel=r.max_travel, racing=r.race,
         noise=Noise(r.range_noise, r.dropout, r.pose_noise, r.noise_seed) if r.noisy else None,
-        kinematics=r.kinematics,
+        kinematics=r.kinematics, memory=r.memory,
     )  # fmt: skip
 
 

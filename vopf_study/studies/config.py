@@ -33,6 +33,7 @@ from typing import Any
 
 from vopf_runtime.escape import GAP_DEFAULT
 from vopf_runtime.kinematics import Unicycle
+from vopf_runtime.memory import Memory
 from vopf_study.scenes.bundled import bundled_name_of, bundled_names, bundled_sha256
 
 SCHEMA = "vopf-study/1"
@@ -166,7 +167,26 @@ def _kinematics(r: _Reader) -> Unicycle | None:
     return Unicycle(*limits)
 
 
+def _memory(r: _Reader) -> Memory | None:
+    """``[rollout]``'s disc memory: ``memory = true`` and the ``memory_*`` options."""
+    if not r.boolean("memory", False):
+        given = [key for key in MEMORY_KEYS if r.has(key)]
+        if given:
+            raise r.fail(given[0], "given only with `memory = true`", r.raw(given[0]))
+        return None
+    defaults = Memory()
+    gain = r.number("memory_pose_gain", defaults.pose_gain, low=0.0, high=1.0)
+    return Memory(
+        depth=r.integer("memory_depth", defaults.depth, low=1),
+        gate=r.number("memory_gate", defaults.gate, low=0.0),
+        forget=r.integer("memory_forget", defaults.forget, low=0),
+        pose_gain=gain,
+    )
+
+
 NOISE_KEYS = ("range_noise", "dropout", "pose_noise", "noise_seed")
+MEMORY_KEYS = ("memory_depth", "memory_gate", "memory_forget", "memory_pose_gain")
+"""A ``[rollout]``'s disc-memory options (``memory = true``; vopf_runtime.memory.Memory)."""
 
 
 @dataclass(frozen=True)
@@ -193,6 +213,8 @@ class RolloutConfig:
     # the robot model: None is holonomic; a unicycle's limits (issue 13); with it a
     # candidate's step column is its cruising speed, per control period
     kinematics: Unicycle | None = None
+    # the disc memory (vopf_runtime.memory): None plans among each step's discs
+    memory: Memory | None = None
 
     @property
     def noisy(self) -> bool:
@@ -335,6 +357,8 @@ class Study:
                 data["rollout"].pop("race")
             if self.rollout.kinematics is None:  # holonomic study files keep their hashes
                 data["rollout"].pop("kinematics")
+            if self.rollout.memory is None:  # study files without a memory keep theirs
+                data["rollout"].pop("memory")
             # studies without a margin, a kept clearance or a gap of their own keep their hashes
             for key, default in (("margin", 0.0), ("keep", 0.0), ("escape_gap", GAP_DEFAULT)):
                 if getattr(self.rollout, key) == default:
@@ -798,6 +822,7 @@ def _parse_pareto(
         keep=r.number("keep", 0.0, low=0.0, strict=False),
         escape_gap=r.number("escape_gap", GAP_DEFAULT, low=0.0),
         kinematics=_kinematics(r),
+        memory=_memory(r),
     )
     robots = [
         dataclasses.replace(
@@ -811,6 +836,9 @@ def _parse_pareto(
         raise r.fail("dropout", "a probability in [0, 1)", rollout.dropout)
     if not 0 <= rollout.noise_seed < 2**32:
         raise r.fail("noise_seed", "an integer in [0, 2**32)", rollout.noise_seed)
+    if rollout.memory is not None and rollout.sensor != "disc":
+        raise r.fail("sensor", '"disc" with `memory = true` (the memory remembers sensed '
+                     "discs)", rollout.sensor)  # fmt: skip
     if rollout.noisy and rollout.sensor == "full":
         raise r.fail("sensor", "disc or lidar sensing with noise (full knowledge senses nothing)",
                      rollout.sensor)  # fmt: skip

@@ -15,7 +15,7 @@ from typing import Any
 
 from vopf_runtime.dwa import GAIN_NAMES, DwaEntry, DwaTable
 from vopf_runtime.noise import Noise
-from vopf_runtime.table import noise_to_json
+from vopf_runtime.table import memory_to_json, noise_to_json
 from vopf_study.optimize.algorithms import LevelFront, ParetoRun
 from vopf_study.optimize.grid import LevelScore
 from vopf_study.studies.compute import (
@@ -219,7 +219,7 @@ def pareto_json(res: ParetoStudyResult) -> dict[str, Any]:
 def deployed_fields(study: Study, robot: Robot) -> dict[str, Any]:
     """What a robot's table entry carries besides its steps: the escape its rollouts ran
     with, the margin it was trained to keep, the clearance kept, the noise trained under,
-    the robot model (a unicycle's limits)."""
+    the robot model (a unicycle's limits), the disc memory."""
     out: dict[str, Any] = {}
     escape = escape_of(study)
     if escape is not None:
@@ -232,6 +232,8 @@ def deployed_fields(study: Study, robot: Robot) -> dict[str, Any]:
         out["noise"] = noise_to_json(Noise(r.range_noise, r.dropout, r.pose_noise, r.noise_seed))
     if r.kinematics is not None:
         out["kinematics"] = r.kinematics.to_json()
+    if r.memory is not None:
+        out["memory"] = memory_to_json(r.memory)
     return out
 
 
