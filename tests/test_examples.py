@@ -63,7 +63,7 @@ def test_drive_barn_example_on_a_small_scene(tmp_path: Path) -> None:
     sim = simulate(
         scene["start"], scene["goal"], scene["obstacles"], 0.5, 1.0, 0.3, robot_radius=0.3,
         sensor=Sensor.disc(2.0), levels=table.levels(0.6), policy=drive_barn.step_policy(0.3),
-        escape=escape, keep=entry.keep,
+        escape=escape, keep=entry.keep, memory=entry.memory,
     )  # fmt: skip
     assert sim.status == "reached"
     assert [tuple(p) for p in sim.path] == run["path"]

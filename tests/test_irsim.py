@@ -110,7 +110,9 @@ def test_committed_barn_worlds_are_the_converters(barn_path: Path) -> None:
 
 
 def test_differential_drive_escapes_the_trap() -> None:
-    r = vi.run_world(WORLDS / "u_trap_diff.yaml", max_steps=800)
+    # 1200 periods: with the escape's doubling turn-round the robot tries the trap's wall
+    # both ways before it leaves (1117 periods, 22.9 m; 800 were enough before that rule)
+    r = vi.run_world(WORLDS / "u_trap_diff.yaml", max_steps=1200)
     assert (r.outcome, r.escapes >= 1) == ("reached", True), r
     assert r.min_clearance > 0.05
 
@@ -513,7 +515,9 @@ def test_irsim_agrees_with_the_kernel_on_ten_barn_worlds(barn_path: Path) -> Non
     deviations, field_only = [], 0
     for j in both:
         k_len, i_len = float(kr.length[0, j]), float(ir.length[0, j])
-        assert 9.5 < k_len < 30.0, (scenes[j].name, k_len)  # BARN's field is 10 m long
+        # BARN's field is 10 m long; an escape out of the start box that turns round (the
+        # doubling rule) may triple that (barn-271: 31.8 m)
+        assert 9.5 < k_len < 50.0, (scenes[j].name, k_len)
         escaped = int(kr.escapes[0, j]) > 0 or c.runs[j].escapes > 0
         deviation = abs(i_len - k_len) / k_len
         assert deviation <= (0.50 if escaped else 0.03), (scenes[j].name, i_len, k_len, escaped)

@@ -401,7 +401,7 @@ def test_vopf_ros_sim_plays_one_barn_world(master: Any, scenes: Path) -> None:
     cmd = [sys.executable, "-m", "vopf_study.cli", "ros-sim"]
     r = subprocess.run([*cmd, str(world)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
-    assert r.stdout == "reached steps=200 time=20.0 s min_clearance=0.311 m\n"
+    assert r.stdout == "reached steps=200 time=20.0 s min_clearance=0.328 m\n"
     bad = subprocess.run([*cmd, str(scenes), "--scene", "nowhere"], capture_output=True,
                          text=True)  # fmt: skip
     assert bad.returncode == 2 and bad.stderr.startswith("vopf: error: --scene 'nowhere'")

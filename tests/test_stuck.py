@@ -26,13 +26,14 @@ def families() -> list:
     return [s for kind in sorted(GENERATORS) for s in GENERATORS[kind](n=40, seed=1)]
 
 
-def both(scenes: list, sensor: Sensor, table: str, *, escape: bool) -> tuple:
+def both(scenes: list, sensor: Sensor, table: str, *, escape: bool, diameter: float = 0.4) -> tuple:
     """The shipped entry as a robot runs it (its escape and kept clearance), or without the
     escape (as the classical baseline runs, keeping nothing), with and without the rule."""
-    entry = shipped_table(table).robot(0.4)
+    entry = shipped_table(table).robot(diameter)
     levels = np.array([[s.step_size, s.lam, s.eta] for s in entry.steps])
     packed = PackedScenes.of(scenes)
-    kw = {"robot_radius": 0.2, "margin": 0.2, "sensor": sensor, "index": True,
+    r = diameter / 2
+    kw = {"robot_radius": r, "margin": r, "sensor": sensor, "index": True,
           "levels": levels, "max_steps": 4000,
           "escape": Escape.from_spec(entry.escape) if escape else None,
           "keep": entry.keep if escape else 0.0}  # fmt: skip
@@ -62,8 +63,10 @@ def test_early_stopping_changes_no_run_that_reaches_the_goal(
 
 
 def test_a_failing_run_stops_after_the_budget_not_the_step_limit() -> None:
+    # the 0.7 m robot: 0.4 m reaches every BARN world now, and some worlds leave a 0.7 m
+    # robot no way through (docs/validation.md), so its runs there loop
     scenes = load_barn()
-    on, off = both(scenes, *SENSORS["disc"], escape=True)
+    on, off = both(scenes, *SENSORS["disc"], escape=True, diameter=0.7)
     looping = off.status[0] == MAX_STEPS
     assert looping.any()
     limit = monitor.budget(Escape().window, Escape().give_up)  # 182 m
@@ -73,5 +76,9 @@ def test_a_failing_run_stops_after_the_budget_not_the_step_limit() -> None:
     stopped = looping & (on.status[0] == STUCK)
     assert stopped.sum() >= looping.sum() // 2
     assert np.all(on.status[0][looping & ~stopped] == MAX_STEPS)
-    assert np.all(on.length[0][stopped] < off.length[0][stopped])
-    assert np.all(on.length[0][stopped] > limit)
+    # the budget counts the moves' step sizes (0.05 m here): a robot the landing check pins
+    # in place travels less than that, so its path is no longer than the budget
+    assert np.all(on.moves[0][stopped] <= off.moves[0][stopped])
+    assert np.all(on.length[0][stopped] <= off.length[0][stopped])
+    assert np.all(on.moves[0][stopped] * 0.05 > limit - 0.05)
+    assert np.mean(on.length[0][stopped] > limit) > 0.5  # most of them move all the while

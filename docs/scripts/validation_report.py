@@ -230,14 +230,14 @@ def main() -> None:
     if args.part in ("all", "unicycle"):
         uni: list[tuple[str, float, Path]] = []
         for scenes, label in ((str(held), "held-out"), ("barn", "all 200")):
-            for table, diameters in (("default", (0.4, 0.5)), ("default-lidar", (0.4,))):
+            for shipped, diameters in (("default", (0.4, 0.5)), ("default-lidar", (0.4,))):
                 for diameter in diameters if label == "held-out" else (0.4,):
-                    tag = f"{label.replace(' ', '-')}-{table}-d{round(100 * diameter):03d}"
+                    tag = f"{label.replace(' ', '-')}-{shipped}-d{round(100 * diameter):03d}"
                     d = out / f"barn-unicycle-{tag}"
-                    vopf("validate", "--scenes", scenes, "--table", table, "--kinematics",
+                    vopf("validate", "--scenes", scenes, "--table", shipped, "--kinematics",
                          "unicycle", "--sensor", "lidar", "--robot-diameter", str(diameter),
                          "--margin", "0.1", *NOISE, "--out", str(d), "--force")  # fmt: skip
-                    name = "default-unicycle" if table == "default" else table
+                    name = "default-unicycle" if shipped == "default" else shipped
                     uni.append((f"{label}, {name}", diameter, d))
         print(safe_table(uni).replace("| sensor |", "| worlds, table |", 1))
         if args.part == "unicycle":
