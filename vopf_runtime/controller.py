@@ -33,7 +33,7 @@ from .escape import (
 )
 from .kinematics import Unicycle, cruise, integrate, leash, pace, track
 from .law import ARRIVED, MOVED, RHO0_DEFAULT, STALLED, ZETA_DEFAULT, advance, field
-from .memory import CAPACITY, TRACK_SIZE, Memory, believe, scratch_size, update
+from .memory import CAPACITY, TRACK_SIZE, Memory, believe, choose, scratch_size, update
 from .policy import CONSTANT, StepPolicy
 from .sensing import SENSING_RANGE_DEFAULT, surface_distance
 from .table import ParameterTable, Params, RobotEntry, _interpolate
@@ -247,10 +247,7 @@ class Controller:
             )
         index = table.robot_index(2.0 * self._radius)
         entry = table.robots[index]
-        if memory is None or memory is True:
-            memory = entry.memory if entry.memory is not None else (Memory() if memory else None)
-        elif memory is False:
-            memory = None
+        memory = choose(memory, entry.memory)
         self._memory = memory
         # the disc memory's tracks, preallocated as the kernel's (vopf_runtime.memory)
         self._tracks = [[0.0] * TRACK_SIZE for _ in range(CAPACITY if memory else 0)]

@@ -148,7 +148,7 @@ def steer(
                 state[RECORD] = dist
         on_wall = state[HIT] != 0.0
         if (on_wall and dist < state[RECORD] - params[LEAVE]) or not rnorm > 0.0:
-            state[MODE] = NORMAL  # closer than where it got stuck, or nothing to follow
+            state[MODE] = NORMAL  # closer than it ever hit or left a wall, or nothing to follow
             state[RECORD] = dist
             state[BEST] = dist
             state[SINCE] = 0.0

@@ -88,6 +88,16 @@ class Memory:
         return float(self.depth), self.gate, float(self.forget), self.pose_gain
 
 
+def choose(choice: Memory | bool | None, trained: Memory | None) -> Memory | None:
+    """The memory a controller plans with: ``trained`` (a table entry's) for ``None``,
+    ``trained`` or else the defaults for ``True``, none for ``False``, else ``choice``."""
+    if choice is None or choice is True:
+        return trained if trained is not None else (Memory() if choice else None)
+    if choice is False:
+        return None
+    return choice
+
+
 def scratch_size(capacity: int) -> int:
     """The scratch space :func:`update` takes for a table of ``capacity`` tracks."""
     return 2 * capacity + BUCKETS

@@ -25,8 +25,8 @@ from vopf_runtime.memory import (
     DEPTH_DEFAULT,
     FORGET_DEFAULT,
     GATE_DEFAULT,
-    POSE_GAIN_DEFAULT,
     Memory,
+    choose,
 )
 from vopf_runtime.noise import Noise
 from vopf_runtime.policy import StepPolicy
@@ -244,9 +244,7 @@ def _memory(args: argparse.Namespace, trained: Memory | None = None) -> Memory |
     ``--no-memory`` says otherwise, changed by the ``--memory-*`` options; or ``None``."""
     given = {"depth": args.memory_depth, "gate": args.memory_gate, "forget": args.memory_forget,
              "pose_gain": args.memory_pose_gain}  # fmt: skip
-    base = None if args.memory is False else trained
-    if base is None and args.memory:
-        base = Memory(DEPTH_DEFAULT, GATE_DEFAULT, FORGET_DEFAULT, POSE_GAIN_DEFAULT)
+    base = choose(args.memory, trained)
     if base is None:
         for name, value in given.items():
             if value is not None:

@@ -167,6 +167,10 @@ def _kinematics(r: _Reader) -> Unicycle | None:
     return Unicycle(*limits)
 
 
+MEMORY_KEYS = ("memory_depth", "memory_gate", "memory_forget", "memory_pose_gain")
+"""A ``[rollout]``'s disc-memory options (``memory = true``; vopf_runtime.memory.Memory)."""
+
+
 def _memory(r: _Reader) -> Memory | None:
     """``[rollout]``'s disc memory: ``memory = true`` and the ``memory_*`` options."""
     if not r.boolean("memory", False):
@@ -175,18 +179,15 @@ def _memory(r: _Reader) -> Memory | None:
             raise r.fail(given[0], "given only with `memory = true`", r.raw(given[0]))
         return None
     defaults = Memory()
-    gain = r.number("memory_pose_gain", defaults.pose_gain, low=0.0, high=1.0)
     return Memory(
         depth=r.integer("memory_depth", defaults.depth, low=1),
         gate=r.number("memory_gate", defaults.gate, low=0.0),
         forget=r.integer("memory_forget", defaults.forget, low=0),
-        pose_gain=gain,
+        pose_gain=r.number("memory_pose_gain", defaults.pose_gain, low=0.0, high=1.0),
     )
 
 
 NOISE_KEYS = ("range_noise", "dropout", "pose_noise", "noise_seed")
-MEMORY_KEYS = ("memory_depth", "memory_gate", "memory_forget", "memory_pose_gain")
-"""A ``[rollout]``'s disc-memory options (``memory = true``; vopf_runtime.memory.Memory)."""
 
 
 @dataclass(frozen=True)
