@@ -8,6 +8,7 @@ with one clear message each. The holonomic default is the existing suites'.
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 from typing import Any
@@ -215,6 +216,69 @@ def test_track_brakes_for_what_lies_ahead() -> None:
     assert v == 0.0
 
 
+def test_the_robot_never_runs_faster_than_the_arc_through_its_target() -> None:
+    """A target a few centimetres off and nearly abeam (the leader at a local minimum):
+    the speed is at most omega_max d / (2 |sin e|), the arc through the target at the
+    largest turn rate; without that cap the robot circled such targets."""
+    kin = (ROBOT.v_max, ROBOT.omega_max, ROBOT.a_max, ROBOT.alpha_max, ROBOT.dt)
+    free = (math.inf, NOTHING, 0, 0.2)
+    tx, ty = 0.03, 0.09
+    d, e = math.hypot(tx, ty), math.atan2(ty, tx)
+    arc = ROBOT.omega_max * d / (2.0 * math.sin(e))
+    assert arc == pytest.approx(0.15, abs=0.001)
+    v, w = track(0, 0, 0.0, tx, ty, 5, 0, 0.2, 0.0, 2.0, *kin, *free)
+    assert v == pytest.approx(arc, rel=1e-12)  # cos e and d / dt alone allow 0.30 m/s
+    assert w == pytest.approx(ROBOT.alpha_max * ROBOT.dt)
+    # far ahead, nearly straight, the cap does not bind: full acceleration
+    assert track(0, 0, 0.0, 1.0, 0.01, 5, 0, 1.0, 0.0, 2.0, *kin, *free)[0] == pytest.approx(1.2)
+    # the target held there, the robot comes closer at every period instead of circling
+    q, v, w = (0.0, 0.0, 0.0), 0.2, 0.0
+    gaps = []
+    for _ in range(12):
+        v, w = track(*q, tx, ty, 5, 0, v, w, 2.0, *kin, *free)
+        q = integrate(*q, v, w, ROBOT.dt)
+        gaps.append(math.hypot(q[0] - tx, q[1] - ty))
+    assert all(b < a for a, b in itertools.pairwise(gaps)) and gaps[-1] < 0.025
+
+
+def test_a_robot_at_rest_against_a_wall_turns_off_it_and_moves_on() -> None:
+    """At rest, the straight way to a target ahead cut by a surface 4 mm off ahead-left:
+    it turns right in place (by the heading rule, toward CLEAR_TURN past abeam), then
+    moves on and reaches the target, never touching the surface. The rule before it
+    stood there, its heading error already 0."""
+    kin = (ROBOT.v_max, ROBOT.omega_max, ROBOT.a_max, ROBOT.alpha_max, ROBOT.dt)
+    wall = [(0.06, 0.195, 0.0)]
+    clear = math.hypot(0.06, 0.195)
+    assert headway(0, 0, 0.0, 0.0, wall, 1, 0.2, 1.0) < stopping_distance(0.2, 2.0, 0.1)
+    v, w = track(0, 0, 0.0, 0.3, 0.0, 5, 0, 0.0, 0.0, 2.0, *kin, clear, wall, 1, 0.2)
+    assert (v, w) == (0.0, pytest.approx(-ROBOT.alpha_max * ROBOT.dt))
+    # the target behind: it turns toward it, whatever the surface ahead
+    v, w = track(0, 0, 0.0, -0.3, -0.01, 5, 0, 0.0, 0.0, 2.0, *kin, clear, wall, 1, 0.2)
+    assert v == 0.0 and w < 0.0
+    v, w = track(0, 0, 0.0, -0.3, 0.01, 5, 0, 0.0, 0.0, 2.0, *kin, clear, wall, 1, 0.2)
+    assert v == 0.0 and w > 0.0
+    q, v, w = (0.0, 0.0, 0.0), 0.0, 0.0
+    started = None
+    for k in range(30):
+        clear = math.hypot(q[0] - 0.06, q[1] - 0.195)
+        assert clear > 0.2
+        v, w = track(*q, 0.3, 0.0, 5, 0, v, w, 2.0, *kin, clear, wall, 1, 0.2)
+        if v > 0.0 and started is None:
+            started = k
+        q = integrate(*q, v, w, ROBOT.dt)
+        if math.hypot(q[0] - 0.3, q[1]) < 0.03:
+            break
+    assert started == 2 and math.hypot(q[0] - 0.3, q[1]) < 0.03 and k < 10
+    # where the arc toward a target ahead-left cuts a surface 0.5 mm off that the
+    # straight line clears, it starts straight ahead instead of turning first
+    wall = [(0.02, 0.2005, 0.0)]
+    clear = math.hypot(0.02, 0.2005)
+    v, w = track(0, 0, 0.0, 0.3, 0.1, 5, 0, 0.0, 0.0, 2.0, *kin, clear, wall, 1, 0.2)
+    assert (v, w) == (pytest.approx(ROBOT.a_max * ROBOT.dt), 0.0)
+    kappa = ROBOT.alpha_max * ROBOT.dt / v  # the arc it asked for: 0.6 rad/s at 0.2 m/s
+    assert headway(0, 0, 0.0, kappa, wall, 1, 0.2 + ARC_SPARE, 1.0) < stopping_distance(v, 2, 0.1)
+
+
 def test_headway_lets_a_disc_run_beside_what_it_overlaps_by_less_than_depth() -> None:
     beside = [(0.0, 0.2 - DEPTH / 2, 0.0)]  # overlapped by DEPTH / 2, abeam
     assert headway(0.0, 0.0, 0.0, 0.0, beside, 1, 0.2, 3.0) == 3.0
@@ -238,17 +302,22 @@ def test_the_leash_grows_with_the_speed() -> None:
 
 def test_the_robot_can_always_brake_before_what_it_senses() -> None:
     """Driving straight at a wall from rest at full throttle, on the kernel's rule alone:
-    it stops clear of it, and the stop is at most a period's travel short of contact."""
+    it stops clear of it, the stop at most a period's travel short of contact, and
+    never touches it (turning off it, then creeping along it, toward a target behind
+    it)."""
     kin = ROBOT
     wall = [(3.0, y / 10, 0.05) for y in range(-10, 11)]
     x, y, th, v, w = 0.0, 0.0, 0.0, 0.0, 0.0
+    stop = None
     for _ in range(200):
         clear = min(math.hypot(ox - x, oy - y) - r for ox, oy, r in wall)
         v, w = track(x, y, th, 10.0, 0.0, 10.0, 0.0, v, w, 2.0, kin.v_max, kin.omega_max,
                      kin.a_max, kin.alpha_max, kin.dt, clear, wall, len(wall), 0.2)  # fmt: skip
         x, y, th = integrate(x, y, th, v, w, kin.dt)
         assert min(math.hypot(ox - x, oy - y) - r for ox, oy, r in wall) >= 0.2
-    assert v == 0.0 and 3.0 - 0.05 - 0.2 - x < 0.25
+        if v == 0.0 and stop is None:
+            stop = x
+    assert stop is not None and 3.0 - 0.05 - 0.2 - stop < 0.25
 
 
 def assert_within_limits(commands: list[tuple[float, float]], kin: Unicycle) -> None:

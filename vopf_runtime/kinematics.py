@@ -28,6 +28,7 @@ __all__ = [
     "ARC_ROOM",
     "ARC_SPARE",
     "BISECTIONS",
+    "CLEAR_TURN",
     "CREEP",
     "DEPTH",
     "HEADING_GAIN",
@@ -61,6 +62,7 @@ ARC_SPARE = 0.02  # [m] the braking rule sweeps a disc this much larger than the
 DEPTH = 0.02  # [m] how much deeper a disc may run into what it overlaps already
 ARC_ROOM = 0.3  # [m] the most room along its arc the braking rule counts
 BISECTIONS = 6  # halvings of the interval the braking rule's speed is searched in
+CLEAR_TURN = 0.05  # [rad] how far past abeam a robot at rest turns from a surface (_away)
 _SERIES = 1e-4  # [rad] below this half-turn per period, sin(u)/u is its series
 
 
@@ -252,6 +254,61 @@ def _room(
     return room
 
 
+def _away(
+    qx: float,
+    qy: float,
+    theta: float,
+    e: float,
+    omega: float,
+    w_new: float,
+    obstacles: Sequence[Sequence[float]],
+    n_obstacles: int,
+    omega_max: float,
+    alpha_max: float,
+    dt: float,
+) -> float:
+    """The turn rate [rad/s] of a robot at rest that has no room ahead.
+
+    ``w_new`` is its turn toward the target (heading error ``e`` [rad]). With the
+    target ahead of abeam, the robot turns away from the nearest sensed surface ahead
+    of abeam instead, until that surface lies :data:`CLEAR_TURN` behind abeam (by the
+    heading rule of :func:`track`, within the limits), unless ``w_new`` turns away
+    from it faster. A robot stopped against a wall it cannot run along (the way to the
+    target cuts the grown wall) thus turns off it rather than wait: turning in place
+    cannot touch anything.
+    """
+    best = math.inf
+    bearing = 0.0
+    c = math.cos(theta)
+    sn = math.sin(theta)
+    for i in range(n_obstacles):
+        row = obstacles[i]
+        dx = row[0] - qx
+        dy = row[1] - qy
+        if dx * c + dy * sn <= 0.0:
+            continue  # abeam or behind: it does not block the way ahead
+        d = math.sqrt(dx * dx + dy * dy) - row[2]
+        if d < best:
+            best = d
+            bearing = wrap(math.atan2(dy, dx) - theta)
+    if not best < math.inf or not abs(e) < 0.5 * math.pi:
+        return w_new
+    size = abs(bearing)
+    err = 0.5 * math.pi - size + CLEAR_TURN
+    want = HEADING_GAIN * err / dt
+    if want > omega_max:
+        want = omega_max
+    stop = math.sqrt(2.0 * alpha_max * err)
+    if want > stop:
+        want = stop
+    if bearing > 0.0:
+        want = -want
+    w = _clip(omega + _clip(want - omega, alpha_max * dt), omega_max)
+    if (bearing > 0.0 and w_new < w) or (bearing < 0.0 and w_new > w):
+        return w_new  # the turn toward the target turns away from the surface more
+    return w
+
+
 def track(
     qx: float,
     qy: float,
@@ -289,6 +346,8 @@ def track(
       cos e)``, ``d_goal`` and ``d_target`` the distances to the goal and the target:
       slower as the heading errs, turning in place when the target is abeam or behind,
       no faster than it can stop at the goal, and never past the target in a period;
+      and at most ``omega_max d_target / (2 |sin e|)``, the speed of the arc through
+      the target at the largest turn rate (faster, the robot would circle the target);
     * each changes by at most ``a_max dt`` and ``alpha_max dt`` from the current
       command, then is clipped to ``[0, v_max]`` and ``[-omega_max, omega_max]``;
     * then, where the speed asked for could not stop in time, the speed is the largest
@@ -301,7 +360,8 @@ def track(
       the target but at most :data:`CREEP`; a robot that cannot brake in time on the arc
       it asks for brakes by ``a_max dt`` on it if its own disc stops in time there, else
       on the arc of its last command where that has more room; one slower than ``a_max
-      dt`` stops (and turns in place).
+      dt`` starts straight ahead where that has room, else stops and turns in place
+      (:func:`_away`).
     """
     dx = tx - qx
     dy = ty - qy
@@ -318,14 +378,21 @@ def track(
     if e < 0.0:
         want_w = -want_w
     cap = speed if speed < v_max else v_max
-    brake = math.sqrt(2.0 * a_max * math.hypot(gx - qx, gy - qy))
+    hx = gx - qx  # (square roots, not hypot: numba's hypot may differ by an ulp)
+    hy = gy - qy
+    brake = math.sqrt(2.0 * a_max * math.sqrt(hx * hx + hy * hy))
     if brake < cap:
         cap = brake
-    ahead = math.hypot(dx, dy) / dt  # no faster than reaching the target in the period
+    d = math.sqrt(dx * dx + dy * dy)
+    ahead = d / dt  # no faster than reaching the target in the period
     if ahead < cap:
         cap = ahead
     c = math.cos(e)
     want_v = cap * c if c > 0.0 else 0.0
+    chord = 2.0 * abs(math.sin(e))  # the arc through the target has curvature chord / d
+    turn = omega_max * d
+    if chord * want_v > turn:
+        want_v = turn / chord
     if dx == 0.0 and dy == 0.0:
         want_v = 0.0
     v_new = v + _clip(want_v - v, a_max * dt)
@@ -336,7 +403,7 @@ def track(
     w_new = _clip(omega + _clip(want_w - omega, alpha_max * dt), omega_max)
     if v_new > 0.0 and n_obstacles > 0:
         gap = clearance - radius  # any path this short stays clear, whatever it turns
-        creep = math.hypot(dx, dy)
+        creep = d
         if creep > CREEP:
             creep = CREEP
         args = (gap, creep, obstacles, n_obstacles, radius, a_max, dt)
@@ -346,7 +413,13 @@ def track(
             return v_new, w_new
         least = v - a_max * dt
         if not least > 0.0:
-            return 0.0, w_new
+            # from (nearly) rest: straight ahead if that has room, else turn in place
+            if w_new != 0.0 and _room(qx, qy, theta, v_new, 0.0, *args, ARC_SPARE) >= (
+                stopping_distance(v_new, a_max, dt)
+            ):
+                return v_new, 0.0
+            return 0.0, _away(qx, qy, theta, e, omega, w_new, obstacles, n_obstacles,
+                              omega_max, alpha_max, dt)  # fmt: skip
         need = stopping_distance(least, a_max, dt)
         if _room(qx, qy, theta, least, w_new, *args, ARC_SPARE) < need:
             # cannot brake in time on this arc with the spare: on its own disc, or on the

@@ -152,11 +152,13 @@ headway = _jit(_kinematics.headway)
 stopping_speed = _jit(_kinematics.stopping_speed)
 stopping_distance = _jit(_kinematics.stopping_distance)
 _room = _compile_with(_kinematics._room, headway=headway, stopping_distance=stopping_distance)
+_away = _compile_with(_kinematics._away, wrap=_wrap, _clip=_clip)
 track = _compile_with(
     _kinematics.track,
     wrap=_wrap,
     _clip=_clip,
     _room=_room,
+    _away=_away,
     stopping_distance=stopping_distance,
 )
 integrate = _compile_with(_kinematics.integrate, wrap=_wrap)
