@@ -33,7 +33,7 @@ from vopf_study import load_barn, simulate
 from vopf_study.figures.png import pyplot, save_png
 from vopf_study.validation.validate import Planner, nav_metrics, successes, validate
 
-SHOWN = ("barn-079", "barn-052", "barn-153")  # held-out worlds: metric 0.5, 0.40, 0.17
+SHOWN = ("barn-079", "barn-052", "barn-153")  # held-out worlds: metric 0.5, 0.44, 0.15
 
 
 def main() -> None:
