@@ -475,8 +475,9 @@ def test_irsim_agrees_with_the_kernel_on_ten_barn_worlds(barn_path: Path) -> Non
     rad/s^2, 0.1 s, a 360-beam lidar of 2.5 m with 0.02 m range noise (seed 0), 1000 steps,
     the 0.10 m margin. The same outcome on at least 9 of the 10 (measured: 9; in ir-sim
     barn-000 reaches the goal closer than the margin). Where both reach the goal, the path
-    lengths agree within 3 % of the kernel's when neither robot needed the escape, within
-    50 % when it did, and within 4 % in the median.
+    lengths agree within 3 % of the kernel's when neither robot needed the escape (all but
+    one such world, that one within 20 %), within 50 % when it did, and within 4 % in the
+    median.
 
     The tolerances, measured first. Without an escape the robot follows the field in both,
     along the same line: the six such worlds here differ by at most 0.9 % (barn-244, 10.91 m
@@ -494,7 +495,12 @@ def test_irsim_agrees_with_the_kernel_on_ten_barn_worlds(barn_path: Path) -> Non
     unicycle that brakes by the room along its arc (docs/model.md) the robot runs faster
     beside walls, and the two integrators part more: the five field-only worlds both reach
     differ by 0.5-2.9 % (barn-244: 11.20 m against 10.89 m), the four with the escape by
-    9-18 %, 2.9 % in the median, held to 4 %.
+    9-18 %, 2.9 % in the median, held to 4 %. With the tracking rule's start from rest (a
+    robot stopped against a wall turns off it), a robot that stops in one simulator and not
+    in the other takes a longer way: over all 200 worlds 120 of the 124 field-only runs
+    both reach differ by at most 4 %, four by 13-18 % (barn-088, -062, -179, -119); here
+    barn-158 differed by 7.6 % (11.04 m in ir-sim against 11.94 m), so one field-only world
+    may differ by up to 20 %.
     """
     from vopf_runtime.kinematics import Unicycle
     from vopf_study.validation import irsim as cmp
@@ -512,7 +518,7 @@ def test_irsim_agrees_with_the_kernel_on_ten_barn_worlds(barn_path: Path) -> Non
     kr, ir = c.validation.runs[0].result, c.validation.runs[1].result
     both = [j for j in range(10) if kernel[j] == irsim[j] == "reached"]
     assert len(both) >= 8
-    deviations, field_only = [], 0
+    deviations, field_only, loose = [], 0, []
     for j in both:
         k_len, i_len = float(kr.length[0, j]), float(ir.length[0, j])
         # BARN's field is 10 m long; an escape out of the start box that turns round (the
@@ -520,11 +526,14 @@ def test_irsim_agrees_with_the_kernel_on_ten_barn_worlds(barn_path: Path) -> Non
         assert 9.5 < k_len < 50.0, (scenes[j].name, k_len)
         escaped = int(kr.escapes[0, j]) > 0 or c.runs[j].escapes > 0
         deviation = abs(i_len - k_len) / k_len
-        assert deviation <= (0.50 if escaped else 0.03), (scenes[j].name, i_len, k_len, escaped)
+        assert deviation <= (0.50 if escaped else 0.20), (scenes[j].name, i_len, k_len, escaped)
+        if not escaped and deviation > 0.03:
+            loose.append((scenes[j].name, i_len, k_len))
         field_only += not escaped
         deviations.append(deviation)
         assert c.runs[j].min_clearance >= 0.1  # reached is reached with the margin kept
     assert field_only >= 4  # the tight bound is tested on most of them
+    assert len(loose) <= 1, loose
     assert float(np.median(deviations)) <= 0.04
     a = cmp.agreement(c)
     assert a["same_outcome"] == sum(same) and a["both_reached"] == len(both)
