@@ -6,7 +6,8 @@
     PYTHONPATH=. python benchmarks/bench_study.py --part seeds --seeds 1 2 3 4 5 [--study F]
 
 (a) ``reproduce``: wall time of ``vopf reproduce`` in a fresh process, with numba's
-    cache warm (one untimed run first).
+    cache warm (one untimed run first), with ``--workers 1`` and with the default (the
+    section 3.4 robots in a process per core), interleaved: their ratio.
 (b) ``generation``: seconds per NSGA-II generation at population 100: pymoo's
     stock NSGA-II on ZDT1 (a trivial vectorised problem) beside Algorithm 1 (the
     step-niched survival, the rounding repair, the stratified sampling) on the
@@ -34,20 +35,29 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def bench_reproduce(repeat: int) -> None:
+    """``vopf reproduce`` with the robots one after the other (``--workers 1``) and with
+    the default (a process per core), interleaved in one run: their times and ratio."""
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     cmd = [sys.executable, "-m", "vopf_study.cli.main", "reproduce", "--force"]
+    modes = {"--workers 1": ["--workers", "1"], "default workers": []}
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "rep"
         subprocess.run([*cmd, "--out", str(out)], env=env, check=True, capture_output=True)
-        times = []
+        times: dict[str, list[float]] = {name: [] for name in modes}
         for _ in range(repeat):
-            shutil.rmtree(out)
-            t = time.perf_counter()
-            subprocess.run([*cmd, "--out", str(out)], env=env, check=True, capture_output=True)
-            times.append(time.perf_counter() - t)
-    print(f"(a) vopf reproduce, warm numba cache, {repeat} runs: "
-          f"median {statistics.median(times):.1f} s, min {min(times):.1f} s, "
-          f"max {max(times):.1f} s (budget 60 s)")  # fmt: skip
+            for name, extra in modes.items():
+                shutil.rmtree(out)
+                t = time.perf_counter()
+                subprocess.run([*cmd, "--out", str(out), *extra], env=env, check=True,
+                               capture_output=True)  # fmt: skip
+                times[name].append(time.perf_counter() - t)
+    for name, ts in times.items():
+        print(f"(a) vopf reproduce {name}, warm numba cache, {repeat} runs: "
+              f"median {statistics.median(ts):.1f} s, min {min(ts):.1f} s, "
+              f"max {max(ts):.1f} s")  # fmt: skip
+    ratios = [a / b for a, b in zip(times["--workers 1"], times["default workers"], strict=True)]
+    print(f"    serial / default, run by run: {', '.join(f'{r:.2f}x' for r in ratios)}; "
+          f"cores: {len(os.sched_getaffinity(0))}")  # fmt: skip
 
 
 def _per_generation(make_algo, problem, n_gen: int, seed: int) -> float:  # type: ignore[no-untyped-def]

@@ -43,11 +43,17 @@ def assert_identical(got: Path, want: Path) -> None:
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, float]:
+    """The uninterrupted run, its two robots one after the other (``--workers 1``): the
+    interrupted runs below, serial or with a process per robot, must match it."""
     out = tmp_path_factory.mktemp("reference") / "run"
     t0 = time.monotonic()
-    subprocess.run(vopf("run", str(SMOKE), "--out", str(out)), env=ENV, check=True,
-                   capture_output=True, timeout=300)  # fmt: skip
+    subprocess.run(vopf("run", str(SMOKE), "--out", str(out), "--workers", "1"), env=ENV,
+                   check=True, capture_output=True, timeout=300)  # fmt: skip
     return out, time.monotonic() - t0
+
+
+# serial: the study's own checkpoint; two workers: robot 0's worker's checkpoint
+WORKERS = {"1": Path("state.pkl"), "2": Path("robot-0") / "state.pkl"}
 
 
 def _wait_for_saves(proc: subprocess.Popen[bytes], state: Path, n: int) -> bool:
@@ -69,16 +75,21 @@ def _wait_for_saves(proc: subprocess.Popen[bytes], state: Path, n: int) -> bool:
     return False
 
 
+@pytest.mark.parametrize("workers", list(WORKERS))
 def test_sigkill_at_random_moments_then_resume_is_identical(
-    reference: tuple[Path, float], tmp_path: Path
+    reference: tuple[Path, float], tmp_path: Path, workers: str
 ) -> None:
     """Six SIGKILLs: some at a random time during start-up, most after a random number
-    of checkpoints plus a random fraction of a generation; then resume to the end."""
+    of checkpoints plus a random fraction of a generation; then resume to the end. With
+    two workers the study's process is killed (its workers stop on their own: a worker
+    outlives it by at most a generation) and the resumed run's workers carry on from
+    their checkpoints."""
     ref, _ = reference
     out = tmp_path / "killed"
-    state = out / "checkpoint" / "state.pkl"
+    state = out / "checkpoint" / WORKERS[workers]
     rng = random.Random(20261213)
-    every = ("--checkpoint-every", "0")  # a checkpoint after every generation: the most states
+    # a checkpoint after every generation: the most states
+    every = ("--checkpoint-every", "0", "--workers", workers)
     start = vopf("run", str(SMOKE), "--out", str(out), *every)
     cmd = start
     kills = mid_run = 0
@@ -119,14 +130,15 @@ def test_sigkill_at_random_moments_then_resume_is_identical(
     assert_identical(out, ref)
 
 
+@pytest.mark.parametrize("workers", list(WORKERS))
 def test_sigint_stops_after_a_checkpoint_and_resumes(
-    reference: tuple[Path, float], tmp_path: Path
+    reference: tuple[Path, float], tmp_path: Path, workers: str
 ) -> None:
     ref, _ = reference
     out = tmp_path / "interrupted"
-    proc = subprocess.Popen(vopf("run", str(SMOKE), "--out", str(out)), env=ENV,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
-    state = out / "checkpoint" / "state.pkl"
+    proc = subprocess.Popen(vopf("run", str(SMOKE), "--out", str(out), "--workers", workers),
+                            env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+    state = out / "checkpoint" / WORKERS[workers]
     deadline = time.monotonic() + 120
     while not state.exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.01)

@@ -66,6 +66,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return reproduce_command(args)
 
 
+WORKERS_HELP = (
+    "processes that compute a Pareto study's robots at once (default: the cores this "
+    "process may use; 1: one after the other); the results are the same either way"
+)
 QUIET_HELP = (
     "draw no progress bars (the long commands draw them on stderr when it is a terminal: "
     "a bar, the rate and an ETA; never in logs or pipes)"
@@ -105,6 +109,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--checkpoint-every", metavar="SECONDS", type=non_negative_float, default=1.0,
                    help="least time between two generation checkpoints; 0: after every "
                         "generation (1)")  # fmt: skip
+    p.add_argument("--workers", metavar="N", type=int_at_least(1), default=None,
+                   help=WORKERS_HELP)  # fmt: skip
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("reproduce", help="run the paper's three studies and write the report")
@@ -118,6 +124,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int_at_least(0), help="random seed (default: each study file's)")
     p.add_argument("--force", action="store_true", help="replace an existing output directory")
+    p.add_argument("--workers", metavar="N", type=int_at_least(1), default=None,
+                   help=WORKERS_HELP)  # fmt: skip
     p.set_defaults(func=_cmd_reproduce)
 
     register_scenes(sub)

@@ -16,6 +16,7 @@ from vopf_study.runs.directory import RunDirError, prepare_dir
 from vopf_study.runs.execute import CHECKPOINT_EVERY, resume_study, run_study
 from vopf_study.runs.progress import Progress
 from vopf_study.studies.config import load_study
+from vopf_study.studies.parallel import cores
 
 PAPER_STUDIES = ("paper_3_2", "paper_3_3", "paper_3_4")
 
@@ -39,6 +40,15 @@ def cluster(spec: str | None) -> Iterator[None]:
         yield
 
 
+def _workers(args: argparse.Namespace) -> int:
+    """``--workers``, or the cores this process may use; 1 with ``--dask`` (the cluster
+    evaluates, in one process here)."""
+    if getattr(args, "dask", None) is not None:
+        return 1
+    workers = getattr(args, "workers", None)
+    return cores() if workers is None else int(workers)
+
+
 def _progress(args: argparse.Namespace) -> Progress:
     """Bars on stderr when it is a terminal, unless ``--quiet``."""
     return Progress(quiet=bool(getattr(args, "quiet", False)))
@@ -58,7 +68,9 @@ def _run_command(args: argparse.Namespace) -> int:
                 "run: --resume DIR takes the study file, seed and output directory from DIR; "
                 "give it alone"
             )
-        info = resume_study(resume, progress=_progress(args), checkpoint_every=every)
+        info = resume_study(
+            resume, progress=_progress(args), checkpoint_every=every, workers=_workers(args)
+        )
         if info.already_complete:
             print(f"{info.study.name}: the run in {info.path} is complete; nothing to resume "
                   f"(its outputs are in {info.path})")  # fmt: skip
@@ -75,7 +87,7 @@ def _run_command(args: argparse.Namespace) -> int:
     text = Path(args.study).read_text(encoding="utf-8")
     info = run_study(
         study, out, seed=args.seed, force=args.force, study_text=text, progress=_progress(args),
-        checkpoint_every=every,
+        checkpoint_every=every, workers=_workers(args),
     )  # fmt: skip
     print(
         f"{study.name}: run directory {info.path} ({info.timings['total']:.1f} s, seed {info.seed})"
@@ -105,6 +117,7 @@ def reproduce_command(args: argparse.Namespace) -> int:
                     study_text=f.read_text(encoding="utf-8"),
                     progress=progress,
                     command=list(sys.argv),
+                    workers=_workers(args),
                 )
             )
     (out / "figures").mkdir(exist_ok=True)

@@ -63,6 +63,7 @@ def run_study(
     command: list[str] | None = None,
     checkpoint: bool = True,
     checkpoint_every: float = CHECKPOINT_EVERY,
+    workers: int = 1,
 ) -> RunInfo:
     """Run ``study`` into the run directory ``out`` (see the module docstring).
 
@@ -72,6 +73,8 @@ def run_study(
     that :func:`resume_study` can carry on after a kill or Ctrl-C: after the
     first generation that ends ``checkpoint_every`` seconds or more after the
     last checkpoint (0: after every generation), and after every finished part.
+    ``workers`` > 1 computes a Pareto study's robots in that many processes at once
+    (:mod:`vopf_study.studies.parallel`; the same results).
     """
     progress = progress or Progress()
     seed = study.study.seed if seed is None else int(seed)
@@ -98,7 +101,10 @@ def run_study(
         "resumed": [],
     }
     write_json(path / "run.json", run)  # last: from here on the directory can be resumed
-    return _execute(study, path, seed, run, progress, checkpoint=checkpoint, every=checkpoint_every)
+    return _execute(
+        study, path, seed, run, progress, checkpoint=checkpoint, every=checkpoint_every,
+        workers=workers,
+    )  # fmt: skip
 
 
 def resume_study(
@@ -107,6 +113,7 @@ def resume_study(
     progress: Progress | None = None,
     command: list[str] | None = None,
     checkpoint_every: float = CHECKPOINT_EVERY,
+    workers: int = 1,
 ) -> RunInfo:
     """Carry on the interrupted run in ``out``: its study file and seed, from its checkpoint.
 
@@ -133,7 +140,7 @@ def resume_study(
     run["resume_command"] = command if command is not None else list(sys.argv)
     return _execute(
         study, path, int(run["seed"]), run, progress,
-        checkpoint=bool(run.get("checkpointed", True)), every=checkpoint_every,
+        checkpoint=bool(run.get("checkpointed", True)), every=checkpoint_every, workers=workers,
     )  # fmt: skip
 
 
@@ -157,6 +164,7 @@ def _execute(
     *,
     checkpoint: bool,
     every: float = CHECKPOINT_EVERY,
+    workers: int = 1,
 ) -> RunInfo:
     """Compute the study in the prepared directory ``path``, write its files, mark it complete."""
     t0 = time.perf_counter()
@@ -164,7 +172,7 @@ def _execute(
     lock = lock_run(path, ckdir) if checkpoint else None
     tidy(path)  # a resumed run: what a kill left half-written (never a target file)
     try:
-        return _compute_and_write(study, path, seed, run, progress, checkpoint, every, t0)
+        return _compute_and_write(study, path, seed, run, progress, checkpoint, every, t0, workers)
     except OSError as exc:  # a full disk: say so, and how to carry on once there is room
         progress.done()
         if not checkpoint:
@@ -195,6 +203,7 @@ def _compute_and_write(
     checkpoint: bool,
     every: float,
     t0: float,
+    workers: int = 1,
 ) -> RunInfo:
     timings: dict[str, float] = {}
     # a checkpoint is resumed only by the same study, seed and libraries (pickles of
@@ -217,8 +226,9 @@ def _compute_and_write(
             progress.done()
         else:
             result = run_pareto_study(
-                study, seed, phase=progress.phase, progress=progress.generations, checkpoint=ck
-            )
+                study, seed, phase=progress.phase, progress=progress.generations, checkpoint=ck,
+                workers=workers,
+            )  # fmt: skip
             progress.done()
         timings.update({f"compute/{k}": v for k, v in result.timings.items()})
     timings["compute"] = time.perf_counter() - t

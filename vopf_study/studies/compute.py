@@ -33,12 +33,14 @@ from vopf_study.optimize.algorithms import (
     sub_seed,
 )
 from vopf_study.optimize.checkpoint import Checkpoint
+from vopf_study.optimize.distributed import active
 from vopf_study.optimize.dwa import DwaRun, run_dwa
 from vopf_study.optimize.grid import LevelScore, axis, compare_to_grid, grid_fronts
 from vopf_study.optimize.problem import Setting, step_levels
 from vopf_study.optimize.sweeps import lambda_grid
 from vopf_study.scenes.bundled import bundled_path
 from vopf_study.scenes.format import Scene, load_scenes, paper_figure1, paper_figure2
+from vopf_study.studies import parallel
 from vopf_study.studies.config import Case, Robot, Study, StudyError, Variant
 
 Phase = Callable[[str], None]
@@ -372,6 +374,69 @@ def nsga_settings(study: Study) -> NSGASettings:
     )  # type: ignore[arg-type]
 
 
+def _one_robot(
+    study: Study,
+    scenes: list[Scene],
+    i: int,
+    seed: int,
+    ck: Checkpoint,
+    phase: Phase,
+    progress: Callable[[str], Progress] | None,
+) -> RobotResult:
+    """Robot ``i`` of a Pareto study: Algorithm 1, and the per-level runs and the grid
+    where asked for, each a part of ``ck``."""
+    robot = study.robots[i]
+    spec = spec_of(study)
+    settings = nsga_settings(study)
+    bounds = {"lambda_bounds": study.pareto.lambda_bounds, "eta_bounds": study.pareto.eta_bounds}
+    setting = setting_of(study, scenes, robot, spec)
+    steps = step_levels(robot.robot_radius, study.pareto.step_levels)
+    rseed = sub_seed(seed, i)
+    key = robot_key(study, i)
+
+    def prog(name: str, label: str = robot.label) -> Progress | None:
+        return progress(f"{study.name} {label} {name}") if progress else None
+
+    phase(f"{study.name}: {robot.label}: algorithm 1")
+    a1 = ck.part(
+        f"{key}/algorithm-1",
+        lambda: run_algorithm1(
+            setting, steps, settings, rseed, progress=prog("algorithm-1"),
+            checkpoint=ck, key=f"{key}/algorithm-1", **bounds,
+        ),
+    )  # fmt: skip
+    pl = None
+    if robot.per_level:
+        phase(f"{study.name}: {robot.label}: per-level NSGA-II")
+        pl = ck.part(
+            f"{key}/per-level",
+            lambda: run_per_level(
+                setting, steps, settings, rseed, progress=prog("per-level"),
+                checkpoint=ck, key=f"{key}/per-level", **bounds,
+            ),
+        )  # fmt: skip
+    grid = a1_scores = pl_scores = None
+    if robot.grid:
+        phase(f"{study.name}: {robot.label}: reference grid")
+        grid = ck.part(
+            f"{key}/grid",
+            lambda: grid_fronts(
+                setting,
+                steps,
+                axis(study.pareto.lambda_bounds, study.grid.lambda_count),
+                axis(study.pareto.eta_bounds, study.grid.eta_count),
+            ),
+        )
+        a1_scores = compare_to_grid(a1, grid)
+        pl_scores = compare_to_grid(pl, grid) if pl is not None else None
+    return RobotResult(robot, steps, a1, pl, grid, a1_scores, pl_scores, rseed)
+
+
+def robot_key(study: Study, i: int) -> str:
+    """The checkpoint part of robot ``i`` of a Pareto study."""
+    return f"robot {i} {study.robots[i].label}"
+
+
 def run_pareto_study(
     study: Study,
     seed: int,
@@ -379,77 +444,53 @@ def run_pareto_study(
     phase: Phase = _noop,
     progress: Callable[[str], Progress] | None = None,
     checkpoint: Checkpoint | None = None,
+    workers: int = 1,
 ) -> ParetoStudyResult:
     """Algorithm 1 for every robot; the per-level runs and the grid where asked for.
 
     With a ``checkpoint``, each robot (and inside it each run) is a part of it,
     and the NSGA-II runs save after every generation: a resumed study carries on
     where it stopped and computes what the uninterrupted one would have.
+
+    ``workers`` > 1 computes the robots still to do in that many processes at once
+    (:mod:`vopf_study.studies.parallel`): the same results, bit for bit, since each
+    robot's run depends only on the study and its own seed. Each process keeps its
+    own checkpoint beside the study's.
     """
     ck = checkpoint or Checkpoint(None)
     scenes = scenes_of(study)
-    spec = spec_of(study)
-    settings = nsga_settings(study)
-    bounds = {"lambda_bounds": study.pareto.lambda_bounds, "eta_bounds": study.pareto.eta_bounds}
     timings: dict[str, float] = {}
     robots = []
-    for i, robot in enumerate(study.robots):
+    todo = [i for i in range(len(study.robots)) if robot_key(study, i) not in ck.parts]
+    done: dict[int, RobotResult] = {}
+    if workers > 1 and len(todo) > 1 and active() is None:
+        phase(
+            f"{study.name}: robots {', '.join(study.robots[i].label for i in todo)} "
+            f"in {min(workers, len(todo))} processes"
+        )
+        done = parallel.robots(study, todo, seed, ck, workers)
+    for i in range(len(study.robots)):
 
-        def one_robot(i: int = i, robot: Robot = robot) -> RobotResult:
-            setting = setting_of(study, scenes, robot, spec)
-            steps = step_levels(robot.robot_radius, study.pareto.step_levels)
-            rseed = sub_seed(seed, i)
-            key = f"robot {i} {robot.label}"
+        def compute(i: int = i) -> RobotResult:
+            if i in done:
+                return done[i]
+            return _one_robot(study, scenes, i, seed, ck, phase, progress)
 
-            def prog(name: str, label: str = robot.label) -> Progress | None:
-                return progress(f"{study.name} {label} {name}") if progress else None
-
-            phase(f"{study.name}: {robot.label}: algorithm 1")
-            a1 = ck.part(
-                f"{key}/algorithm-1",
-                lambda: run_algorithm1(
-                    setting, steps, settings, rseed, progress=prog("algorithm-1"),
-                    checkpoint=ck, key=f"{key}/algorithm-1", **bounds,
-                ),
-            )  # fmt: skip
-            pl = None
-            if robot.per_level:
-                phase(f"{study.name}: {robot.label}: per-level NSGA-II")
-                pl = ck.part(
-                    f"{key}/per-level",
-                    lambda: run_per_level(
-                        setting, steps, settings, rseed, progress=prog("per-level"),
-                        checkpoint=ck, key=f"{key}/per-level", **bounds,
-                    ),
-                )  # fmt: skip
-            grid = a1_scores = pl_scores = None
-            if robot.grid:
-                phase(f"{study.name}: {robot.label}: reference grid")
-                grid = ck.part(
-                    f"{key}/grid",
-                    lambda: grid_fronts(
-                        setting,
-                        steps,
-                        axis(study.pareto.lambda_bounds, study.grid.lambda_count),
-                        axis(study.pareto.eta_bounds, study.grid.eta_count),
-                    ),
-                )
-                a1_scores = compare_to_grid(a1, grid)
-                pl_scores = compare_to_grid(pl, grid) if pl is not None else None
-            return RobotResult(robot, steps, a1, pl, grid, a1_scores, pl_scores, rseed)
-
-        rr = ck.part(f"robot {i} {robot.label}", one_robot)
-        timings[f"{robot.label}/algorithm-1"] = rr.algorithm1.seconds
+        rr = ck.part(robot_key(study, i), compute)
+        label = rr.robot.label
+        timings[f"{label}/algorithm-1"] = rr.algorithm1.seconds
         if rr.per_level is not None:
-            timings[f"{robot.label}/per-level"] = rr.per_level.seconds
+            timings[f"{label}/per-level"] = rr.per_level.seconds
         if rr.grid is not None:
-            timings[f"{robot.label}/grid"] = rr.grid.seconds
+            timings[f"{label}/grid"] = rr.grid.seconds
         robots.append(rr)
+    if done:
+        parallel.tidy(ck, done)
     fig8 = None
     if study.figure_8 is not None:
         f8 = study.figure_8
         robot = next(r for r in study.robots if r.label == f8.robot)
-        setting = setting_of(study, scenes, robot, spec)
+        setting = setting_of(study, scenes, robot, spec_of(study))
         L, E = np.meshgrid(np.array(f8.lambda_values), np.array(f8.eta_values), indexing="ij")
         step = round(f8.step_factor * robot.robot_radius, 12)
         fig8 = Figure8Data(robot, step, sweep(setting, L.ravel(), E.ravel(), step), f8.eta_values)
