@@ -432,6 +432,11 @@ def _one_robot(
     return RobotResult(robot, steps, a1, pl, grid, a1_scores, pl_scores, rseed)
 
 
+def _robot_in_worker(study: Study, i: int, seed: int, ck: Checkpoint) -> RobotResult:
+    """Robot ``i`` of ``study`` in a worker process (:mod:`vopf_study.studies.parallel`)."""
+    return _one_robot(study, scenes_of(study), i, seed, ck, _noop, None)
+
+
 def robot_key(study: Study, i: int) -> str:
     """The checkpoint part of robot ``i`` of a Pareto study."""
     return f"robot {i} {study.robots[i].label}"
@@ -468,7 +473,7 @@ def run_pareto_study(
             f"{study.name}: robots {', '.join(study.robots[i].label for i in todo)} "
             f"in {min(workers, len(todo))} processes"
         )
-        done = parallel.robots(study, todo, seed, ck, workers)
+        done = parallel.robots(study, todo, seed, ck, workers, _robot_in_worker, robot_key)
     for i in range(len(study.robots)):
 
         def compute(i: int = i) -> RobotResult:

@@ -22,6 +22,7 @@ import multiprocessing
 import os
 import shutil
 import signal
+from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -29,8 +30,12 @@ from typing import TYPE_CHECKING, Any
 from vopf_study.optimize.checkpoint import Checkpoint
 
 if TYPE_CHECKING:
-    from vopf_study.studies.compute import RobotResult
     from vopf_study.studies.config import Study
+
+# what a worker computes: a robot's result (compute.RobotResult, not imported here: the
+# study computations import this module)
+RobotResult = Any
+Work = Callable[["Study", int, int, Checkpoint], RobotResult]
 
 
 def cores() -> int:
@@ -74,11 +79,11 @@ def _orphan_guard(parent: int) -> None:
         os.kill(os.getpid(), signal.SIGTERM)
 
 
-def _robot(study: Study, i: int, seed: int, spec: dict[str, Any], threads: int) -> RobotResult:
-    """In a worker: robot ``i`` of ``study``, with its own checkpoint."""
+def _robot(
+    work: Work, study: Study, i: int, seed: int, spec: dict[str, Any], threads: int
+) -> RobotResult:
+    """In a worker: ``work(study, i, seed, checkpoint)``, with the robot's own checkpoint."""
     import numba  # in the worker only
-
-    from vopf_study.studies.compute import _noop, _one_robot, scenes_of
 
     numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
     folder = spec["folder"]
@@ -91,7 +96,7 @@ def _robot(study: Study, i: int, seed: int, spec: dict[str, Any], threads: int) 
             ck.current = spec["current"]
     try:
         with ck.interruptible():
-            return _one_robot(study, scenes_of(study), i, seed, ck, _noop, None)
+            return work(study, i, seed, ck)
     except KeyboardInterrupt:
         # stopped by a signal, its checkpoint saved: end the process itself, for a worker
         # left waiting for its next task could outlive a killed study's process
@@ -99,11 +104,17 @@ def _robot(study: Study, i: int, seed: int, spec: dict[str, Any], threads: int) 
 
 
 def robots(
-    study: Study, todo: list[int], seed: int, ck: Checkpoint, workers: int
+    study: Study,
+    todo: list[int],
+    seed: int,
+    ck: Checkpoint,
+    workers: int,
+    work: Work,
+    key: Callable[[Study, int], str],
 ) -> dict[int, RobotResult]:
-    """Robots ``todo`` of ``study`` (indices), computed in ``workers`` processes at most."""
-    from vopf_study.studies.compute import robot_key  # (a cycle at the top)
-
+    """Robots ``todo`` of ``study`` (indices), computed in ``workers`` processes at most:
+    ``work(study, i, seed, checkpoint)`` (a module-level function, sent by reference),
+    robot ``i``'s part of the study's checkpoint named ``key(study, i)``."""
     n = min(workers, len(todo))
     threads = max(1, cores() // n)
     for i in todo:
@@ -117,7 +128,7 @@ def robots(
     try:
         futures: dict[int, Future[RobotResult]] = {
             i: pool.submit(
-                _robot, study, i, seed, _worker_checkpoint(ck, robot_key(study, i), i), threads
+                _robot, work, study, i, seed, _worker_checkpoint(ck, key(study, i), i), threads
             )
             for i in todo
         }
