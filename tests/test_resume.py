@@ -196,3 +196,37 @@ def test_sweep_study_interrupted_in_process_resumes_identically(
     info = resume_study(out)
     assert info.path == out
     assert_identical(out, ref)  # figures included
+
+
+def test_a_worker_stopped_alone_stops_the_run_which_then_resumes(
+    reference: tuple[Path, float], tmp_path: Path
+) -> None:
+    """SIGTERM to one worker process only (a scheduler's, say): it stops after its next
+    checkpoint; the study's process stops its other worker and exits 130 with the resume
+    line; the resumed run is identical to the serial one."""
+    ref, _ = reference
+    out = tmp_path / "worker-stopped"
+    proc = subprocess.Popen(vopf("run", str(SMOKE), "--out", str(out), "--workers", "2"),
+                            env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+    state = out / "checkpoint" / WORKERS["2"]
+    deadline = time.monotonic() + 120
+    while not state.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert proc.poll() is None, "the run ended before its worker's first checkpoint"
+    children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True)
+    workers = [  # not multiprocessing's resource tracker, the other child
+        int(p) for p in children.stdout.split()
+        if b"spawn_main" in Path(f"/proc/{p}/cmdline").read_bytes()
+    ]  # fmt: skip
+    assert workers, "no worker process found"
+    os.kill(workers[0], signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130
+    assert err.decode().strip().splitlines()[-1] == (
+        f"vopf: interrupted; checkpoint saved in {out / 'checkpoint'}; resume with "
+        f"`vopf run --resume {out}`"
+    )
+    done = subprocess.run(vopf("run", "--resume", str(out)), env=ENV, capture_output=True,
+                          timeout=300)  # fmt: skip
+    assert done.returncode == 0, done.stderr.decode()
+    assert_identical(out, ref)

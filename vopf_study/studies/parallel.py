@@ -4,7 +4,8 @@ Each robot's runs (Algorithm 1, the per-level runs, the grid) depend only on the
 and the robot's own seed, ``sub_seed(seed, i)``, so computing them in separate
 processes gives the results of the serial loop bit for bit. pymoo's generations are
 mostly Python, and batches of fewer than ``SERIAL_BELOW`` rollouts run on one numba
-thread: a single run keeps one core busy, and two robots fill two.
+thread: a single run keeps one core busy, and two robots fill two (on this project's
+2-core machine `vopf reproduce` took 1.1-2.1x less wall time, docs/performance.md).
 
 Workers are started with ``spawn`` (a fresh interpreter each: numba's thread pool
 does not survive ``fork``), load the compiled kernels from numba's cache, and get
@@ -24,6 +25,7 @@ import shutil
 import signal
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -132,7 +134,12 @@ def robots(
             )
             for i in todo
         }
-        out = {i: f.result() for i, f in futures.items()}
+        try:
+            out = {i: f.result() for i, f in futures.items()}
+        except BrokenProcessPool:
+            # a worker ended without its result: a signal to it alone (a whole Ctrl-C or
+            # SIGTERM reaches this process too), or a crash; the checkpoints stand
+            raise KeyboardInterrupt("a worker process stopped") from None
     except BaseException:
         # stop the workers as a signal would (each after its next checkpoint), not wait
         # for them to finish: the executor keeps its processes in a private mapping
