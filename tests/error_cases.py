@@ -467,8 +467,9 @@ CASES: list[Case] = [
     Case("export-disk-full", "arguments", "`vopf export` on a full disk (no partial file left)",
          _export("complete"), fault="enospc"),
     Case("run-disk-full", "arguments", "`vopf run` when the disk fills up during the run",
-         lambda d: ["run", str(SMOKE), "--out", str(d / "out")], fault="enospc",
-         fault_after=40),
+         # one process: the fault is injected into this one's writes, not its workers'
+         lambda d: ["run", str(SMOKE), "--out", str(d / "out"), "--workers", "1"],
+         fault="enospc", fault_after=40),
     Case("validate-baseline-unknown", "arguments",
          "`vopf validate --baselines` names an unknown baseline",
          lambda d: ["validate", "--scenes", "barn", "--robot-diameter", "0.4", "--baselines",

@@ -181,7 +181,8 @@ def _run_on_a_terminal(*args: str) -> tuple[int, str, str]:
 
 
 def test_vopf_run_on_a_terminal_draws_bars_and_quiet_silences_them(tmp_path: Path) -> None:
-    rc, out, term = _run_on_a_terminal("run", "studies/smoke.toml", "--out", str(tmp_path / "a"))
+    rc, out, term = _run_on_a_terminal("run", "studies/smoke.toml", "--out", str(tmp_path / "a"),
+                                       "--workers", "1")  # fmt: skip
     assert rc == 0, term
     assert re.fullmatch(rf"smoke: run directory {re.escape(str(tmp_path / 'a'))} \(.* s, seed 7\)\n",
                         out)  # progress never on stdout  # fmt: skip
@@ -193,3 +194,10 @@ def test_vopf_run_on_a_terminal_draws_bars_and_quiet_silences_them(tmp_path: Pat
                                        "--quiet")  # fmt: skip
     assert rc == 0 and out.startswith("smoke: run directory ")
     assert term == ""
+
+    # its robots in two worker processes: a line for the phase, no bars of their generations
+    rc, out, term = _run_on_a_terminal("run", "studies/smoke.toml", "--out", str(tmp_path / "c"),
+                                       "--workers", "2")  # fmt: skip
+    assert rc == 0 and out.startswith("smoke: run directory "), term
+    assert "smoke: robots d030, d050 in 2 processes" in term
+    assert not re.search(BAR.format(unit="gen"), term)
