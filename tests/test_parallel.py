@@ -66,6 +66,25 @@ def assert_same(a: ParetoStudyResult, b: ParetoStudyResult) -> None:
     assert [r.seed for r in a.robots] == [r.seed for r in b.robots]
 
 
+def stopped_after(s: Study, part: str, folder: Path, monkeypatch: pytest.MonkeyPatch) -> Checkpoint:
+    """``s`` run serially into a checkpoint in ``folder``, stopped (as by Ctrl-C) once
+    part ``part`` is finished; that checkpoint, opened again."""
+    identity = {"test": part}
+    real_part = Checkpoint.part
+
+    def stop(self: Checkpoint, key: str, compute: Any) -> Any:
+        value = real_part(self, key, compute)
+        if key == part:
+            raise KeyboardInterrupt
+        return value
+
+    with monkeypatch.context() as m:
+        m.setattr(Checkpoint, "part", stop)
+        with pytest.raises(KeyboardInterrupt):
+            run_pareto_study(s, 5, checkpoint=Checkpoint.open(folder, identity))
+    return Checkpoint.open(folder, identity)
+
+
 @pytest.fixture(scope="module")
 def serial() -> ParetoStudyResult:
     return run_pareto_study(study(), 5, workers=1)
@@ -87,21 +106,7 @@ def test_a_worker_carries_on_from_the_study_checkpoint(
     resumed with two workers: robot 0 is taken as it is, robot 1's worker takes its
     finished Algorithm 1 from the study's checkpoint, and the fronts are the serial ones."""
     s = study()
-    identity = {"test": 1}
-    real_part = Checkpoint.part
-
-    def stop(self: Checkpoint, key: str, compute: Any) -> Any:
-        value = real_part(self, key, compute)
-        if key == "robot 1 d050/algorithm-1":
-            raise KeyboardInterrupt
-        return value
-
-    monkeypatch.setattr(Checkpoint, "part", stop)
-    ck = Checkpoint.open(tmp_path / "checkpoint", identity)
-    with pytest.raises(KeyboardInterrupt):
-        run_pareto_study(s, 5, checkpoint=ck)
-    monkeypatch.undo()
-    ck = Checkpoint.open(tmp_path / "checkpoint", identity)
+    ck = stopped_after(s, "robot 1 d050/algorithm-1", tmp_path / "checkpoint", monkeypatch)
     assert sorted(ck.parts) == ["robot 0 r035", "robot 1 d050/algorithm-1"]
     kept = ck.parts["robot 1 d050/algorithm-1"].seconds
     # only robot 1 is left: one robot runs in this process, whatever `workers` says
@@ -117,21 +122,7 @@ def test_robots_left_to_two_workers_resume_from_the_study_checkpoint(
     workers: both robots run in workers, robot 0's taking its finished Algorithm 1 from
     the study's checkpoint; the workers' folders are removed once the study holds them."""
     s = study()
-    identity = {"test": 2}
-    real_part = Checkpoint.part
-
-    def stop(self: Checkpoint, key: str, compute: Any) -> Any:
-        value = real_part(self, key, compute)
-        if key == "robot 0 r035/algorithm-1":
-            raise KeyboardInterrupt
-        return value
-
-    monkeypatch.setattr(Checkpoint, "part", stop)
-    ck = Checkpoint.open(tmp_path / "checkpoint", identity)
-    with pytest.raises(KeyboardInterrupt):
-        run_pareto_study(s, 5, checkpoint=ck)
-    monkeypatch.undo()
-    ck = Checkpoint.open(tmp_path / "checkpoint", identity)
+    ck = stopped_after(s, "robot 0 r035/algorithm-1", tmp_path / "checkpoint", monkeypatch)
     kept = ck.parts["robot 0 r035/algorithm-1"].seconds
     resumed = run_pareto_study(s, 5, checkpoint=ck, workers=2)
     assert resumed.robots[0].algorithm1.seconds == kept

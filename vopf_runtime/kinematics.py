@@ -48,6 +48,7 @@ __all__ = [
     "stopping_distance",
     "stopping_speed",
     "track",
+    "turn_rate",
     "wrap",
 ]
 
@@ -254,6 +255,20 @@ def _room(
     return room
 
 
+def turn_rate(error: float, omega_max: float, alpha_max: float, dt: float) -> float:
+    """The heading rule's turn rate [rad/s] for a heading error of ``error`` >= 0 [rad]:
+    ``min(HEADING_GAIN error / dt, omega_max, sqrt(2 alpha_max error))``, removing
+    :data:`HEADING_GAIN` of the error in a period, no faster than the robot can stop
+    turning within it."""
+    want = HEADING_GAIN * error / dt
+    if want > omega_max:
+        want = omega_max
+    stop = math.sqrt(2.0 * alpha_max * error)
+    if want > stop:
+        want = stop
+    return want
+
+
 def _away(
     qx: float,
     qy: float,
@@ -293,14 +308,7 @@ def _away(
             bearing = wrap(math.atan2(dy, dx) - theta)
     if not best < math.inf or not abs(e) < 0.5 * math.pi:
         return w_new
-    size = abs(bearing)
-    err = 0.5 * math.pi - size + CLEAR_TURN
-    want = HEADING_GAIN * err / dt
-    if want > omega_max:
-        want = omega_max
-    stop = math.sqrt(2.0 * alpha_max * err)
-    if want > stop:
-        want = stop
+    want = turn_rate(0.5 * math.pi - abs(bearing) + CLEAR_TURN, omega_max, alpha_max, dt)
     if bearing > 0.0:
         want = -want
     w = _clip(omega + _clip(want - omega, alpha_max * dt), omega_max)
@@ -368,13 +376,7 @@ def track(
     e = 0.0
     if dx != 0.0 or dy != 0.0:
         e = wrap(math.atan2(dy, dx) - theta)
-    size = abs(e)
-    want_w = HEADING_GAIN * size / dt
-    if want_w > omega_max:
-        want_w = omega_max
-    stop = math.sqrt(2.0 * alpha_max * size)
-    if want_w > stop:
-        want_w = stop
+    want_w = turn_rate(abs(e), omega_max, alpha_max, dt)
     if e < 0.0:
         want_w = -want_w
     cap = speed if speed < v_max else v_max

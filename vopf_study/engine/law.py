@@ -67,6 +67,7 @@ __all__ = [
     "stopping_speed",
     "surface_distance",
     "track",
+    "turn_rate",
     "virtual_force",
 ]
 
@@ -152,13 +153,15 @@ headway = _jit(_kinematics.headway)
 stopping_speed = _jit(_kinematics.stopping_speed)
 stopping_distance = _jit(_kinematics.stopping_distance)
 _room = _compile_with(_kinematics._room, headway=headway, stopping_distance=stopping_distance)
-_away = _compile_with(_kinematics._away, wrap=_wrap, _clip=_clip)
+turn_rate = _jit(_kinematics.turn_rate)
+_away = _compile_with(_kinematics._away, wrap=_wrap, _clip=_clip, turn_rate=turn_rate)
 track = _compile_with(
     _kinematics.track,
     wrap=_wrap,
     _clip=_clip,
     _room=_room,
     _away=_away,
+    turn_rate=turn_rate,
     stopping_distance=stopping_distance,
 )
 integrate = _compile_with(_kinematics.integrate, wrap=_wrap)
