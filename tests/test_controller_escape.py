@@ -646,9 +646,11 @@ def test_the_escape_state_resets_on_a_new_goal_after_reaching_and_on_reset() -> 
 
     c, kept = make(), make()
     q = START
-    for _ in range(120):  # into the trap and stuck: following the boundary
+    for _ in range(400):  # into the trap and stuck: following the boundary
         kept.step(q, GOAL, obs, 0.05)
         q = c.step(q, GOAL, obs, 0.05).position
+        if c.mode == "following":
+            break
     assert c.escapes == kept.escapes == 1 and c.mode == kept.mode == "following"
     following = kept.step(q, GOAL, obs, 0.05)
     assert following.mode == "following"

@@ -195,14 +195,17 @@ def test_track_brakes_for_what_lies_ahead() -> None:
     # beside a wall 0.05 m off, the target 0.2 m ahead along it: the gap allows 0.35
     # m/s; its arc runs clear beside the wall, ARC_ROOM of room: faster than the gap
     side = [(x / 20, 0.25, 0.0) for x in range(-10, 40)]
-    v, _ = track(0, 0, 0.0, 0.2, 0, 5, 0, 1.0, 0.0, 2.0, *kin, 0.25, side, len(side), 0.2)
-    fits = stopping_speed(ARC_ROOM, 2.0, 0.1)
-    assert fits - tol <= v <= fits and v > stopping_speed(0.05, 2, 0.1)
+    v, _ = track(0, 0, 0.0, 0.2, 0, 5, 0, 1.5, 0.0, 2.0, *kin, 0.25, side, len(side), 0.2)
+    fits = stopping_speed(ARC_ROOM, 2.0, 0.1)  # 1.45 m/s
+    # (from 1.5 m/s the bisection spans v - a dt .. v + a dt: twice the resolution)
+    assert fits - 2 * tol <= v <= fits and v > stopping_speed(0.05, 2, 0.1)
     v, _ = track(0, 0, 0.0, 0.2, 0, 5, 0, 0.5, 0.0, 2.0, *kin, 0.25, side, len(side), 0.2)
     assert v == pytest.approx(0.7)  # stops within ARC_ROOM: it speeds up by a dt
     # turning toward the wall, its arc meets it: slower than along it
+    along, _ = track(0, 0, 0.0, 0.2, 0, 5, 0, 1.0, 0.0, 2.0, *kin, 0.25, side, len(side), 0.2)
+    assert along == pytest.approx(1.2)  # along the wall from 1 m/s: speeds up by a dt
     v, w = track(0, 0, 0.0, 0.2, 0.05, 5, 0, 1.0, 1.0, 2.0, *kin, 0.25, side, len(side), 0.2)
-    assert w > 0.0 and v < fits - tol
+    assert w > 0.0 and v < along - tol
     assert stopping_distance(v, 2.0, 0.1) <= max(
         0.05, headway(0, 0, 0.0, w / v, side, len(side), 0.2 + ARC_SPARE, 3.0)
     )

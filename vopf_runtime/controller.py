@@ -27,6 +27,7 @@ from .escape import (
     MODE,
     STATE_SIZE,
     Escape,
+    credit,
     land,
     reset,
     steer,
@@ -661,9 +662,18 @@ class Controller:
         return px, py, [(t[0], t[1], t[2] + keep) for t in tracks[:n]]
 
     def _move(
-        self, qx: float, qy: float, gx: float, gy: float, sensed: list[Sequence[float]], p: Params
+        self,
+        qx: float,
+        qy: float,
+        gx: float,
+        gy: float,
+        sensed: list[Sequence[float]],
+        p: Params,
+        cruise_step: float = 0.0,
     ) -> StepResult:
-        """The field's move from ``(qx, qy)`` among the (grown) ``sensed`` obstacles."""
+        """The field's move from ``(qx, qy)`` among the (grown) ``sensed`` obstacles;
+        ``cruise_step`` [m]: a unicycle's leader, credited toward the escape's window
+        (:func:`vopf_runtime.escape.credit`)."""
         keep = self._keep
         lam = p[0]
         eta = p[1]
@@ -690,6 +700,8 @@ class Controller:
             self._goal = (gx, gy)
             self._last = []
         reach = (self._rho0 if self._rho0 > self._radius else self._radius) + keep
+        if cruise_step > 0.0:
+            credit(state, step, cruise_step)
         dx, dy = steer(
             state, self._params, qx, qy, gx, gy, fx, fy, rx, ry, rho_min, step,
             sensed, len(sensed), reach,
@@ -782,9 +794,8 @@ class Controller:
             result = None
         home = result is not None and result.status == "reached"
         if not home and math.hypot(leader[0] - qx, leader[1] - qy) <= leash(step, self._v):
-            result = self._move(
-                leader[0], leader[1], gx, gy, sensed, _interpolate(self._levels, step)
-            )
+            params = _interpolate(self._levels, step)
+            result = self._move(leader[0], leader[1], gx, gy, sensed, params, target_speed * dt)
             leader = result.position
             home = result.status == "reached"
         assert result is not None  # the first command moves the leader

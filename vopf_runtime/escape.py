@@ -31,7 +31,10 @@ field takes over again if it does not. This finishes where the Bug2 rule cannot
 fire: a robot held within ``leave`` of the goal by the obstacle beside it, or
 orbiting an obstacle whose orbit holds the goal inside. A boundary followed for
 more than ``give_up`` [m] without leaving is followed the other way round from
-then on; every new stuck event alternates the side too. A boundary that leads
+then on. The first stuck event picks its side by the sensed obstacles
+(:func:`_open_side`): the side on which a direction free for :data:`OPEN_LENGTH`
+[m] lies nearest the goal's direction, the way round the pocket that opens
+first; every new stuck event alternates the side. A boundary that leads
 away is turned round as well, by doubling (the search of a line for a point
 whose side is unknown): the robot follows it the other way once the wall has led
 it :data:`TURN_BACK` [m] farther from the goal than where it hit it, then once
@@ -44,7 +47,9 @@ the nearest surface's does not. In normal mode, within
 ``gap`` [m] of contact, the part of the field that points at the obstacles is
 dropped (a guard: the robot slides, it does not close in), and every move is
 shortened, or dropped, where it would land the robot's disc inside a sensed
-obstacle (:func:`land`).
+obstacle (:func:`land`). A unicycle's leader counts each move as at least the
+distance the commanded speed covers in a period (:func:`credit`), so that its
+window is a time too.
 
 Like :mod:`vopf_runtime.law`, everything here is scalar Python over ``math``;
 :mod:`vopf_study` compiles these very functions with numba. The mutable state
@@ -77,7 +82,10 @@ PROGRESS_DEFAULT = 0.1  # [m] improvement of the best goal distance that counts 
 LEAVE_DEFAULT = 0.1  # [m] how much closer than the stuck point before leaving the boundary
 GIVE_UP_DEFAULT = 30.0  # [m] boundary travel before turning round
 GAP_DEFAULT = 0.1  # [m] least surface gap the boundary-following holds beyond the robot radius
-TURN_BACK = 2.0  # [m] first turn-round of a boundary that leads away (then 2x, 4x, ...)
+TURN_BACK = 1.0  # [m] first turn-round of a boundary that leads away (then 2x, 4x, ...)
+AWAY_BAND = 0.05  # [m] the least clearance error over which the follower turns fully away
+OPEN_STEP = math.pi / 36.0  # [rad] the directions the side choice tries, 5 degrees apart
+OPEN_LENGTH = 2.0  # [m] how far a direction must be free (or to the goal) to count as open
 
 ESCAPE_KIND = "boundary-following"
 """The ``kind`` of this escape in a parameter table's ``robots[i].escape`` object."""
@@ -193,6 +201,8 @@ def steer(
     state[TURNED] = 0.0
     if state[EVENTS] > 1.0:
         state[SIDE] = -state[SIDE]
+    else:  # the first: the side that opens nearest the goal's direction
+        state[SIDE] = _open_side(qx, qy, gx, gy, obstacles, n_obstacles, least, state[SIDE])
     state[FOLLOWED] = 0.0
     # a robot that keeps a clearance puts a hand on the nearest wall; else it holds the
     # clearance it got stuck at
@@ -204,6 +214,22 @@ def steer(
     return _along_boundary(
         state[SIDE], rx / rnorm, ry / rnorm, clearance, state[TARGET], params[RADIUS]
     )
+
+
+def credit(state: MutableSequence[float], step: float, cruise: float) -> None:
+    """Count a unicycle's leader move of ``step`` [m] as ``cruise`` [m] toward the window.
+
+    Call before :func:`steer`. ``cruise`` is the distance the robot's commanded speed
+    covers in one control period. The leader moves ``step``, the distance the robot
+    covers at its current speed; behind a leader that dithers at a local minimum the
+    robot crawls and turns, and ``window`` [m] of such steps takes ten seconds and
+    more. With the credit a robot commanded to cruise at u [m/s] is stuck after
+    ``window / u`` seconds without progress (1 s at 2 m/s and the default window) as
+    well as after ``window`` [m] of travel. Only in normal mode; the boundary's
+    ``give_up`` still counts the travel.
+    """
+    if state[MODE] == NORMAL and cruise > step:
+        state[SINCE] += cruise - step
 
 
 def land(
@@ -350,6 +376,75 @@ def _nearest_normal(
     return nx, ny
 
 
+def _ray_room(
+    qx: float,
+    qy: float,
+    ux: float,
+    uy: float,
+    obstacles: Sequence[Sequence[float]],
+    n_obstacles: int,
+    radius: float,
+    cap: float,
+) -> float:
+    """How far [m] a disc of ``radius`` runs from ``(qx, qy)`` along the unit ``(ux, uy)``
+    before it touches one of ``obstacles[:n_obstacles]``, up to ``cap``."""
+    room = cap
+    for i in range(n_obstacles):
+        row = obstacles[i]
+        cx = row[0] - qx
+        cy = row[1] - qy
+        b = cx * ux + cy * uy
+        if b <= 0.0:
+            continue  # behind: the ray moves away from it
+        lim = radius + row[2]
+        c2 = cx * cx + cy * cy
+        disc = b * b - (c2 - lim * lim)
+        if disc < 0.0:
+            continue  # the ray passes it by
+        t = b - math.sqrt(disc)
+        if t < 0.0:
+            t = 0.0
+        if t < room:
+            room = t
+    return room
+
+
+def _open_side(
+    qx: float,
+    qy: float,
+    gx: float,
+    gy: float,
+    obstacles: Sequence[Sequence[float]],
+    n_obstacles: int,
+    radius: float,
+    side: float,
+) -> float:
+    """The side to follow the boundary on at a first stuck event: 1 left, -1 right.
+
+    The directions from ``(qx, qy)`` are tried :data:`OPEN_STEP` apart, turning away
+    from the goal's direction to either side alike, up to straight away from it; the
+    first along which a disc of ``radius`` [m] runs :data:`OPEN_LENGTH` [m] (or to the
+    goal, if nearer) clear of ``obstacles[:n_obstacles]`` names the side: the way round
+    the pocket that opens nearest the goal's direction. ``side`` wins a tie, and is
+    returned if no direction is open.
+    """
+    dx = gx - qx
+    dy = gy - qy
+    dist = math.sqrt(dx * dx + dy * dy)
+    if not dist > 0.0:
+        return side
+    base = math.atan2(dy, dx)
+    cap = OPEN_LENGTH if OPEN_LENGTH < dist else dist
+    for k in range(1, 37):
+        for s in (side, -side):
+            a = base + s * k * OPEN_STEP
+            ux = math.cos(a)
+            uy = math.sin(a)
+            if _ray_room(qx, qy, ux, uy, obstacles, n_obstacles, radius, cap) >= cap:
+                return s
+    return side
+
+
 def _guard(
     fx: float, fy: float, rx: float, ry: float, rnorm: float, clearance: float, least: float
 ) -> tuple[float, float]:
@@ -376,7 +471,11 @@ def _along_boundary(
     ``clearance`` and ``target`` are surface distances from the robot's centre
     [m]. Farther than the target, the tangent tilts toward the obstacles, up to
     45 degrees at twice the target; nearer, it tilts away, up to straight away
-    (90 degrees) when the robot's disc of ``radius`` [m] touches.
+    (90 degrees) when the robot's disc of ``radius`` [m] touches, or :data:`AWAY_BAND`
+    [m] inside the target where the target lies closer to touching than that (a
+    hand on the wall holds ``radius + gap``, a few millimetres: a clearance that
+    sensing noise moves by more would swing the tangent through 90 degrees and
+    back from one move to the next).
     """
     tx = -side * ny
     ty = side * nx
@@ -385,6 +484,8 @@ def _along_boundary(
         tilt = 0.25 * math.pi * (err if err < 1.0 else 1.0)
     else:
         room = target - radius
+        if room < AWAY_BAND:
+            room = AWAY_BAND
         err = (target - clearance) / room if room > 0.0 else 1.0
         tilt = -0.5 * math.pi * (err if err < 1.0 else 1.0)
     c = math.cos(tilt)

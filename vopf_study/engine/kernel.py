@@ -35,6 +35,7 @@ from vopf_study.engine.law import (
     cruise,
     disc_missed,
     dwa_command,
+    escape_credit,
     escape_reset,
     field,
     integrate,
@@ -545,6 +546,8 @@ def rollout(
         outcome = MOVED
         if lead:
             if escape:
+                if unicycle:  # its stuck window is a time too
+                    escape_credit(state, step_k, speed * dt)
                 fx, fy = steer(
                     state, escape_params, ax, ay, gx, gy, fx, fy, rx, ry, lead_clear, step_k,
                     src, m, reach,

@@ -124,14 +124,18 @@ escape_clear = _jit(_escape._clear)
 land = _compile_with(_escape.land, _clear=escape_clear)
 escape_free = _jit(_escape.free)
 escape_nearest_normal = _jit(_escape._nearest_normal)
+escape_ray_room = _jit(_escape._ray_room)
+escape_open_side = _compile_with(_escape._open_side, _ray_room=escape_ray_room)
 steer = _compile_with(
     _escape.steer,
     _along_boundary=steer_along,
     _guard=escape_guard,
     free=escape_free,
     _nearest_normal=escape_nearest_normal,
+    _open_side=escape_open_side,
 )
 escape_reset = _jit(_escape.reset)
+escape_credit = _jit(_escape.credit)
 clearance_step = _jit(_policy.clearance_step)
 interpolate = _jit(_policy.interpolate)
 _noise_mul32 = _jit(_noise._mul32)
