@@ -65,6 +65,7 @@ from dataclasses import dataclass
 from . import _checks
 from .errors import TableError, describe
 from .law import LOOSE
+from .sensing import ray_disc
 
 # Indices into the state.
 # RECORD: the least goal distance [m] at which the robot hit or left a boundary this rollout
@@ -387,23 +388,14 @@ def _ray_room(
     cap: float,
 ) -> float:
     """How far [m] a disc of ``radius`` runs from ``(qx, qy)`` along the unit ``(ux, uy)``
-    before it touches one of ``obstacles[:n_obstacles]``, up to ``cap``."""
+    before it touches one of ``obstacles[:n_obstacles]``, up to ``cap``; an obstacle
+    whose centre lies behind (the ray moves away from it) does not count."""
     room = cap
     for i in range(n_obstacles):
         row = obstacles[i]
-        cx = row[0] - qx
-        cy = row[1] - qy
-        b = cx * ux + cy * uy
-        if b <= 0.0:
-            continue  # behind: the ray moves away from it
-        lim = radius + row[2]
-        c2 = cx * cx + cy * cy
-        disc = b * b - (c2 - lim * lim)
-        if disc < 0.0:
-            continue  # the ray passes it by
-        t = b - math.sqrt(disc)
-        if t < 0.0:
-            t = 0.0
+        if (row[0] - qx) * ux + (row[1] - qy) * uy <= 0.0:
+            continue
+        t = ray_disc(qx, qy, ux, uy, row[0], row[1], radius + row[2])
         if t < room:
             room = t
     return room

@@ -124,7 +124,7 @@ escape_clear = _jit(_escape._clear)
 land = _compile_with(_escape.land, _clear=escape_clear)
 escape_free = _jit(_escape.free)
 escape_nearest_normal = _jit(_escape._nearest_normal)
-escape_ray_room = _jit(_escape._ray_room)
+escape_ray_room = _compile_with(_escape._ray_room, ray_disc=ray_disc)
 escape_open_side = _compile_with(_escape._open_side, _ray_room=escape_ray_room)
 steer = _compile_with(
     _escape.steer,
