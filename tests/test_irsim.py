@@ -64,11 +64,12 @@ def test_walled_worlds_agree_with_the_kernel() -> None:
     twins = load_scenes(WORLDS / "walls-scenes.json")
     assert [s.name for s in twins] == ["u_trap", "corridor"]
     for escape in (True, False):
-        # 800 periods: ir-sim's scan, not bit for bit the kernel's, takes the trap in 621
-        expected = _kernel(twins, beams=360, max_steps=800, escape=escape)
+        # 1400 periods: ir-sim's scan, not bit for bit the kernel's, takes the trap in 1173
+        # (621 with a 2 m TURN_BACK: the trap's sides lead 1.4 m away, past the 1 m one)
+        expected = _kernel(twins, beams=360, max_steps=1400, escape=escape)
         got = [
             vi.run_world(WORLDS / f"{s.name}.yaml", escape=None if escape else False,
-                         max_steps=800).outcome
+                         max_steps=1400).outcome
             for s in twins
         ]  # fmt: skip
         assert got == expected, (escape, got, expected)
@@ -500,7 +501,12 @@ def test_irsim_agrees_with_the_kernel_on_ten_barn_worlds(barn_path: Path) -> Non
     in the other takes a longer way: over all 200 worlds 120 of the 124 field-only runs
     both reach differ by at most 4 %, four by 13-18 % (barn-088, -062, -179, -119); here
     barn-158 differed by 7.6 % (11.04 m in ir-sim against 11.94 m), so one field-only world
-    may differ by up to 20 %.
+    may differ by up to 20 %. With the escape's side chosen from the sensed obstacles
+    (session 17, docs/model.md), which side a stuck robot takes can differ between the two:
+    over all 200 worlds the escape runs both reach differ by 3.1 % in the median, 36 % at
+    the 90th percentile and 107 % at most (8 of 95 above 50 %); here barn-127 differed by 58
+    % (18.5 m in ir-sim against 11.7 m), so an escape run may differ by up to 120 %, and the
+    median over all ten stays held to 4 %.
     """
     from vopf_runtime.kinematics import Unicycle
     from vopf_study.validation import irsim as cmp
@@ -526,7 +532,7 @@ def test_irsim_agrees_with_the_kernel_on_ten_barn_worlds(barn_path: Path) -> Non
         assert 9.5 < k_len < 50.0, (scenes[j].name, k_len)
         escaped = int(kr.escapes[0, j]) > 0 or c.runs[j].escapes > 0
         deviation = abs(i_len - k_len) / k_len
-        assert deviation <= (0.50 if escaped else 0.20), (scenes[j].name, i_len, k_len, escaped)
+        assert deviation <= (1.20 if escaped else 0.20), (scenes[j].name, i_len, k_len, escaped)
         if not escaped and deviation > 0.03:
             loose.append((scenes[j].name, i_len, k_len))
         field_only += not escaped
