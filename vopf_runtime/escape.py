@@ -85,7 +85,8 @@ GIVE_UP_DEFAULT = 30.0  # [m] boundary travel before turning round
 GAP_DEFAULT = 0.1  # [m] least surface gap the boundary-following holds beyond the robot radius
 TURN_BACK = 1.0  # [m] first turn-round of a boundary that leads away (then 2x, 4x, ...)
 AWAY_BAND = 0.05  # [m] the least clearance error over which the follower turns fully away
-OPEN_STEP = math.pi / 36.0  # [rad] the directions the side choice tries, 5 degrees apart
+OPEN_TURNS = 36  # directions the side choice tries on each side, up to straight away
+OPEN_STEP = math.pi / OPEN_TURNS  # [rad] 5 degrees apart
 OPEN_LENGTH = 2.0  # [m] how far a direction must be free (or to the goal) to count as open
 
 ESCAPE_KIND = "boundary-following"
@@ -427,7 +428,7 @@ def _open_side(
         return side
     base = math.atan2(dy, dx)
     cap = OPEN_LENGTH if OPEN_LENGTH < dist else dist
-    for k in range(1, 37):
+    for k in range(1, OPEN_TURNS + 1):
         for s in (side, -side):
             a = base + s * k * OPEN_STEP
             ux = math.cos(a)
