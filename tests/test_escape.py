@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from itertools import product
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,6 +13,8 @@ from vopf_runtime import escape as esc
 from vopf_runtime import shipped_table
 from vopf_runtime.sensing import Sensor
 from vopf_study import paper_figure2, simulate
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def u_trap(radius=0.1, spacing=0.15):
@@ -302,3 +305,52 @@ def test_on_the_wall_the_robot_follows_the_nearest_surface_not_the_summed_field(
     assert summed[1] < -0.05  # the summed tangent turns away, down from the gap
     got, summed = follow((0.0, -0.3), 0.7)  # 0.7 >= 2 x 0.2: the summed field's tangent
     assert got == summed
+
+
+def test_in_an_inner_corner_the_robot_follows_the_wall_it_runs_into():
+    """A hand on wall A (0.205 m clear, the held clearance) leads down into wall B, which
+    is 0.206 m clear: the landing check would drop even an eighth of the move along A. The
+    robot follows B instead, left along it, and that move lands whole."""
+    params = esc.Escape(window=0.1, gap=0.005).params(robot_radius=0.2, hug=True)
+    obstacles = [(0.405, 0.0, 0.2), (0.0, -0.406, 0.2)]  # A to the right, B below
+    state = [0.0] * esc.STATE_SIZE
+    esc.reset(state, 10.0)
+    state[esc.MODE] = esc.FOLLOWING
+    state[esc.TARGET] = 0.205
+    state[esc.HIT] = 1.0
+    state[esc.STUCK_DIST] = state[esc.RECORD] = math.hypot(10.0, 0.0)
+    along_a = esc._along_boundary(1.0, -1.0, 0.0, 0.205, 0.205, 0.2)
+    assert along_a == pytest.approx((0.0, -1.0), abs=1e-15)  # down, into B
+    blocked = (0.05 * along_a[0], 0.05 * along_a[1])
+    assert esc.land(0.0, 0.0, *blocked, obstacles, 2, 0.2) == (0.0, 0.0)  # dropped whole
+    # the summed repulsion of eq. 2 (1 / rho^2 weights) and the nearest surface, A's
+    rx = -1.0 / 0.205**2
+    ry = 1.0 / 0.206**2
+    d = esc.steer(state, params, 0.0, 0.0, 0.0, 10.0, 0.0, 1.0, rx, ry, 0.205, 0.05,
+                  obstacles, 2, 2.0)  # fmt: skip
+    assert d == pytest.approx((-1.0, 0.0), abs=0.01)  # B's tangent, the wall on the same hand
+    move = (0.05 * d[0], 0.05 * d[1])
+    assert esc.land(0.0, 0.0, *move, obstacles, 2, 0.2) == move
+
+
+def test_the_walled_u_traps_inner_corners_are_turned_not_waited_out():
+    """The ROS and ir-sim U-trap (studies/irsim/walls-scenes.json) with the shipped lidar
+    table: its follower reached the U's inner corners and stood there until `give_up`
+    (1224 moves, 500 of them in one corner); it turns them and is out in 663."""
+    from vopf_study import load_scenes
+
+    scene = next(
+        s for s in load_scenes(REPO / "studies" / "irsim" / "walls-scenes.json")
+        if s.name == "u_trap"
+    )
+    entry = shipped_table("default-lidar").robot(0.4)
+    levels = np.array([[s.step_size, s.lam, s.eta] for s in entry.steps])
+    r = simulate(scene.start, scene.goal, scene.obstacles, 0.5, 0.01, 0.05, robot_radius=0.2,
+                 sensor=Sensor.lidar(beams=360, resolution=2.0 * math.pi / 360),
+                 escape=esc.Escape.from_spec(entry.escape), levels=levels, max_steps=1000,
+                 keep=entry.keep)  # fmt: skip
+    assert r.status == "reached" and r.n_moves < 700
+    assert r.clearance.min() >= entry.keep  # the kept clearance, against the true walls
+    moved = np.hypot(*np.diff(r.path, axis=0).T) > 1e-9
+    standing = max(len(run) for run in "".join("1" if m else "0" for m in moved).split("1"))
+    assert standing < 20  # never stands 20 moves in a row

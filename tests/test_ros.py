@@ -33,14 +33,6 @@ REPO = Path(__file__).resolve().parents[1]
 # The worlds the Jackal (differential drive) must reach, as the kernel does: the U-trap and
 # five of the ten bundled BARN worlds (studies/irsim/barn/); docs/ros.md has all ten.
 WORLDS = ["u_trap", "barn-000", "barn-036", "barn-068", "barn-102", "barn-158"]
-# A known regression, open (issue 12's note, session 17): with the escape's side chosen from
-# the sensed obstacles and its 1 m turn-round, the kernel takes this U-trap in 1223 moves,
-# past the 1000 here, and the robot behind ROS, whose scan is rounded to 32 bits, does not
-# leave it within 3000. strict: the mark fails the suite once the robot gets out again.
-TRAPPED = pytest.mark.xfail(
-    reason="session 17's escape does not take the ROS robot out of the u_trap", strict=True
-)
-CASES = [pytest.param(w, marks=TRAPPED) if w == "u_trap" else w for w in WORLDS]
 # The differential-drive robot turns before it moves, the kernel's robot does not: their
 # paths agree within this Hausdorff distance [m] (measured at most 0.070 m; docs/ros.md).
 DIFF_TOLERANCE = 0.15
@@ -250,7 +242,7 @@ def kernel(scenes: Path) -> dict[str, Any]:
             if s.name in WORLDS}  # fmt: skip
 
 
-@pytest.mark.parametrize("name", CASES)
+@pytest.mark.parametrize("name", WORLDS)
 def test_the_jackal_reaches_the_goal_as_the_kernel(
     master: Any, scenes: Path, kernel: dict[str, Any], name: str
 ) -> None:
@@ -276,7 +268,7 @@ def test_the_jackal_reaches_the_goal_as_the_kernel(
     assert path.shape == offline.shape and np.allclose(path, offline, rtol=0.0, atol=1e-9)
 
 
-@pytest.mark.parametrize("name", CASES)
+@pytest.mark.parametrize("name", WORLDS)
 def test_an_omni_robot_makes_the_kernels_moves(
     master: Any, scenes: Path, kernel: dict[str, Any], name: str
 ) -> None:

@@ -43,7 +43,11 @@ BARN, the wall that leads away is the arena's, round the box the robot starts
 in). On the wall, within twice the held clearance, the robot follows the nearest
 sensed surface (its normal, not the summed repulsion's): the summed field's
 contour bridges a gap between two obstacles that the robot fits through, and
-the nearest surface's does not. In normal mode, within
+the nearest surface's does not. In an inner corner, where :func:`land` would
+drop the move along the nearest surface altogether (it runs into another), the
+robot follows the surface it runs into (:func:`_blocking_normal`): it turns the
+corner instead of standing in it until ``give_up``; a move that is only
+shortened still creeps on along the nearest surface, through a gap it fits. In normal mode, within
 ``gap`` [m] of contact, the part of the field that points at the obstacles is
 dropped (a guard: the robot slides, it does not close in), and every move is
 shortened, or dropped, where it would land the robot's disc inside a sensed
@@ -175,9 +179,19 @@ def steer(
             state[TURNED] += 1.0
         nx = rx / rnorm
         ny = ry / rnorm
-        if clearance < 2.0 * state[TARGET]:  # on the wall: the nearest surface's tangent
-            nx, ny = _nearest_normal(qx, qy, obstacles, n_obstacles, nx, ny)
-        return _along_boundary(state[SIDE], nx, ny, clearance, state[TARGET], params[RADIUS])
+        if not clearance < 2.0 * state[TARGET]:
+            return _along_boundary(state[SIDE], nx, ny, clearance, state[TARGET], params[RADIUS])
+        # on the wall: the nearest surface's tangent; in an inner corner, where the landing
+        # check would drop the move along it, the tangent of the wall it runs into
+        nx, ny = _nearest_normal(qx, qy, obstacles, n_obstacles, nx, ny)
+        tx, ty = _along_boundary(state[SIDE], nx, ny, clearance, state[TARGET], params[RADIUS])
+        ax = qx + step * tx
+        ay = qy + step * ty
+        lx, ly = land(qx, qy, ax, ay, obstacles, n_obstacles, params[RADIUS])
+        if lx != qx or ly != qy:
+            return tx, ty
+        nx, ny, near = _blocking_normal(qx, qy, ax, ay, obstacles, n_obstacles, nx, ny)
+        return _along_boundary(state[SIDE], nx, ny, near, state[TARGET], params[RADIUS])
     if dist <= reach:
         # a move along the field would bring the robot no closer to a goal within reach
         # (|q + step F/|F| - g| >= |q - g|): go straight for it if the way is free
@@ -376,6 +390,44 @@ def _nearest_normal(
             nx = dx / c
             ny = dy / c
     return nx, ny
+
+
+def _blocking_normal(
+    qx: float,
+    qy: float,
+    ax: float,
+    ay: float,
+    obstacles: Sequence[Sequence[float]],
+    n_obstacles: int,
+    nx: float,
+    ny: float,
+) -> tuple[float, float, float]:
+    """The wall a move from ``(qx, qy)`` to ``(ax, ay)`` runs into: its unit normal at
+    ``(qx, qy)`` and its surface distance from there [m].
+
+    The wall is the one of ``obstacles[:n_obstacles]`` nearest (eq. 2's rho) to
+    ``(ax, ay)``; its normal points from its centre to the robot. ``(nx, ny)`` and an
+    infinite distance if no obstacle has a centre apart from the robot's.
+    """
+    best = math.inf
+    pick = -1
+    for i in range(n_obstacles):
+        row = obstacles[i]
+        dx = ax - row[0]
+        dy = ay - row[1]
+        rho = math.sqrt(dx * dx + dy * dy) - row[2]
+        if rho < best:
+            best = rho
+            pick = i
+    if pick < 0:
+        return nx, ny, math.inf
+    row = obstacles[pick]
+    dx = qx - row[0]
+    dy = qy - row[1]
+    c = math.sqrt(dx * dx + dy * dy)
+    if not c > 0.0:
+        return nx, ny, math.inf
+    return dx / c, dy / c, c - row[2]
 
 
 def _ray_room(

@@ -124,6 +124,7 @@ escape_clear = _jit(_escape._clear)
 land = _compile_with(_escape.land, _clear=escape_clear)
 escape_free = _jit(_escape.free)
 escape_nearest_normal = _jit(_escape._nearest_normal)
+escape_blocking_normal = _jit(_escape._blocking_normal)
 escape_ray_room = _compile_with(_escape._ray_room, ray_disc=ray_disc)
 escape_open_side = _compile_with(_escape._open_side, _ray_room=escape_ray_room)
 steer = _compile_with(
@@ -132,6 +133,8 @@ steer = _compile_with(
     _guard=escape_guard,
     free=escape_free,
     _nearest_normal=escape_nearest_normal,
+    _blocking_normal=escape_blocking_normal,
+    land=land,
     _open_side=escape_open_side,
 )
 escape_reset = _jit(_escape.reset)
