@@ -339,10 +339,8 @@ def test_the_walled_u_traps_inner_corners_are_turned_not_waited_out():
     (1224 moves, 500 of them in one corner); it turns them and is out in 663."""
     from vopf_study import load_scenes
 
-    scene = next(
-        s for s in load_scenes(REPO / "studies" / "irsim" / "walls-scenes.json")
-        if s.name == "u_trap"
-    )
+    walls = load_scenes(REPO / "studies" / "irsim" / "walls-scenes.json")
+    scene = next(s for s in walls if s.name == "u_trap")
     entry = shipped_table("default-lidar").robot(0.4)
     levels = np.array([[s.step_size, s.lam, s.eta] for s in entry.steps])
     r = simulate(scene.start, scene.goal, scene.obstacles, 0.5, 0.01, 0.05, robot_radius=0.2,

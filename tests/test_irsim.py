@@ -64,12 +64,12 @@ def test_walled_worlds_agree_with_the_kernel() -> None:
     twins = load_scenes(WORLDS / "walls-scenes.json")
     assert [s.name for s in twins] == ["u_trap", "corridor"]
     for escape in (True, False):
-        # 1400 periods: ir-sim's scan, not bit for bit the kernel's, takes the trap in 1173
-        # (621 with a 2 m TURN_BACK: the trap's sides lead 1.4 m away, past the 1 m one)
-        expected = _kernel(twins, beams=360, max_steps=1400, escape=escape)
+        # 1000 periods: ir-sim's scan, not bit for bit the kernel's, takes the trap in 662
+        # (1173 before the escape turned inner corners: it stood in one until give_up)
+        expected = _kernel(twins, beams=360, max_steps=1000, escape=escape)
         got = [
             vi.run_world(WORLDS / f"{s.name}.yaml", escape=None if escape else False,
-                         max_steps=1400).outcome
+                         max_steps=1000).outcome
             for s in twins
         ]  # fmt: skip
         assert got == expected, (escape, got, expected)

@@ -277,8 +277,8 @@ def test_an_omni_robot_makes_the_kernels_moves(
     Fed 64-bit ranges, the node (offline, without ROS) makes the kernel's moves to 1e-6 m.
     Through ROS a LaserScan carries 32-bit ranges (1e-7 m apart from the kernel's): the
     robot then makes the offline node's moves on those ranges, to 1e-9 m. The rounding's
-    own effect is small but can grow along a boundary the escape follows: 0.085 m by the
-    end of the u_trap with the shipped lidar table, which keeps 0.10 m (docs/ros.md).
+    own effect is small but can grow along a boundary the escape follows: 0.05 m by the
+    end of the corridor with the shipped lidar table, which keeps 0.10 m (docs/ros.md).
     """
     rec = _play(master, scenes, name, node={"drive": "omni"}, kinematics="omni",
                 max_steps=1000)  # fmt: skip

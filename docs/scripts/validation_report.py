@@ -24,8 +24,14 @@ training worlds and on the held-out worlds, the shipped `default` entries as the
 (they plan with the memory, pose gain 0.1), the same entries with `--no-memory`, and
 without any noise or memory at keep = margin.
 
+The seeds' table (`--part seeds` runs it alone): the rows the issue sets targets for
+(disc sensing at 0.3 to 0.6 m, the lidar at 0.4 m), at each noise seed of --seeds.
+
+`--part plain` runs the noiseless tables alone: BARN with either sensor, escape on
+and off, and the procedural families (success counts any collision-free arrival).
+
 Run: python docs/scripts/validation_report.py [--out runs/validation] [--n 40]
-     [--seeds 1,2,3] [--part all|margin|unicycle|memory]
+     [--seeds 1,2,3] [--part all|margin|unicycle|memory|seeds|plain]
 """
 
 from __future__ import annotations
@@ -204,6 +210,35 @@ def memory_part(out: Path, held: Path) -> None:
                   + " | ".join(cells) + " |")  # fmt: skip
 
 
+def seeds_part(out: Path, held: Path, seeds: list[int]) -> None:
+    """The issue's targeted rows (disc 0.3 to 0.6 m, lidar 0.4 m, margin and noise) at each
+    of ``seeds``: how much of a figure is the one draw of the noise."""
+    import json
+
+    won = " | ".join(f"success, seed {s}" for s in seeds)
+    ratios = " | ".join(f"path ratio, seed {s}" for s in seeds)
+    print(f"| sensor | D [m] | {won} | mean | {ratios} | mean |\n"
+          f"|---|---:|{'---:|' * (2 * len(seeds) + 2)}")  # fmt: skip
+    for sensor, diameter in (("disc", 0.3), ("disc", 0.4), ("disc", 0.5), ("disc", 0.6),
+                             ("lidar", 0.4)):  # fmt: skip
+        success: list[float] = []
+        ratio: list[float] = []
+        for seed in seeds:
+            d = out / f"barn-seeds-{sensor}-d{round(100 * diameter):03d}-s{seed}"
+            noise = [*NOISE[:-1], str(seed)]
+            vopf("validate", "--scenes", str(held), "--table", "default", "--sensor", sensor,
+                 "--robot-diameter", str(diameter), "--margin", str(margin_of(diameter)),
+                 "--baselines", "none", *noise, "--out", str(d), "--force")  # fmt: skip
+            m = json.loads((d / "metrics.json").read_text())["planners"]["primary"]
+            success.append(100 * m["success_rate"])
+            ratio.append(m["mean_path_ratio"])
+        print(f"| {sensor} | {diameter:.1f} | "
+              + " | ".join(f"{x:.1f} %" for x in success)
+              + f" | {math.fsum(success) / len(success):.1f} % | "
+              + " | ".join(f"{x:.3f}" for x in ratio)
+              + f" | {math.fsum(ratio) / len(ratio):.3f} |")  # fmt: skip
+
+
 def main() -> None:
     import json
 
@@ -214,15 +249,21 @@ def main() -> None:
         "--seeds", default="1,2,3", help="procedural families' seeds, comma-separated (1,2,3)"
     )
     parser.add_argument("--diameter", type=float, default=0.4)
-    parser.add_argument("--part", choices=["all", "margin", "unicycle", "memory"],
-                        default="all", help="every table, the margin-and-noise table alone, "
-                        "the unicycle's or the disc memory's")  # fmt: skip
+    parser.add_argument("--part", default="all",
+                        choices=["all", "margin", "unicycle", "memory", "seeds", "plain"],
+                        help="every table, the margin-and-noise table alone, the unicycle's, "
+                        "the disc memory's, the targeted rows at the noise seeds of --seeds, "
+                        "or the noiseless BARN and procedural families' tables")  # fmt: skip
     args = parser.parse_args()
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     held = out / "scenes" / "barn-held-out.json"
     held.parent.mkdir(parents=True, exist_ok=True)
     write_held_out(held)
+    if args.part in ("all", "seeds"):
+        seeds_part(out, held, [int(x) for x in args.seeds.split(",")])
+        if args.part == "seeds":
+            return
     if args.part in ("all", "memory"):
         memory_part(out, held)
         if args.part == "memory":
@@ -243,7 +284,7 @@ def main() -> None:
         if args.part == "unicycle":
             return
     safe: list[tuple[str, float, Path]] = []
-    for sensor in ("lidar", "disc"):
+    for sensor in ("lidar", "disc") if args.part in ("all", "margin") else ():
         for diameter in DIAMETERS:
             d = out / f"barn-held-out-{sensor}-d{round(100 * diameter):03d}-margin-noise"
             vopf("validate", "--scenes", str(held), "--table", "default", "--sensor", sensor,
@@ -290,8 +331,9 @@ def main() -> None:
     print(table(rows))
     print()
     print(family_table(families, seeds, args.n))
-    print()
-    print(safe_table(safe))
+    if safe:
+        print()
+        print(safe_table(safe))
 
 
 if __name__ == "__main__":
