@@ -93,12 +93,16 @@ def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
         out[key] = statistics.median(values)
 
     q, goal, obstacles = scene(n_obstacles)
-    # the shipped entry without its escape and kept clearance: the bare controller
-    plain_doc = table.to_json()
-    for robot in plain_doc["robots"]:
-        for key in ("escape", "margin", "keep", "noise"):
-            robot.pop(key, None)
-    plain = load_table(seal_table(plain_doc))
+    def stripped(*keys: str) -> Any:
+        """The shipped table with ``keys`` taken out of every robot entry."""
+        doc = table.to_json()
+        for robot in doc["robots"]:
+            for key in keys:
+                robot.pop(key, None)
+        return load_table(seal_table(doc))
+
+    # the shipped entry without its escape, kept clearance and memory: the bare controller
+    plain = stripped("escape", "margin", "keep", "noise", "memory")
     controller = Controller(plain, diameter / 2)
     step = 0.1
     p = table.lookup(step, diameter)
@@ -131,9 +135,13 @@ def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
     # change between calls, so each call starts from a copy of the state.
     normal = Controller(plain, diameter / 2, escape=Escape(window=1e9))
     following = Controller(plain, diameter / 2, escape=Escape(window=1e-9, leave=1e9, give_up=1e9))
-    # the shipped entry as it is: the escape in normal mode, keeping its clearance (issue 12)
-    keeping = Controller(table, diameter / 2, escape=Escape(window=1e9))
+    # the shipped entry without its memory: the escape in normal mode, keeping its
+    # clearance (issue 12); and as it is, remembering what it senses (the disc memory)
+    keeping = Controller(stripped("memory"), diameter / 2, escape=Escape(window=1e9))
     assert keeping.keep > 0.0 and keeping.step(q, goal, obstacles, step).mode == "normal"
+    remembering = Controller(table, diameter / 2, escape=Escape(window=1e9))
+    assert remembering.memory is not None and keeping.memory is None
+    assert remembering.step(q, goal, obstacles, step).mode == "normal"
     assert normal.step(q, goal, obstacles, step).mode == "normal"
     assert following.step(q, goal, obstacles, step).mode == "following"
     following_state = list(following._state)
@@ -144,6 +152,9 @@ def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
 
     def controller_step_keep() -> None:
         keeping.step(q, goal, obstacles, step)
+
+    def controller_step_memory() -> None:
+        remembering.step(q, goal, obstacles, step)
 
     def controller_step_following() -> None:
         following._state[:] = following_state
@@ -170,6 +181,7 @@ def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
         "controller_step_escape_ns": controller_step_escape,
         "controller_step_following_ns": controller_step_following,
         "controller_step_keep_ns": controller_step_keep,
+        "controller_step_memory_ns": controller_step_memory,
         "scan_to_points_360_ns": scan,
     }
     samples: dict[str, list[float]] = {key: [] for key in runs}
@@ -188,6 +200,7 @@ def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
     out["ratio_following_to_step"] = out["controller_step_following_ns"] / out["controller_step_ns"]
     out["keep"] = keeping.keep
     out["ratio_keep_to_escape"] = out["controller_step_keep_ns"] / out["controller_step_escape_ns"]
+    out["ratio_memory_to_keep"] = out["controller_step_memory_ns"] / out["controller_step_keep_ns"]
     return out
 
 
@@ -241,6 +254,11 @@ def main(argv: list[str] | None = None) -> int:
         f"  Controller.step, escape on, keep {res['keep']:.2f} m    "
         f"{res['controller_step_keep_ns']:8.0f} ns  ({res['ratio_keep_to_escape']:.2f}x the "
         f"escape's normal mode without keep)"
+    )
+    print(
+        f"  Controller.step, the shipped entry (memory) "
+        f"{res['controller_step_memory_ns']:8.0f} ns  ({res['ratio_memory_to_keep']:.2f}x the "
+        f"same without its memory)"
     )
     returns = f"360 beams ({res['scan_returns']} returns)"
     print(f"  scan_to_points, {returns:27} {res['scan_to_points_360_ns']:8.0f} ns")

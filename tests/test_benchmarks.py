@@ -1,4 +1,5 @@
-"""The benchmarks that call the private kernel with its raw argument list still run.
+"""The benchmarks still run: those that call the private kernel with its raw argument list,
+and the runtime's.
 
 `benchmarks/bench_kernel.py` and `benchmarks/bench_index.py` time
 `vopf_study.engine.kernel.rollout` itself, so they spell out its positional
@@ -43,3 +44,14 @@ def test_bench_index_gives_the_same_moves_indexed_and_plain() -> None:
     _, indexed = bench.per_step(obs, start, goal, True, 1)
     assert plain == indexed == bench.moves_inside(300)
     assert np.isfinite(obs).all()
+
+
+def test_bench_runtime_times_the_bare_step_without_the_memory() -> None:
+    """Its bare and `keep` controllers are the shipped entry without its memory (the
+    memory costs several times the law: with it the "bare" ratio was 11.8x); the shipped
+    entry as it is, memory on, is timed apart. `run` asserts which controller remembers."""
+    bench = _load("bench_runtime")
+    res = bench.run(200, 1, 20)
+    keys = ("controller_step_ns", "controller_step_keep_ns", "controller_step_memory_ns")
+    assert all(res[k] > 0.0 for k in keys)
+    assert res["keep"] > 0.0 and res["n_obstacles"] == 20
