@@ -93,6 +93,7 @@ def run(number: int, repeat: int, n_obstacles: int) -> dict[str, Any]:
         out[key] = statistics.median(values)
 
     q, goal, obstacles = scene(n_obstacles)
+
     def stripped(*keys: str) -> Any:
         """The shipped table with ``keys`` taken out of every robot entry."""
         doc = table.to_json()
