@@ -47,11 +47,11 @@ the nearest surface's does not. In an inner corner, where :func:`land` would
 drop the move along the nearest surface altogether (it runs into another), the
 robot follows the surface it runs into (:func:`_blocking_normal`): it turns the
 corner instead of standing in it until ``give_up``; a move that is only
-shortened still creeps on along the nearest surface, through a gap it fits. In normal mode, within
-``gap`` [m] of contact, the part of the field that points at the obstacles is
-dropped (a guard: the robot slides, it does not close in), and every move is
-shortened, or dropped, where it would land the robot's disc inside a sensed
-obstacle (:func:`land`). A unicycle's leader counts each move as at least the
+shortened still creeps on along the nearest surface, through a gap it fits. In
+normal mode, within ``gap`` [m] of contact, the part of the field that points at
+the obstacles is dropped (a guard: the robot slides, it does not close in), and
+every move is shortened, or dropped, where it would land the robot's disc inside
+a sensed obstacle (:func:`land`). A unicycle's leader counts each move as at least the
 distance the commanded speed covers in a period (:func:`credit`), so that its
 window is a time too.
 
