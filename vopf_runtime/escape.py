@@ -304,14 +304,7 @@ def free(
     straight path keeps the holding clearance, or comes no closer to anything than
     the goal itself lies. The rest of a free segment is free.
     """
-    at_goal = math.inf
-    for i in range(n_obstacles):
-        row = obstacles[i]
-        ex = gx - row[0]
-        ey = gy - row[1]
-        rho = math.sqrt(ex * ex + ey * ey) - row[2]
-        if rho < at_goal:
-            at_goal = rho
+    at_goal = _nearest(gx, gy, obstacles, n_obstacles)[1]
     if at_goal < radius:
         return False
     floor = least if least < at_goal else at_goal
@@ -332,6 +325,24 @@ def free(
         if math.sqrt(px * px + py * py) - row[2] < floor:
             return False
     return True
+
+
+def _nearest(
+    x: float, y: float, obstacles: Sequence[Sequence[float]], n_obstacles: int
+) -> tuple[int, float]:
+    """The index of the nearest of ``obstacles[:n_obstacles]`` to ``(x, y)`` and its
+    surface distance (eq. 2's rho) [m]; ``(-1, inf)`` if there is none."""
+    best = math.inf
+    pick = -1
+    for i in range(n_obstacles):
+        row = obstacles[i]
+        dx = x - row[0]
+        dy = y - row[1]
+        rho = math.sqrt(dx * dx + dy * dy) - row[2]
+        if rho < best:
+            best = rho
+            pick = i
+    return pick, best
 
 
 def _clear(
@@ -409,16 +420,7 @@ def _blocking_normal(
     ``(ax, ay)``; its normal points from its centre to the robot. ``(nx, ny)`` and an
     infinite distance if no obstacle has a centre apart from the robot's.
     """
-    best = math.inf
-    pick = -1
-    for i in range(n_obstacles):
-        row = obstacles[i]
-        dx = ax - row[0]
-        dy = ay - row[1]
-        rho = math.sqrt(dx * dx + dy * dy) - row[2]
-        if rho < best:
-            best = rho
-            pick = i
+    pick = _nearest(ax, ay, obstacles, n_obstacles)[0]
     if pick < 0:
         return nx, ny, math.inf
     row = obstacles[pick]
