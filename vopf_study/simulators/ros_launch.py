@@ -38,6 +38,11 @@ SIM_NODE = "vopf_sim"
 # premise). A source that timed out is waited for a tenth as long until it sends again (a
 # dropped scan costs 0.1 s a tick).
 SYNC_WAIT = 1.0
+# [s] wall time the simulator waits at a tick for the planner's command (its ~cmd_timeout;
+# 2 s when it runs alone): simulated time stands still meanwhile, so a longer wait changes
+# no run, while a shared machine that holds the planner for over 2 s (seen once in CI, a
+# command counted missed in barn-158) would otherwise make the simulator go on without it.
+CMD_WAIT = 10.0
 CALLER = "/vopf_launch"
 
 
@@ -204,7 +209,7 @@ def run_scene(
     with tempfile.TemporaryDirectory(prefix="vopf-ros-run-") as tmp:
         record = Path(tmp) / "record.json"
         sim_params = {"scenes": os.fspath(Path(scenes).resolve()), "scene": scene,
-                      "record": str(record), **(sim or {})}  # fmt: skip
+                      "record": str(record), "cmd_timeout": CMD_WAIT, **(sim or {})}  # fmt: skip
         for key in ("goals", "faults"):
             if key in sim_params and not isinstance(sim_params[key], str):
                 sim_params[key] = json.dumps(sim_params[key])
