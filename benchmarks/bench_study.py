@@ -3,16 +3,25 @@
     PYTHONPATH=. python benchmarks/bench_study.py            # all three parts
     PYTHONPATH=. python benchmarks/bench_study.py --part generation
     PYTHONPATH=. python benchmarks/bench_study.py --part reproduce --repeat 3
+    PYTHONPATH=. python benchmarks/bench_study.py --part reproduce --baseline REV --repeat 3
     PYTHONPATH=. python benchmarks/bench_study.py --part seeds --seeds 1 2 3 4 5 [--study F]
+    PYTHONPATH=. python benchmarks/bench_study.py --part lean --repeat 3
 
 (a) ``reproduce``: wall time of ``vopf reproduce`` in a fresh process, with numba's
     cache warm (one untimed run first), with ``--workers 1`` and with the default (the
-    section 3.4 robots in a process per core), interleaved: their ratio.
+    section 3.4 robots in a process per core), interleaved: their ratio; or, with
+    ``--baseline REV``, that revision against this tree.
 (b) ``generation``: seconds per NSGA-II generation at population 100: pymoo's
     stock NSGA-II on ZDT1 (a trivial vectorised problem) beside Algorithm 1 (the
     step-niched survival, the rounding repair, the stratified sampling) on the
     same ZDT1 with a step-level variable added, and Algorithm 1 on the real
     section 3.4 problem (100 rollouts per generation); ratios to pymoo's.
+(d) ``lean``: the section 3.4 study's NSGA-II runs (studies/paper_3_4.toml, the
+    0.7 m robot) with pymoo's own operators and with vopf's lean ones
+    (vopf_study/optimize/lean.py), interleaved in one process: Algorithm 1 at
+    population 800 and one per-level NSGA-II at population 40, the study's
+    generations; seconds per generation, their ratio, whether the final
+    populations are the same bit for bit, and what a checkpoint of each costs.
 (c) ``seeds``: Algorithm 1 and per-level NSGA-II against the grid of
     studies/paper_3_4.toml for several seeds: the least hypervolume ratio per step level.
 """
@@ -34,30 +43,57 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def bench_reproduce(repeat: int) -> None:
+def bench_reproduce(repeat: int, baseline: str | None = None) -> None:
     """``vopf reproduce`` with the robots one after the other (``--workers 1``) and with
-    the default (a process per core), interleaved in one run: their times and ratio."""
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    cmd = [sys.executable, "-m", "vopf_study.cli.main", "reproduce", "--force"]
-    modes = {"--workers 1": ["--workers", "1"], "default workers": []}
+    the default (a process per core), interleaved in one run: their times and ratio.
+    With ``baseline`` (a git revision, checked out into a temporary worktree): that
+    revision against this tree, both with the default workers, and whether the
+    section 3.4 fronts are the same bytes."""
     with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "rep"
-        subprocess.run([*cmd, "--out", str(out)], env=env, check=True, capture_output=True)
-        times: dict[str, list[float]] = {name: [] for name in modes}
-        for _ in range(repeat):
-            for name, extra in modes.items():
-                shutil.rmtree(out)
-                t = time.perf_counter()
-                subprocess.run([*cmd, "--out", str(out), *extra], env=env, check=True,
-                               capture_output=True)  # fmt: skip
-                times[name].append(time.perf_counter() - t)
+        if baseline is None:
+            modes = {"--workers 1": (ROOT, ["--workers", "1"]), "default workers": (ROOT, [])}
+        else:
+            base = Path(tmp) / "baseline"
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(base),
+                            baseline], check=True, capture_output=True)  # fmt: skip
+            modes = {f"at {baseline}": (base, []), "this tree": (ROOT, [])}
+        try:
+            times = _reproduce_times(modes, repeat, Path(tmp))
+        finally:
+            if baseline is not None:
+                subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
+                                str(base)], check=True, capture_output=True)  # fmt: skip
     for name, ts in times.items():
         print(f"(a) vopf reproduce {name}, warm numba cache, {repeat} runs: "
               f"median {statistics.median(ts):.1f} s, min {min(ts):.1f} s, "
               f"max {max(ts):.1f} s")  # fmt: skip
-    ratios = [a / b for a, b in zip(times["--workers 1"], times["default workers"], strict=True)]
-    print(f"    serial / default, run by run: {', '.join(f'{r:.2f}x' for r in ratios)}; "
+    a, b = times.values()
+    ratios = [x / y for x, y in zip(a, b, strict=True)]
+    first, second = times
+    print(f"    {first} / {second}, run by run: {', '.join(f'{r:.2f}x' for r in ratios)}; "
           f"cores: {len(os.sched_getaffinity(0))}")  # fmt: skip
+
+
+def _reproduce_times(
+    modes: dict[str, tuple[Path, list[str]]], repeat: int, tmp: Path
+) -> dict[str, list[float]]:
+    fronts: dict[str, bytes] = {}
+    times: dict[str, list[float]] = {name: [] for name in modes}
+    for i in range(repeat + 1):  # the first round untimed: numba's cache warm for each tree
+        for k, (name, (tree, extra)) in enumerate(modes.items()):
+            out = tmp / f"rep-{k}-{i}"
+            cmd = [sys.executable, "-m", "vopf_study.cli.main", "reproduce", "--out", str(out),
+                   *extra]  # fmt: skip
+            t = time.perf_counter()
+            subprocess.run(cmd, env=dict(os.environ, PYTHONPATH=str(tree)), cwd=tree,
+                           check=True, capture_output=True)  # fmt: skip
+            if i:
+                times[name].append(time.perf_counter() - t)
+            fronts[name] = (out / "runs" / "paper_3_4" / "pareto.json").read_bytes()
+            shutil.rmtree(out)
+    same = len(set(fronts.values())) == 1
+    print(f"    section 3.4 fronts (pareto.json) the same bytes in every mode: {same}")
+    return times
 
 
 def _per_generation(make_algo, problem, n_gen: int, seed: int) -> float:  # type: ignore[no-untyped-def]
@@ -118,6 +154,66 @@ def bench_generation(n_gen: int, repeat: int) -> None:
               f"   ratio to pymoo {m / base:5.2f}")  # fmt: skip
 
 
+def bench_lean(repeat: int, n_gen: int | None) -> None:
+    from vopf_study.cli.run import default_studies_dir
+    from vopf_study.optimize.algorithms import algorithm1, drive, plain_nsga2
+    from vopf_study.optimize.problem import Setting, VOPFProblem, step_levels
+    from vopf_study.studies.compute import nsga_settings, scenes_of, spec_of
+    from vopf_study.studies.config import load_study
+
+    study = load_study(default_studies_dir() / "paper_3_4.toml")
+    settings = nsga_settings(study)
+    gens = settings.n_gen if n_gen is None else n_gen
+    robot = study.robots[0]
+    setting = Setting(scenes_of(study), robot.robot_radius, robot.safety_margin, spec_of(study))
+    steps = step_levels(robot.robot_radius, study.pareto.step_levels)
+    bounds = {"lambda_bounds": study.pareto.lambda_bounds, "eta_bounds": study.pareto.eta_bounds}
+    per_level = settings.pop_size // len(steps)
+    cases = {
+        f"Algorithm 1, population {settings.pop_size}": (
+            lambda lean: algorithm1(settings, lean=lean), VOPFProblem(setting, steps, **bounds)),
+        f"per-level NSGA-II, population {per_level}": (
+            lambda lean: plain_nsga2(settings, per_level, lean=lean),
+            VOPFProblem(setting, [steps[len(steps) // 2]], **bounds)),
+    }  # fmt: skip
+    print(f"(d) pymoo's operators against vopf's lean ones, {robot.label}, {gens} generations, "
+          f"least of {repeat} interleaved runs (median in brackets):")  # fmt: skip
+    for name, (make, problem) in cases.items():
+        drive(make(True), problem, 3, 0)  # warm-up: imports, numba dispatch
+        times: dict[bool, list[float]] = {False: [], True: []}
+        final: dict[bool, np.ndarray] = {}
+        for _ in range(repeat):
+            for lean in (False, True):
+                t = time.perf_counter()
+                algo = drive(make(lean), problem, gens, 1)
+                times[lean].append((time.perf_counter() - t) / gens)
+                final[lean] = np.column_stack([algo.pop.get("X"), algo.pop.get("F")])
+        same = final[False].shape == final[True].shape and bool(np.all(final[False] == final[True]))
+        dumps = {lean: _dump_seconds(make(lean), problem) for lean in (False, True)}
+        a, b = min(times[False]), min(times[True])
+        ratios = ", ".join(f"{x / y:.2f}x" for x, y in zip(times[False], times[True], strict=True))
+        med = {k: statistics.median(v) * 1e3 for k, v in times.items()}
+        print(f"    {name:36s} pymoo {a * 1e3:7.2f} ms ({med[False]:.2f})"
+              f"  lean {b * 1e3:7.2f} ms ({med[True]:.2f})"
+              f"  {a / b:.2f}x (run by run {ratios}); same final population: {same}")  # fmt: skip
+        print(f"    {'':36s} a checkpoint of its state: pymoo {dumps[False] * 1e3:.0f} ms, "
+              f"lean {dumps[True] * 1e3:.0f} ms (least of 5)")  # fmt: skip
+
+
+def _dump_seconds(algo, problem) -> float:  # type: ignore[no-untyped-def]
+    """The least time of five checkpoints (``dump_algorithm``) of ``algo`` after 3 generations."""
+    from vopf_study.optimize.algorithms import drive
+    from vopf_study.optimize.checkpoint import dump_algorithm
+
+    drive(algo, problem, 3, 0)
+    best = float("inf")
+    for _ in range(5):
+        t = time.perf_counter()
+        dump_algorithm(algo)
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
 def bench_seeds(seeds: list[int], study_file: str | None) -> None:
     from vopf_study.cli.run import default_studies_dir
     from vopf_study.optimize.algorithms import run_algorithm1, run_per_level, sub_seed
@@ -156,16 +252,22 @@ def bench_seeds(seeds: list[int], study_file: str | None) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=["reproduce", "generation", "seeds", "all"], default="all")
+    ap.add_argument("--part", choices=["reproduce", "generation", "seeds", "lean", "all"],
+                    default="all")  # fmt: skip
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--n-gen", type=int, default=100)
+    ap.add_argument("--n-gen", type=int, default=None,
+                    help="generations (--part generation: 100; lean: the study's)")  # fmt: skip
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     ap.add_argument("--study", help="pareto study file for --part seeds (paper_3_4.toml)")
+    ap.add_argument("--baseline", metavar="REV",
+                    help="--part reproduce: this git revision against this tree")  # fmt: skip
     args = ap.parse_args()
     if args.part in ("generation", "all"):
-        bench_generation(args.n_gen, args.repeat)
+        bench_generation(args.n_gen or 100, args.repeat)
     if args.part in ("reproduce", "all"):
-        bench_reproduce(args.repeat)
+        bench_reproduce(args.repeat, args.baseline)
+    if args.part in ("lean", "all"):
+        bench_lean(args.repeat, args.n_gen)
     if args.part in ("seeds", "all"):
         bench_seeds(args.seeds, args.study)
 

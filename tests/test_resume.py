@@ -230,3 +230,11 @@ def test_a_worker_stopped_alone_stops_the_run_which_then_resumes(
                           timeout=300)  # fmt: skip
     assert done.returncode == 0, done.stderr.decode()
     assert_identical(out, ref)
+
+
+def test_the_command_line_default_interval_is_the_librarys() -> None:
+    from vopf_study.cli.main import build_parser
+    from vopf_study.runs.execute import CHECKPOINT_EVERY
+
+    args = build_parser().parse_args(["run", str(SMOKE), "--out", "x"])
+    assert args.checkpoint_every == CHECKPOINT_EVERY == 10.0

@@ -106,9 +106,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "for N worker processes here (the same results as in-process)")  # fmt: skip
     p.add_argument("--resume", metavar="DIR",
                    help="carry on the interrupted run in DIR (its study and seed)")  # fmt: skip
-    p.add_argument("--checkpoint-every", metavar="SECONDS", type=non_negative_float, default=1.0,
+    # the default is vopf_study.runs.execute.CHECKPOINT_EVERY (not imported here: the
+    # command line starts without numba; tests/test_checkpoint.py holds them equal)
+    p.add_argument("--checkpoint-every", metavar="SECONDS", type=non_negative_float, default=10.0,
                    help="least time between two generation checkpoints; 0: after every "
-                        "generation (1)")  # fmt: skip
+                        "generation (10)")  # fmt: skip
     p.add_argument("--workers", metavar="N", type=int_at_least(1), default=None,
                    help=WORKERS_HELP)  # fmt: skip
     p.set_defaults(func=_cmd_run)

@@ -48,6 +48,13 @@ from pymoo.util.randomized_argsort import randomized_argsort
 
 from vopf_study.engine import _cache
 from vopf_study.optimize.checkpoint import Checkpoint
+from vopf_study.optimize.lean import (
+    LeanDuplicateElimination,
+    LeanNSGA2,
+    LeanPM,
+    LeanRankAndCrowding,
+    LeanSBX,
+)
 from vopf_study.optimize.problem import Setting, StepIndexRepair, StratifiedSampling, VOPFProblem
 
 Crowding = Literal["objectives+eta", "objectives"]
@@ -256,45 +263,61 @@ def niche_tournament(
     return winner[:, None].astype(int, copy=False)
 
 
-def _mating(settings: NSGASettings, repair: Any) -> Mating:
+def _mating(settings: NSGASettings, repair: Any, lean: bool = True) -> Mating:
+    sbx, pm = (LeanSBX, LeanPM) if lean else (SBX, PM)
     return OversamplingMating(
         TournamentSelection(func_comp=niche_tournament),
-        SBX(prob=settings.crossover_prob, eta=settings.crossover_eta),
-        PM(prob_var=settings.mutation_prob, eta=settings.mutation_eta),
+        sbx(prob=settings.crossover_prob, eta=settings.crossover_eta),
+        pm(prob_var=settings.mutation_prob, eta=settings.mutation_eta),
         repair=repair,
-        eliminate_duplicates=DefaultDuplicateElimination(),
+        eliminate_duplicates=LeanDuplicateElimination() if lean else DefaultDuplicateElimination(),
         n_max_iterations=100,
     )
 
 
-def algorithm1(settings: NSGASettings) -> NSGA2:
-    """The paper's Algorithm 1: NSGA-II over (lam, eta, level) with :class:`StepNichedSurvival`."""
+def algorithm1(settings: NSGASettings, *, lean: bool = True) -> NSGA2:
+    """The paper's Algorithm 1: NSGA-II over (lam, eta, level) with :class:`StepNichedSurvival`.
+
+    ``lean`` (the default): pymoo's operators as :mod:`vopf_study.optimize.lean`
+    writes them, the same results bit for bit in a fraction of the time; False:
+    pymoo's own classes (the baseline of ``benchmarks/bench_study.py --part lean``).
+    """
     repair = StepIndexRepair()
-    algo = NSGA2(
+    algo = (LeanNSGA2 if lean else NSGA2)(
         pop_size=settings.pop_size,
         sampling=StratifiedSampling(),
-        mating=_mating(settings, repair),
+        mating=_mating(settings, repair, lean),
         survival=StepNichedSurvival(crowding=settings.crowding),
         repair=repair,
-        eliminate_duplicates=True,
+        eliminate_duplicates=LeanDuplicateElimination() if lean else True,
     )
     algo.tournament_type = "comp_by_rank_and_crowding"  # what niche_tournament does
     return algo
 
 
-def plain_nsga2(settings: NSGASettings, pop_size: int) -> NSGA2:
+def plain_nsga2(settings: NSGASettings, pop_size: int, *, lean: bool = True) -> NSGA2:
     """Plain NSGA-II over (lam, eta): pymoo's rank-and-crowding survival.
 
     The sampling, tournament (Deb's crowded comparison: rank, then crowding),
     SBX, mutation and mating are Algorithm 1's, so that the comparison between
-    the two is about the survival and the shared population alone.
+    the two is about the survival and the shared population alone. ``lean`` as
+    in :func:`algorithm1`.
     """
-    algo = NSGA2(
-        pop_size=pop_size,
-        sampling=StratifiedSampling(),
-        mating=_mating(settings, None),
-        eliminate_duplicates=True,
-    )
+    if lean:
+        algo: NSGA2 = LeanNSGA2(
+            pop_size=pop_size,
+            sampling=StratifiedSampling(),
+            mating=_mating(settings, None, lean),
+            survival=LeanRankAndCrowding(),
+            eliminate_duplicates=LeanDuplicateElimination(),
+        )
+    else:
+        algo = NSGA2(
+            pop_size=pop_size,
+            sampling=StratifiedSampling(),
+            mating=_mating(settings, None, lean),
+            eliminate_duplicates=True,
+        )
     algo.tournament_type = "comp_by_rank_and_crowding"
     return algo
 

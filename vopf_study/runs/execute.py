@@ -49,7 +49,7 @@ from vopf_study.studies.compute import (
 )
 from vopf_study.studies.config import Study, parse_study
 
-CHECKPOINT_EVERY = 1.0  # [s] default least time between generation checkpoints
+CHECKPOINT_EVERY = 10.0  # [s] default least time between generation checkpoints
 
 
 def run_study(
