@@ -175,3 +175,27 @@ def test_plain_nsga2_lean_is_pymoo_bit_for_bit(setting: Setting) -> None:
     stock = drive(plain_nsga2(settings, 24, lean=False), problem, settings.n_gen, seed=3)
     assert lean.evaluator.n_eval == stock.evaluator.n_eval
     _same(_state(lean), _state(stock))
+
+
+@pytest.mark.parametrize("name", ["zdt1", "tnk", "bnh"])
+def test_lean_nsga2_on_pymoos_test_problems(name: str) -> None:
+    # pymoo's own problems, with its default operators (the tnk and bnh constraints
+    # leave part of each population infeasible)
+    from pymoo.algorithms.moo.nsga2 import NSGA2
+    from pymoo.problems import get_problem
+
+    from vopf_study.optimize.lean import LeanNSGA2, LeanSBX
+
+    problem = get_problem(name)
+    lean = LeanNSGA2(
+        pop_size=40,
+        crossover=LeanSBX(eta=15, prob=0.9),
+        mutation=LeanPM(eta=20),
+        survival=LeanRankAndCrowding(),
+        eliminate_duplicates=LeanDuplicateElimination(),
+    )
+    stock = NSGA2(pop_size=40)
+    a = drive(lean, problem, 25, seed=4)
+    b = drive(stock, problem, 25, seed=4)
+    assert a.evaluator.n_eval == b.evaluator.n_eval
+    _same(_state(a), _state(b))
