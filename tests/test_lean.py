@@ -150,9 +150,19 @@ def test_duplicates_are_pymoos() -> None:
     assert 30 in LeanDuplicateElimination().do(pop, off, return_indices=True)[2]
 
 
-def test_lean_mutation_refuses_a_copy() -> None:
-    with pytest.raises(ValueError, match="mutates in place only"):
-        LeanPM().do(None, Population.empty(1), inplace=False)
+def test_lean_mutation_as_pymoos_in_place_or_on_a_copy() -> None:
+    from pymoo.operators.mutation.pm import PM
+
+    problem = Problem(n_var=3, n_obj=2, xl=0.0, xu=1.0)
+    X = np.random.default_rng(5).uniform(0.0, 1.0, (30, 3))
+    for inplace in (True, False):
+        pop, ref = Population.new("X", X), Population.new("X", X)
+        a = LeanPM(eta=20).do(problem, pop, inplace, random_state=np.random.default_rng(9))
+        b = PM(eta=20).do(problem, ref, inplace, random_state=np.random.default_rng(9))
+        np.testing.assert_array_equal(a.get("X"), b.get("X"))
+        assert (a is pop) is inplace
+        assert not np.array_equal(a.get("X"), X)  # some members mutated
+        np.testing.assert_array_equal(pop.get("X"), a.get("X") if inplace else X)
 
 
 def test_algorithm1_lean_is_pymoo_bit_for_bit(setting: Setting) -> None:

@@ -17,6 +17,7 @@ to the individuals' attributes. The fronts are therefore the same bit for bit
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import numpy as np
@@ -274,7 +275,7 @@ class LeanSBX(SBX):
 
 
 class LeanPM(PM):
-    """Polynomial mutation (pymoo's ``PM`` and ``Mutation.do``), in place."""
+    """Polynomial mutation (pymoo's ``PM`` and ``Mutation.do``)."""
 
     @default_random_state
     def do(
@@ -287,7 +288,7 @@ class LeanPM(PM):
         **kwargs: Any,
     ) -> Any:
         if not inplace:
-            raise ValueError("LeanPM: mutates in place only (`inplace` must be True)")
+            pop = copy.deepcopy(pop)
         Xp = self._do(problem, x_of(pop), *args, random_state=random_state, **kwargs)
         mut = random_state.random(size=len(pop)) <= get(self.prob, size=len(pop))
         set_x(pop[mut], Xp[mut])
