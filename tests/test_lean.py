@@ -44,8 +44,8 @@ def _population(G: np.ndarray) -> Population:
 
 def _state(algo) -> tuple[np.ndarray, ...]:  # type: ignore[no-untyped-def]
     X, F, G = algo.pop.get("X", "F", "G")
-    rank, crowd = algo.pop.get("rank", "crowding")
-    return X, F, G, rank.astype(float), crowd.astype(float), algo.opt.get("X")
+    rank, crowd, born = algo.pop.get("rank", "crowding", "n_gen")
+    return X, F, G, rank.astype(float), crowd.astype(float), born, algo.opt.get("X")
 
 
 def _same(a: tuple[np.ndarray, ...], b: tuple[np.ndarray, ...]) -> None:

@@ -50,9 +50,11 @@ from vopf_study.engine import _cache
 from vopf_study.optimize.checkpoint import Checkpoint
 from vopf_study.optimize.lean import (
     LeanDuplicateElimination,
+    LeanNoRepair,
     LeanNSGA2,
     LeanPM,
     LeanRankAndCrowding,
+    LeanRepair,
     LeanSBX,
 )
 from vopf_study.optimize.problem import Setting, StepIndexRepair, StratifiedSampling, VOPFProblem
@@ -263,13 +265,17 @@ def niche_tournament(
     return winner[:, None].astype(int, copy=False)
 
 
+class LeanStepIndexRepair(LeanRepair, StepIndexRepair):
+    """:class:`StepIndexRepair`, its result written back as the lean operators write."""
+
+
 def _mating(settings: NSGASettings, repair: Any, lean: bool = True) -> Mating:
     sbx, pm = (LeanSBX, LeanPM) if lean else (SBX, PM)
     return OversamplingMating(
         TournamentSelection(func_comp=niche_tournament),
         sbx(prob=settings.crossover_prob, eta=settings.crossover_eta),
         pm(prob_var=settings.mutation_prob, eta=settings.mutation_eta),
-        repair=repair,
+        repair=LeanNoRepair() if repair is None and lean else repair,
         eliminate_duplicates=LeanDuplicateElimination() if lean else DefaultDuplicateElimination(),
         n_max_iterations=100,
     )
@@ -282,7 +288,7 @@ def algorithm1(settings: NSGASettings, *, lean: bool = True) -> NSGA2:
     writes them, the same results bit for bit in a fraction of the time; False:
     pymoo's own classes (the baseline of ``benchmarks/bench_study.py --part lean``).
     """
-    repair = StepIndexRepair()
+    repair = LeanStepIndexRepair() if lean else StepIndexRepair()
     algo = (LeanNSGA2 if lean else NSGA2)(
         pop_size=settings.pop_size,
         sampling=StratifiedSampling(),

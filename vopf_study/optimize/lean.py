@@ -26,6 +26,7 @@ from pymoo.core.duplicate import DefaultDuplicateElimination
 from pymoo.core.evaluator import Evaluator
 from pymoo.core.individual import Individual
 from pymoo.core.population import Population
+from pymoo.core.repair import Repair
 from pymoo.core.variable import get
 from pymoo.operators.crossover.sbx import SBX
 from pymoo.operators.mutation.pm import PM
@@ -310,6 +311,26 @@ class LeanEvaluator(Evaluator):
             ind.evaluated.update(keys)
 
 
+class LeanNoRepair(Repair):
+    """No repair: pymoo's ``NoRepair`` writes every member's ``X`` back as a copy of
+    itself; this one leaves the population as it is (the same values)."""
+
+    def do(self, problem: Any, pop: Any, **kwargs: Any) -> Any:
+        return pop
+
+
+class LeanRepair(Repair):
+    """A repair whose :meth:`_do` maps the matrix of ``X`` (pymoo's ``Repair``), written
+    back to the members directly."""
+
+    def do(self, problem: Any, pop: Any, **kwargs: Any) -> Any:
+        X = x_of(pop)
+        if self.vtype is not None:
+            X = X.astype(self.vtype)
+        set_x(pop, self._do(problem, X, **kwargs))
+        return pop
+
+
 class LeanNSGA2(NSGA2):
     """pymoo's NSGA-II with :class:`LeanEvaluator`; its optimum (the first front, or the
     least infeasible) read directly."""
@@ -317,6 +338,21 @@ class LeanNSGA2(NSGA2):
     def __init__(self, **kwargs: Any) -> None:
         kwargs.setdefault("evaluator", LeanEvaluator())
         super().__init__(**kwargs)
+
+    def infill(self) -> Population | None:
+        """pymoo's ``Algorithm.infill``: the children, each marked with the generation."""
+        if self.problem is None:
+            raise RuntimeError("LeanNSGA2: call `setup(problem)` before `next()`")
+        if not self.is_initialized:
+            self._initialize()
+            infills = self._initialize_infill()
+        else:
+            infills = self._infill()
+        if infills is not None:
+            for ind in infills:  # Individual.set of a key that is no attribute: its data
+                ind.data["n_gen"] = self.n_iter
+                ind.data["n_iter"] = self.n_iter
+        return infills  # type: ignore[no-any-return]
 
     def _set_optimum(self, **kwargs: Any) -> None:
         cv = cv_of(self.pop)
@@ -331,8 +367,10 @@ __all__ = [
     "LeanDuplicateElimination",
     "LeanEvaluator",
     "LeanNSGA2",
+    "LeanNoRepair",
     "LeanPM",
     "LeanRankAndCrowding",
+    "LeanRepair",
     "LeanSBX",
     "blank_individuals",
     "cv_of",
