@@ -82,6 +82,9 @@ def test_set_column_gives_each_individual_its_own_row() -> None:
     F[:] = -1.0  # the rows are copies
     assert pop.get("F").tolist() == [[0.0, 1.0], [2.0, 3.0], [4.0, 5.0]]
     assert pop.get("tag").tolist() == [7, 8, 9]
+    set_column(pop, "H", np.zeros((3, 0)))
+    assert [ind.H.shape for ind in pop] == [(0,)] * 3
+    set_column(Population.empty(0), "F", np.zeros((0, 2)))  # nothing to set
     with pytest.raises(ValueError, match=r"set_column: 2 values of 'F' for a population of 3"):
         set_column(pop, "F", np.zeros((2, 2)))
 

@@ -98,6 +98,11 @@ def set_column(pop: Any, key: str, values: Any) -> None:
             f"set_column: {len(values)} values of {key!r} for a population of {len(pop)}"
         )
     if isinstance(values, np.ndarray) and values.ndim >= 2 and key in _ARRAYS:
+        if len(values) and values[0].size == 0:  # no such constraints: one empty row
+            empty = values[0].copy()
+            for ind in pop:
+                setattr(ind, key, empty)
+            return
         for ind, row in zip(pop, values, strict=True):  # a row of a 2-d array is a view
             setattr(ind, key, row.copy())
         return
