@@ -3,9 +3,9 @@
 pymoo reads and writes a population through ``Population.get`` and
 ``Population.set``, which call ``Individual.get`` / ``Individual.set`` per key
 and individual; these test ``hasattr`` first, which for ``CV`` and ``FEAS``
-evaluates the property twice. In the paper's section 3.4 study (population 800,
-and 20 per-level runs of 40, 145 generations each) that bookkeeping took over
-half the run and the rollouts under a tenth (``py-spy`` of ``vopf run
+evaluates the property twice. In the paper's section 3.4 study (per robot,
+Algorithm 1 at population 800 and ten per-level runs of 80, 145 generations
+each) that bookkeeping took over half the run and the rollouts under a tenth (``py-spy`` of ``vopf run
 studies/paper_3_4.toml``, docs/performance.md).
 
 Each class here is the pymoo class of the same role with the same arithmetic, in
