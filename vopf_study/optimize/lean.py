@@ -5,8 +5,8 @@ pymoo reads and writes a population through ``Population.get`` and
 and individual; these test ``hasattr`` first, which for ``CV`` and ``FEAS``
 evaluates the property twice. In the paper's section 3.4 study (per robot,
 Algorithm 1 at population 800 and ten per-level runs of 80, 145 generations
-each) that bookkeeping took over half the run and the rollouts under a tenth (``py-spy`` of ``vopf run
-studies/paper_3_4.toml``, docs/performance.md).
+each) that bookkeeping took over half the run and the rollouts under a tenth
+(``py-spy`` of ``vopf run studies/paper_3_4.toml``, docs/performance.md).
 
 Each class here is the pymoo class of the same role with the same arithmetic, in
 the same order, on the same random draws; only the reads and writes go straight
