@@ -20,7 +20,6 @@ from vopf_study.optimize.lean import (
     LeanRankAndCrowding,
     blank_individuals,
     cv_of,
-    feasible_of,
     set_column,
     split_by_feasibility,
     x_of,
@@ -59,7 +58,7 @@ def test_columns_read_as_pymoo_reads_them() -> None:
     pop = _population(G)
     np.testing.assert_array_equal(x_of(pop), pop.get("X"))
     np.testing.assert_array_equal(cv_of(pop), pop.get("CV"))
-    np.testing.assert_array_equal(feasible_of(pop), pop.get("FEAS"))
+    np.testing.assert_array_equal(cv_of(pop) <= 0.0, pop.get("FEAS"))  # cv_eps 0
     assert cv_of(pop)[:, 0].tolist() == [0.0, 0.5, 0.5, 0.0, 3.0]
     feas, infeas = split_by_feasibility(pop)
     assert feas.tolist() == [0, 3]

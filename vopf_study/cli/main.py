@@ -107,7 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", metavar="DIR",
                    help="carry on the interrupted run in DIR (its study and seed)")  # fmt: skip
     # the default is vopf_study.runs.execute.CHECKPOINT_EVERY (not imported here: the
-    # command line starts without numba; tests/test_checkpoint.py holds them equal)
+    # command line starts without numba; tests/test_resume.py holds them equal)
     p.add_argument("--checkpoint-every", metavar="SECONDS", type=non_negative_float, default=10.0,
                    help="least time between two generation checkpoints; 0: after every "
                         "generation (10)")  # fmt: skip

@@ -309,21 +309,26 @@ def plain_nsga2(settings: NSGASettings, pop_size: int, *, lean: bool = True) -> 
     the two is about the survival and the shared population alone. ``lean`` as
     in :func:`algorithm1`.
     """
+    return rank_and_crowding_nsga2(
+        pop_size, StratifiedSampling(), _mating(settings, None, lean), lean
+    )
+
+
+def rank_and_crowding_nsga2(
+    pop_size: int, sampling: Any, mating: Mating, lean: bool = True
+) -> NSGA2:
+    """NSGA-II with pymoo's rank-and-crowding survival and duplicate elimination (the lean
+    operators, or pymoo's own with ``lean`` False) and Deb's crowded-comparison tournament."""
     if lean:
         algo: NSGA2 = LeanNSGA2(
             pop_size=pop_size,
-            sampling=StratifiedSampling(),
-            mating=_mating(settings, None, lean),
+            sampling=sampling,
+            mating=mating,
             survival=LeanRankAndCrowding(),
             eliminate_duplicates=LeanDuplicateElimination(),
         )
     else:
-        algo = NSGA2(
-            pop_size=pop_size,
-            sampling=StratifiedSampling(),
-            mating=_mating(settings, None, lean),
-            eliminate_duplicates=True,
-        )
+        algo = NSGA2(pop_size=pop_size, sampling=sampling, mating=mating, eliminate_duplicates=True)
     algo.tournament_type = "comp_by_rank_and_crowding"
     return algo
 

@@ -29,9 +29,14 @@ from pymoo.core.problem import Problem
 from pymoo.operators.sampling.rnd import FloatRandomSampling
 
 from vopf_runtime.dwa import GAIN_NAMES, DwaGains
-from vopf_study.optimize.algorithms import NSGASettings, _mating, drive, non_dominated
+from vopf_study.optimize.algorithms import (
+    NSGASettings,
+    _mating,
+    drive,
+    non_dominated,
+    rank_and_crowding_nsga2,
+)
 from vopf_study.optimize.checkpoint import Checkpoint
-from vopf_study.optimize.lean import LeanDuplicateElimination, LeanNSGA2, LeanRankAndCrowding
 from vopf_study.optimize.problem import Setting
 
 __all__ = ["BOUNDS", "POLICIES", "DwaProblem", "DwaRun", "dwa_nsga2", "run_dwa"]
@@ -78,15 +83,9 @@ class DwaProblem(Problem):
 def dwa_nsga2(settings: NSGASettings) -> NSGA2:
     """pymoo's NSGA-II: uniform sampling, the field's mating, rank-and-crowding survival
     (the lean operators of :mod:`vopf_study.optimize.lean`, pymoo's results bit for bit)."""
-    algo = LeanNSGA2(
-        pop_size=settings.pop_size,
-        sampling=FloatRandomSampling(),
-        mating=_mating(settings, None),
-        survival=LeanRankAndCrowding(),
-        eliminate_duplicates=LeanDuplicateElimination(),
+    return rank_and_crowding_nsga2(
+        settings.pop_size, FloatRandomSampling(), _mating(settings, None)
     )
-    algo.tournament_type = "comp_by_rank_and_crowding"
-    return algo
 
 
 @dataclass(frozen=True, eq=False)

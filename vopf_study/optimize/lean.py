@@ -64,11 +64,6 @@ def cv_of(pop: Any) -> np.ndarray:
     return (np.maximum(0.0, G - 0.0).sum(axis=1) + 0.0)[:, None]  # constr_to_cv, calc_cv
 
 
-def feasible_of(pop: Any) -> np.ndarray:
-    """pymoo's feasibility flags, shape (n, 1) (``pop.get("FEAS")``: CV <= 0)."""
-    return cv_of(pop) <= 0.0
-
-
 def split_by_feasibility(pop: Any) -> tuple[np.ndarray, np.ndarray]:
     """Indices of the feasible members and of the infeasible ones, least violation first.
 
@@ -379,7 +374,6 @@ __all__ = [
     "LeanSBX",
     "blank_individuals",
     "cv_of",
-    "feasible_of",
     "set_column",
     "set_x",
     "split_by_feasibility",
