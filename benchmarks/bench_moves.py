@@ -7,6 +7,11 @@ the index, a 30 m travel budget), on one numba thread; plain, and with issue 12'
 setting (`benchmarks/barn_train_size_noise.toml`: centre noise sigma 0.02 m, 2 %
 of discs missed per move, pose noise sigma 0.01 m, ``keep`` 0.13 m).
 
+The CPU time is the least of two evaluations in one process; the last column is the
+first of them, which with noise also draws the table of sensing draws that later
+evaluations reuse (``PackedScenes.draws``; docs/performance.md, "Drawing the noise
+once").
+
 The baseline is ``--baseline`` (a git revision) checked out into a temporary
 worktree; each round runs the baseline and this tree in fresh processes, one after
 the other, and takes the least CPU time of two evaluations in each (these machines
@@ -52,12 +57,12 @@ k = rng.integers(0, steps.size, m)
 X = np.column_stack([lam, eta, steps[k]])
 numba.set_num_threads(1)
 setting.evaluate(X[:1])  # compile or load
-best = float("inf")
+times = []
 for _ in range(2):
     t = time.process_time()
     res = setting.evaluate(X)
-    best = min(best, time.process_time() - t)
-print(json.dumps({"cpu": best, "moves": int(res.moves.sum())}))
+    times.append(time.process_time() - t)
+print(json.dumps({"cpu": min(times), "first": times[0], "moves": int(res.moves.sum())}))
 """
 
 
@@ -119,8 +124,9 @@ def main() -> None:
             print(f"baseline {args.baseline}, {args.candidates} candidates x 140 BARN worlds, "
                   f"1 numba thread, least CPU of 2 per process\n")  # fmt: skip
             print("| setting | round | baseline CPU [s] | this tree CPU [s] | moves "
-                  "| baseline µs/move | this tree µs/move | baseline / this tree |")  # fmt: skip
-            print("|---|---:|---:|---:|---:|---:|---:|---:|")
+                  "| baseline µs/move | this tree µs/move | baseline / this tree "
+                  "| this tree, first evaluation [s] |")  # fmt: skip
+            print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
             ratios: dict[str, list[float]] = {}
             for setting in args.settings:
                 study = STUDIES[setting]
@@ -138,7 +144,8 @@ def main() -> None:
                     ratios.setdefault(setting, []).append(ratio)
                     print(f"| {setting} | {r + 1} | {a['cpu']:.2f} | {b['cpu']:.2f} | "
                           f"{b['moves']:,} | {a['cpu'] / a['moves'] * 1e6:.2f} | "
-                          f"{b['cpu'] / b['moves'] * 1e6:.2f} | {ratio:.2f}x |")  # fmt: skip
+                          f"{b['cpu'] / b['moves'] * 1e6:.2f} | {ratio:.2f}x | "
+                          f"{b['first']:.2f} |")  # fmt: skip
             print()
             for setting, rs in ratios.items():
                 print(f"{setting}: median speed-up {statistics.median(rs):.2f}x "

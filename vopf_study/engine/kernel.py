@@ -24,6 +24,7 @@ from vopf_runtime.law import ARRIVED, LOOSE, MOVED
 from vopf_runtime.law import STALLED as STALLED_MOVE
 from vopf_runtime.memory import CAPACITY as TRACKS
 from vopf_runtime.memory import TRACK_SIZE, scratch_size
+from vopf_runtime.noise import CENTRE_X, CENTRE_Y, DROPOUT, RANGE
 from vopf_runtime.policy import CLEARANCE
 from vopf_runtime.sensing import DISC, FULL, LIDAR
 from vopf_study.engine._cache import invalidate_stale_kernels
@@ -47,6 +48,8 @@ from vopf_study.engine.law import (
     memory_update,
     monitor_start,
     monitor_watch,
+    noise_gaussian,
+    noise_uniform,
     noisy_centre,
     noisy_pose,
     noisy_range,
@@ -208,8 +211,8 @@ def _field(qx, qy, gx, gy, src, m, terms, lam, eta, zeta, rho0, virtual):
 def rollout(
     sx, sy, gx, gy, obstacles, lam, eta, step, robot_radius, zeta, rho0, virtual, max_steps,
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
-    use_index, grid_meta, nb_start, nb_items, near_start, near_items, noise, keep, memory,
-    watch, kinematics, dwa, path, clearance,
+    use_index, grid_meta, nb_start, nb_items, near_start, near_items, noise, draws, draw_rows,
+    keep, memory, watch, kinematics, dwa, path, clearance,
 ):  # fmt: skip
     """Fill ``path[:n]`` and ``clearance[:n]``; return ``(n, status, escapes)``.
 
@@ -228,6 +231,9 @@ def rollout(
     senses (from its true pose) noisy ranges or disc centres, placed in the world
     from the pose it believes; it moves by the displacement it computes there.
     ``path`` and ``clearance`` are the true ones. All zero: the exact rollout.
+    ``draws`` holds this scene's sensing draws for the moves below ``draw_rows``, as
+    :func:`disc_draws` or :func:`beam_draws` fill them (the same numbers, drawn once
+    for every candidate); later moves draw their own (``draw_rows`` 0: every move).
 
     ``keep`` [m] >= 0: the clearance the controller keeps (docs/model.md):
     every sensed obstacle is grown by it before the law, the escape and the landing
@@ -417,7 +423,8 @@ def rollout(
                             sensed_clear = c
             elif sensor == DISC and remembering:  # the law sees the memory's discs
                 m = _sense_discs(lx, ly, qx, qy, near, near_ids, near_cent, k, sensor_range,
-                                 noisy, sigma, dropout, seed, moves, sensed)  # fmt: skip
+                                 noisy, sigma, dropout, seed, moves, draws, draw_rows, n_obs,
+                                 sensed)  # fmt: skip
                 if smoothing:  # placed again from the pose the robot believes
                     for i in range(m):
                         sensed[i, 0] = sensed[i, 0] + (bx - lx)
@@ -451,9 +458,12 @@ def rollout(
                 for i in range(k):
                     if not near_cent[i] - near[i, 2] <= sensor_range:  # surface_distance
                         continue
-                    if disc_missed(dropout, seed, moves, near_ids[i]):
+                    missed, ox, oy = _disc_sensed(
+                        near[i, 0], near[i, 1], sigma, dropout, seed, moves, near_ids[i], draws,
+                        draw_rows, n_obs,
+                    )  # fmt: skip
+                    if missed:
                         continue
-                    ox, oy = noisy_centre(near[i, 0], near[i, 1], sigma, seed, moves, near_ids[i])
                     # relative to the robot, placed from the pose it believes
                     sensed[m, 0] = ox + (bx - qx)
                     sensed[m, 1] = oy + (by - qy)
@@ -476,7 +486,14 @@ def rollout(
                 sensed_clear = math.inf
                 for b in range(beams):
                     t = ranges[b]
-                    if noisy:
+                    if noisy and moves < draw_rows:  # noisy_range, its draws from the table
+                        o = draws[moves * beams + b]
+                        if o != o:  # dropped
+                            t = math.inf
+                        elif not t > cast and sigma > 0.0:
+                            t = t + o
+                            t = min(max(t, 0.0), cast)
+                    elif noisy:
                         t = noisy_range(t, cast, sigma, dropout, seed, moves, b)
                     if t <= cast:
                         sensed[m, 0] = bx + t * ux[b]
@@ -600,9 +617,79 @@ def rollout(
     return n, MAX_STEPS, int(state[EVENTS])  # unreachable: the loop returns at moves == max_steps
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _disc_sensed(x, y, sigma, dropout, seed, moves, disc, draws, draw_rows, n_obs):
+    """``(missed, x', y')``: :func:`vopf_runtime.noise.disc_missed` and ``noisy_centre`` of
+    disc ``disc`` (centre ``(x, y)`` [m]) at move ``moves``, from ``draws`` below ``draw_rows``
+    (``x + offset`` is ``x + sigma * gaussian``, the very sum noisy_centre makes)."""
+    if moves < draw_rows:
+        b = 2 * (moves * n_obs + disc)
+        ox = draws[b]
+        if ox != ox:  # missed
+            return True, x, y
+        if sigma == 0.0:
+            return False, x, y
+        return False, x + ox, y + draws[b + 1]
+    if disc_missed(dropout, seed, moves, disc):
+        return True, x, y
+    ox, oy = noisy_centre(x, y, sigma, seed, moves, disc)
+    return False, ox, oy
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def disc_draws(seeds, sizes, starts, rows, sigma, dropout, out):
+    """Fill ``out`` with every disc's sensing draws for moves 0 .. rows - 1, per scene.
+
+    Scene j (``sizes[j]`` discs, seed ``seeds[j]``) fills ``out[starts[j]:]``: at
+    ``2 * (move * sizes[j] + disc)``, NaN twice if the disc is missed at that move
+    (:func:`vopf_runtime.noise.disc_missed`), else ``sigma * gaussian`` of its x and y
+    (``noisy_centre``'s offsets; 0 with ``sigma`` 0).
+    """
+    n_scenes = seeds.shape[0]
+    for t in prange(n_scenes * rows):
+        j = t // rows
+        s = t % rows
+        n = sizes[j]
+        seed = int(seeds[j])
+        base = starts[j] + 2 * s * n
+        for d in range(n):
+            if disc_missed(dropout, seed, s, d):
+                out[base + 2 * d] = math.nan
+                out[base + 2 * d + 1] = math.nan
+            elif sigma == 0.0:
+                out[base + 2 * d] = 0.0
+                out[base + 2 * d + 1] = 0.0
+            else:
+                out[base + 2 * d] = sigma * noise_gaussian(seed, CENTRE_X, s, d)
+                out[base + 2 * d + 1] = sigma * noise_gaussian(seed, CENTRE_Y, s, d)
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def beam_draws(seeds, beams, starts, rows, sigma, dropout, out):
+    """Fill ``out`` with every beam's draws for moves 0 .. rows - 1, per scene.
+
+    Scene j fills ``out[starts[j]:]``: at ``move * beams + beam``, NaN if the beam is
+    dropped at that move, else ``sigma * gaussian`` (:func:`vopf_runtime.noise.noisy_range`'s
+    draws; 0 with ``sigma`` 0).
+    """
+    n_scenes = seeds.shape[0]
+    for t in prange(n_scenes * rows):
+        j = t // rows
+        s = t % rows
+        seed = int(seeds[j])
+        base = starts[j] + s * beams
+        for b in range(beams):
+            if dropout > 0.0 and noise_uniform(seed, DROPOUT, s, b) < dropout:
+                out[base + b] = math.nan
+            elif sigma > 0.0:
+                out[base + b] = sigma * noise_gaussian(seed, RANGE, s, b)
+            else:
+                out[base + b] = 0.0
+
+
 @njit(cache=True, error_model="numpy")
 def _sense_discs(bx, by, qx, qy, near, near_ids, near_cent, k, sensor_range, noisy, sigma,
-                 dropout, seed, moves, sensed):  # fmt: skip
+                 dropout, seed, moves, draws, draw_rows, n_obs, sensed):  # fmt: skip
     """Fill ``sensed[:m]`` with the discs of ``near[:k]`` (centre distances ``near_cent``
     from the true position ``(qx, qy)``) the disc sensor reports, placed from the believed
     position ``(bx, by)``, not grown; return m. The disc branch's sensing, for the memory."""
@@ -614,9 +701,10 @@ def _sense_discs(bx, by, qx, qy, near, near_ids, near_cent, k, sensor_range, noi
             sensed[m, 0] = near[i, 0]
             sensed[m, 1] = near[i, 1]
         else:
-            if disc_missed(dropout, seed, moves, near_ids[i]):
+            missed, ox, oy = _disc_sensed(near[i, 0], near[i, 1], sigma, dropout, seed, moves,
+                                          near_ids[i], draws, draw_rows, n_obs)  # fmt: skip
+            if missed:
                 continue
-            ox, oy = noisy_centre(near[i, 0], near[i, 1], sigma, seed, moves, near_ids[i])
             sensed[m, 0] = ox + (bx - qx)  # relative to the robot, placed from its belief
             sensed[m, 1] = oy + (by - qy)
         sensed[m, 2] = near[i, 2]
@@ -733,8 +821,9 @@ def evaluate_batch(
     penalty, scale, window, turn, sharp_factor, inside_tolerance, inside_gain,
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
     use_index, grid_meta, nb_start, start_offsets, nb_items, nb_offsets, near_start,
-    near_items, near_offsets, noise, keep, memory, watch, kinematics, dwa,
-    out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes, out_turn,
+    near_items, near_offsets, noise, draws, draw_offsets, draw_rows, keep, memory, watch,
+    kinematics, dwa, out_d, out_alpha, out_min_safe, out_status, out_moves, out_length,
+    out_escapes, out_turn,
 ):  # fmt: skip
     """Roll out every (candidate, scene) pair in parallel; fill the ``out_*`` arrays.
 
@@ -745,8 +834,9 @@ def evaluate_batch(
     ``obstacles[offsets[j]:offsets[j + 1]]``; its index (:mod:`vopf_study.engine.index`) is
     ``grid_meta[j]``, ``nb_start[start_offsets[j]:start_offsets[j + 1]]`` and
     ``nb_items[nb_offsets[j]:nb_offsets[j + 1]]``; ``noise[j]`` its noise (see
-    :func:`rollout`); ``dwa[i]`` candidate i's DWA row (see :func:`rollout`; ``on`` 0:
-    the field). Outputs are (m, k).
+    :func:`rollout`), its sensing draws ``draws[draw_offsets[j]:]`` for the moves below
+    ``draw_rows`` (see :func:`rollout`); ``dwa[i]`` candidate i's DWA row (see
+    :func:`rollout`; ``on`` 0: the field). Outputs are (m, k).
     """
     m = params.shape[0]
     k = starts.shape[0]
@@ -768,7 +858,8 @@ def evaluate_batch(
             policy, use_index, grid_meta[j], nb_start[start_offsets[j]:start_offsets[j + 1]],
             nb_items[nb_offsets[j]:nb_offsets[j + 1]],
             near_start[start_offsets[j]:start_offsets[j + 1]],
-            near_items[near_offsets[j]:near_offsets[j + 1]], noise[j], keep, memory, watch,
+            near_items[near_offsets[j]:near_offsets[j + 1]], noise[j], draws[draw_offsets[j]:],
+            draw_rows, keep, memory, watch,
             kinematics, dwa[i], path, clearance,
         )  # fmt: skip
         d, alpha, min_safe, turning = objectives(

@@ -8,6 +8,7 @@ and returns per-candidate objectives and statuses as arrays.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -40,6 +41,15 @@ MAX_STEPS_DEFAULT = 2000
 # obstacles: scenes of at least this many go through the spatial index unless `index=`
 # says otherwise (measured by benchmarks/bench_index.py --part threshold; docs/performance.md)
 INDEX_FROM = 150
+# The sensing draws of a noisy batch (:meth:`PackedScenes.draws`): drawn once per scene and
+# move for every candidate when a call has at least DRAWS_FROM candidates (or the table is
+# already built), for the first moves that fit in DRAWS_BYTES; the later moves draw their
+# own. The same numbers either way (docs/performance.md, "Drawing the noise once").
+DRAWS_FROM = 16
+DRAWS_BYTES = 512 << 20
+_NO_DRAWS = np.zeros(1)
+_DRAWS: dict[tuple[Any, ...], tuple[np.ndarray, np.ndarray, int]] = {}
+_DRAWS_LOCK = threading.Lock()
 
 
 @dataclass(frozen=True, eq=False)
@@ -416,7 +426,7 @@ def simulate(
         sx, sy, gx, gy, obs, lam, eta, step, robot_radius, zeta, rho0, bool(virtual), max_steps,
         *options, table, table.shape[0], pol, bool(index), grid.meta, grid.start, grid.items,
         grid.near_start,
-        grid.near_items, noise_row, keep, memory_array(where, memory, sensor),
+        grid.near_items, noise_row, _NO_DRAWS, 0, keep, memory_array(where, memory, sensor),
         watch_array(options, stop_stuck), kin, dwa_row, path, clearance,
     )  # fmt: skip
     return Rollout(path[:n].copy(), clearance[:n].copy(), STATUS_NAMES[status], int(escapes))
@@ -455,6 +465,8 @@ class PackedScenes:
     starts: np.ndarray  # (k, 2) [m]
     goals: np.ndarray  # (k, 2) [m]
     ids: np.ndarray | None = None  # (k,) each scene's number in the packing it came from
+    root: PackedScenes | None = None  # the packing a subset was taken from (it holds the draws)
+    root_pos: np.ndarray | None = None  # (k,) each scene's position in ``root``
 
     def __post_init__(self) -> None:
         if self.ids is None:
@@ -514,13 +526,64 @@ class PackedScenes:
         offsets = np.zeros(pick.size + 1, dtype=np.int64)
         offsets[1:] = np.cumsum(sizes)
         parts = [self.obstacles[self.offsets[j] : self.offsets[j + 1]] for j in pick]
+        root = self if self.root is None else self.root
+        pos = pick if self.root_pos is None else np.asarray(self.root_pos)[pick]
         return PackedScenes(
             np.ascontiguousarray(np.concatenate(parts, axis=0).reshape(-1, 3)),
             offsets,
             np.ascontiguousarray(self.starts[pick]),
             np.ascontiguousarray(self.goals[pick]),
             np.asarray(self.ids)[pick],  # a scene keeps its number: its noise seed
+            root,
+            pos,
         )
+
+    def draws(
+        self, kind: int, beams: int, noise: Noise, max_steps: int, *, build: bool
+    ) -> tuple[np.ndarray, np.ndarray, int]:
+        """The sensing draws of every scene for its first moves, for the batch kernel.
+
+        ``kind`` is DISC or LIDAR (``beams`` beams); scene j's seed is
+        :func:`~vopf_runtime.noise.scene_seed` of ``noise.seed`` and its number
+        (:attr:`ids`). Returns ``(draws, starts, rows)``: scene j's draws for moves 0 ..
+        rows - 1 begin at ``draws[starts[j]]`` (:func:`~vopf_study.engine.kernel.disc_draws`,
+        :func:`~vopf_study.engine.kernel.beam_draws`). They are kept in the packing a
+        subset came from (:attr:`root`), for every subset of it, and shared by packings of
+        the same scenes (one table at a time, in this process); built only with ``build``
+        (without, and none kept, ``rows`` is 0), for as many moves, up to ``max_steps + 1``,
+        as fit in :data:`DRAWS_BYTES`.
+        """
+        root = self if self.root is None else self.root
+        pos = np.arange(self.n_scenes) if self.root_pos is None else np.asarray(self.root_pos)
+        disc = kind == kernel.DISC
+        sizes = np.diff(root.offsets) if disc else np.full(root.n_scenes, beams)
+        ids = np.asarray(root.ids, dtype=np.int64)
+        # the draws depend on the scenes' numbers and sizes, not on where their discs are
+        key = (kind, noise.range_sigma, noise.dropout, noise.seed, int(max_steps),
+               DRAWS_BYTES, sizes.tobytes(), ids.tobytes())  # fmt: skip
+        with _DRAWS_LOCK:
+            hit = _DRAWS.get(key)
+        if hit is None:
+            if not build:
+                return _NO_DRAWS, np.zeros(self.n_scenes, dtype=np.int64), 0
+            width = 2 * sizes if disc else sizes  # draws per scene and move
+            rows = int(min(max_steps + 1, DRAWS_BYTES // max(1, 8 * int(width.sum()))))
+            starts = np.zeros(root.n_scenes + 1, dtype=np.int64)
+            starts[1:] = np.cumsum(width * rows)
+            draws = np.empty(max(1, int(starts[-1])))
+            seeds = np.array([scene_seed(noise.seed, int(j)) for j in ids], dtype=np.float64)
+            if disc:
+                kernel.disc_draws(seeds, sizes.astype(np.int64), starts, rows,
+                                  noise.range_sigma, noise.dropout, draws)  # fmt: skip
+            else:
+                kernel.beam_draws(seeds, int(beams), starts, rows, noise.range_sigma,
+                                  noise.dropout, draws)  # fmt: skip
+            hit = (draws, starts, rows)
+            with _DRAWS_LOCK:
+                _DRAWS.clear()  # one table at a time: the noise of the study running
+                _DRAWS[key] = hit
+        draws, starts, rows = hit
+        return draws, starts[pos], rows
 
 
 def _flatten(grids: Sequence[GridIndex]) -> tuple[np.ndarray, ...]:
@@ -648,6 +711,12 @@ def evaluate_batch(
     if noise is not None:
         ids = np.asarray(packed.ids)
         noise_rows[:, 3] = [scene_seed(noise.seed, int(j)) for j in ids]
+    draws, draw_starts, draw_rows = _NO_DRAWS, np.zeros(packed.n_scenes, dtype=np.int64), 0
+    if noise is not None and (noise.range_sigma > 0.0 or noise.dropout > 0.0):
+        assert sensor is not None  # noise_array saw to a disc or lidar sensor
+        draws, draw_starts, draw_rows = packed.draws(
+            sensor.code, sensor.beams, noise, max_steps, build=p.shape[0] >= DRAWS_FROM
+        )
     index = use_index(where, index, packed.largest)
     if index:
         grids = packed.indexes(max(rho0, robot_radius) + keep)
@@ -656,7 +725,7 @@ def evaluate_batch(
     kernel.evaluate_batch(
         p, packed.obstacles, packed.offsets, packed.starts, packed.goals, robot_radius, margin,
         zeta, rho0, bool(virtual), max_steps, travel, *spec.kernel_args(), *options, tables,
-        tables.shape[1], pol, bool(index), *grids, noise_rows, keep,
+        tables.shape[1], pol, bool(index), *grids, noise_rows, draws, draw_starts, draw_rows, keep,
         memory_array(where, memory, sensor), watch_array(options, stop_stuck), kin, dwa_rows,
         out_d, out_alpha, out_min_safe, out_status, out_moves, out_length, out_escapes,
         out_turn,
