@@ -5,7 +5,9 @@ The work a training study spends its time on: one `Setting.evaluate` of
 of `benchmarks/barn_train_size.toml` (0.4 m robot, disc sensing 2 m, the escape,
 the index, a 30 m travel budget), on one numba thread; plain, and with issue 12's
 setting (`benchmarks/barn_train_size_noise.toml`: centre noise sigma 0.02 m, 2 %
-of discs missed per move, pose noise sigma 0.01 m, ``keep`` 0.13 m).
+of discs missed per move, pose noise sigma 0.01 m, ``keep`` 0.13 m); with ``--settings
+lidar-noise`` also the lidar with noise (`benchmarks/barn_train_size_lidar_noise.toml`:
+the lidar's 360 beams, range sigma 0.02 m, 2 % of the beams dropped, pose sigma 0.01 m).
 
 The CPU time is the least of two evaluations in one process; the last column is the
 first of them, which with noise also draws the table of sensing draws that later
@@ -36,7 +38,11 @@ import tempfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-STUDIES = {"plain": "barn_train_size.toml", "noise": "barn_train_size_noise.toml"}
+STUDIES = {
+    "plain": "barn_train_size.toml",
+    "noise": "barn_train_size_noise.toml",
+    "lidar-noise": "barn_train_size_lidar_noise.toml",
+}
 
 CHILD = r"""
 import json, sys, time
@@ -114,7 +120,7 @@ def main() -> None:
     parser.add_argument("--baseline", required=True, help="git revision to compare with")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--candidates", type=int, default=40)
-    parser.add_argument("--settings", nargs="+", default=list(STUDIES), choices=list(STUDIES))
+    parser.add_argument("--settings", nargs="+", default=["plain", "noise"], choices=list(STUDIES))
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp) / "baseline"

@@ -87,6 +87,10 @@ def test_the_table_gives_the_paths_of_the_draws_it_replaces(
     monkeypatch.setattr(ro, "DRAWS_BYTES", budget)
     tabled = batch(packed, params, sensor, noise=model, **kw)
     draws, starts, rows = packed.draws(sensor.code, sensor.beams, model, 600, build=False)
+    sizes = np.diff(packed.offsets) if sensor.kind == "disc" else np.full(5, sensor.beams)
+    width = 2 * sizes if sensor.kind == "disc" else sizes  # draws per scene and move
+    assert starts.tolist() == np.concatenate([[0], np.cumsum(width * rows)[:-1]]).tolist()
+    assert draws.size == int((width * rows).sum())
     moves = plain[FIELDS.index("moves")]
     if budget > 40_000:
         assert rows == 601  # every move the rollouts can make

@@ -658,7 +658,9 @@ def evaluate_batch(
     ``noise`` is as in :func:`simulate`, scene j's seed being
     :func:`vopf_runtime.noise.scene_seed` of ``noise.seed`` and j (its number in the
     packing it was taken from, :attr:`PackedScenes.ids`, also in a subset): every
-    candidate meets the same noise in a scene (common random numbers). ``keep``,
+    candidate meets the same noise in a scene (common random numbers); with
+    :data:`DRAWS_FROM` candidates or more those numbers are drawn once, for all of
+    them (:meth:`PackedScenes.draws`; the same paths bit for bit). ``keep``,
     ``memory`` and ``kinematics`` are as in :func:`simulate` (with a unicycle, ``moves``
     counts control periods and a candidate's step column is its commanded speed, per
     period). ``dwa``
