@@ -547,11 +547,12 @@ class PackedScenes:
         :func:`~vopf_runtime.noise.scene_seed` of ``noise.seed`` and its number
         (:attr:`ids`). Returns ``(draws, starts, rows)``: scene j's draws for moves 0 ..
         rows - 1 begin at ``draws[starts[j]]`` (:func:`~vopf_study.engine.kernel.disc_draws`,
-        :func:`~vopf_study.engine.kernel.beam_draws`). They are kept in the packing a
-        subset came from (:attr:`root`), for every subset of it, and shared by packings of
-        the same scenes (one table at a time, in this process); built only with ``build``
-        (without, and none kept, ``rows`` is 0), for as many moves, up to ``max_steps + 1``,
-        as fit in :data:`DRAWS_BYTES`.
+        :func:`~vopf_study.engine.kernel.beam_draws`). The table is drawn for the packing
+        a subset came from (:attr:`root`), so a race's rounds read one table, and kept in
+        this process, one at a time, keyed by the scenes' numbers and sizes and the noise
+        (the draws do not depend on where the discs are): packings of the same scenes share
+        it. Drawn only with ``build`` (without, and none kept, ``rows`` is 0), for as many
+        moves, up to ``max_steps + 1``, as fit in :data:`DRAWS_BYTES`.
         """
         root = self if self.root is None else self.root
         pos = np.arange(self.n_scenes) if self.root_pos is None else np.asarray(self.root_pos)
