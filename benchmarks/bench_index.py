@@ -69,7 +69,8 @@ def per_step(obs, start, goal, index: bool, repeat: int) -> tuple[float, int]:
     policy = np.array([0.0, STEP, STEP, 1.0])  # constant step
     args = (*start, *goal, obs, 0.6, 0.05, STEP, 0.1, 1.0, 2.0, True, steps,
             0, 2.0, 1, 0.1, False, esc, levels, 0, policy, index, g.meta, g.start, g.items,
-            g.near_start, g.near_items, np.zeros(4), 0.0, np.array([0.0, 0.0, 0.0, 1.0]),
+            g.near_start, g.near_items, np.zeros(4), np.zeros(1), 0, 0.0,
+            np.array([0.0, 0.0, 0.0, 1.0]),
             np.array([0.1, np.inf]),
             np.zeros(6), np.zeros(6), path, clear)  # fmt: skip
     n, _, _ = rollout(*args)

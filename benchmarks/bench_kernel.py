@@ -69,6 +69,8 @@ def time_numba(obs: np.ndarray, goal: tuple[float, float], repeat: int) -> tuple
         g.near_start,
         g.near_items,
         np.zeros(4),  # no noise
+        np.zeros(1),  # no table of draws (the noise's)
+        0,
         0.0,  # no keep
         np.array([0.0, 0.0, 0.0, 1.0]),  # no disc memory
         np.array([0.1, np.inf]),  # no stuck rule
