@@ -98,6 +98,9 @@ def test_the_table_gives_the_paths_of_the_draws_it_replaces(
         assert 0 < rows < int(moves.max())  # the later moves drew their own
     same(plain, tabled)
     assert int(moves.sum()) > 5 * 6 * 40  # the rollouts went somewhere
+    # and the draws matter: another seed's table gives other paths
+    other = batch(packed, params, sensor, noise=dataclasses.replace(model, seed=12), **kw)
+    assert not np.array_equal(other[FIELDS.index("d")], plain[FIELDS.index("d")])
 
 
 def test_a_subset_reads_the_table_of_the_packing_it_came_from(
