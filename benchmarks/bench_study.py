@@ -5,7 +5,7 @@
     PYTHONPATH=. python benchmarks/bench_study.py --part reproduce --repeat 3
     PYTHONPATH=. python benchmarks/bench_study.py --part reproduce --baseline REV --repeat 3
     PYTHONPATH=. python benchmarks/bench_study.py --part seeds --seeds 1 2 3 4 5 [--study F]
-    PYTHONPATH=. python benchmarks/bench_study.py --part lean --repeat 3
+    PYTHONPATH=. python benchmarks/bench_study.py --part columns --repeat 3
 
 (a) ``reproduce``: wall time of ``vopf reproduce`` in a fresh process, with numba's
     cache warm (one untimed run first), with ``--workers 1`` and with the default (the
@@ -16,10 +16,10 @@
     step-niched survival, the rounding repair, the stratified sampling) on the
     same ZDT1 with a step-level variable added, and Algorithm 1 on the real
     section 3.4 problem (100 rollouts per generation); ratios to pymoo's.
-(d) ``lean``: the section 3.4 study's NSGA-II runs (studies/paper_3_4.toml, the
-    0.7 m robot) with pymoo's own operators and with vopf's lean ones
-    (vopf_study/optimize/lean.py), interleaved in one process: Algorithm 1 at
-    population 800 and one per-level NSGA-II at population 40, the study's
+(d) ``columns``: the section 3.4 study's NSGA-II runs (studies/paper_3_4.toml, the
+    0.7 m robot) with pymoo's own classes and with vopf's NSGA-II on arrays
+    (vopf_study/optimize/columns.py), interleaved in one process: Algorithm 1 at
+    population 800 and one per-level NSGA-II at population 80, the study's
     generations; seconds per generation, their ratio, whether the final
     populations are the same bit for bit, and what a checkpoint of each costs.
 (c) ``seeds``: Algorithm 1 and per-level NSGA-II against the grid of
@@ -154,7 +154,7 @@ def bench_generation(n_gen: int, repeat: int) -> None:
               f"   ratio to pymoo {m / base:5.2f}")  # fmt: skip
 
 
-def bench_lean(repeat: int, n_gen: int | None) -> None:
+def bench_columns(repeat: int, n_gen: int | None) -> None:
     from vopf_study.cli.run import default_studies_dir
     from vopf_study.optimize.algorithms import algorithm1, drive, plain_nsga2
     from vopf_study.optimize.problem import Setting, VOPFProblem, step_levels
@@ -176,8 +176,9 @@ def bench_lean(repeat: int, n_gen: int | None) -> None:
             lambda lean: plain_nsga2(settings, per_level, lean=lean),
             VOPFProblem(setting, [steps[len(steps) // 2]], **bounds)),
     }  # fmt: skip
-    print(f"(d) pymoo's operators against vopf's lean ones, {robot.label}, {gens} generations, "
-          f"least of {repeat} interleaved runs (median in brackets):")  # fmt: skip
+    print(f"(d) pymoo's classes against vopf's NSGA-II on arrays, {robot.label}, "
+          f"{gens} generations, least of {repeat} interleaved runs "
+          f"(median in brackets):")  # fmt: skip
     for name, (make, problem) in cases.items():
         drive(make(True), problem, 3, 0)  # warm-up: imports, numba dispatch
         times: dict[bool, list[float]] = {False: [], True: []}
@@ -194,10 +195,10 @@ def bench_lean(repeat: int, n_gen: int | None) -> None:
         ratios = ", ".join(f"{x / y:.2f}x" for x, y in zip(times[False], times[True], strict=True))
         med = {k: statistics.median(v) * 1e3 for k, v in times.items()}
         print(f"    {name:36s} pymoo {a * 1e3:7.2f} ms ({med[False]:.2f})"
-              f"  lean {b * 1e3:7.2f} ms ({med[True]:.2f})"
+              f"  arrays {b * 1e3:7.2f} ms ({med[True]:.2f})"
               f"  {a / b:.2f}x (run by run {ratios}); same final population: {same}")  # fmt: skip
-        print(f"    {'':36s} a checkpoint of its state: pymoo {dumps[False] * 1e3:.0f} ms, "
-              f"lean {dumps[True] * 1e3:.0f} ms (least of 5)")  # fmt: skip
+        print(f"    {'':36s} a checkpoint of its state: pymoo {dumps[False] * 1e3:.1f} ms, "
+              f"arrays {dumps[True] * 1e3:.2f} ms (least of 5)")  # fmt: skip
 
 
 def _dump_seconds(algo, problem) -> float:  # type: ignore[no-untyped-def]
@@ -252,11 +253,11 @@ def bench_seeds(seeds: list[int], study_file: str | None) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=["reproduce", "generation", "seeds", "lean", "all"],
+    ap.add_argument("--part", choices=["reproduce", "generation", "seeds", "columns", "all"],
                     default="all")  # fmt: skip
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--n-gen", type=int, default=None,
-                    help="generations (--part generation: 100; lean: the study's)")  # fmt: skip
+                    help="generations (--part generation: 100; columns: the study's)")  # fmt: skip
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     ap.add_argument("--study", help="pareto study file for --part seeds (paper_3_4.toml)")
     ap.add_argument("--baseline", metavar="REV",
@@ -266,8 +267,8 @@ def main() -> None:
         bench_generation(args.n_gen or 100, args.repeat)
     if args.part in ("reproduce", "all"):
         bench_reproduce(args.repeat, args.baseline)
-    if args.part in ("lean", "all"):
-        bench_lean(args.repeat, args.n_gen)
+    if args.part in ("columns", "all"):
+        bench_columns(args.repeat, args.n_gen)
     if args.part in ("seeds", "all"):
         bench_seeds(args.seeds, args.study)
 

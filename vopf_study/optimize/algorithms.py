@@ -35,7 +35,6 @@ from typing import Any, Literal
 import numpy as np
 from numba import njit
 from pymoo.algorithms.moo.nsga2 import NSGA2
-from pymoo.core.algorithm import Algorithm
 from pymoo.core.duplicate import DefaultDuplicateElimination
 from pymoo.core.mating import Mating
 from pymoo.core.population import Population
@@ -48,19 +47,17 @@ from pymoo.util.randomized_argsort import randomized_argsort
 
 from vopf_study.engine import _cache
 from vopf_study.optimize.checkpoint import Checkpoint
-from vopf_study.optimize.lean import (
-    LeanDuplicateElimination,
-    LeanNoRepair,
-    LeanNSGA2,
-    LeanPM,
-    LeanRankAndCrowding,
-    LeanRepair,
-    LeanSBX,
+from vopf_study.optimize.columns import (
+    RANK_UNSET,
+    ColumnNSGA2,
+    RankAndCrowdingSurvival,
+    tournament,
+    violation,
 )
 from vopf_study.optimize.problem import Setting, StepIndexRepair, StratifiedSampling, VOPFProblem
 
 Crowding = Literal["objectives+eta", "objectives"]
-Progress = Callable[[Algorithm], None]
+Progress = Callable[[Any], None]  # called with the algorithm after each generation
 
 _NDS = NonDominatedSorting()
 _cache.configure()  # numba's cache outside the install tree, before the first njit below
@@ -141,31 +138,43 @@ class StepNichedSurvival(Survival):
         X = np.array([ind.X for ind in pop], dtype=np.float64)
         F = np.array([ind.F for ind in pop], dtype=np.float64)
         # pymoo's default CV of inequality constraints: the sum of max(0, G)
-        CV = np.maximum(np.array([ind.G for ind in pop], dtype=np.float64), 0.0).sum(axis=1)
+        CV = violation(np.array([ind.G for ind in pop], dtype=np.float64))
+        n = len(pop) if n_survive is None else n_survive
+        survivors, rank, crowd = self.select(X, F, CV, n, random_state)
+        for i in survivors:  # what the binary tournament of step 5 reads
+            pop[i].data["rank"] = int(rank[i])
+            pop[i].data["crowding"] = float(crowd[i])
+        return pop[survivors]
+
+    def select(
+        self, X: np.ndarray, F: np.ndarray, cv: np.ndarray | None, n_survive: int, rng: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The survivors (indices, in order), and every member's rank and crowding
+        (:class:`~vopf_study.optimize.columns.Survival`); ``cv`` None: no constraints."""
+        X = np.asarray(X, dtype=np.float64)
+        F = np.asarray(F, dtype=np.float64)
+        CV = np.zeros(len(X)) if cv is None else np.asarray(cv, dtype=np.float64)
         if X.shape[1] > self.level_column:
             levels = np.rint(X[:, self.level_column]).astype(np.int64)
         else:  # one step level: the problem has (lam, eta) alone
-            levels = np.zeros(len(pop), dtype=np.int64)
+            levels = np.zeros(len(X), dtype=np.int64)
         uniq = np.unique(levels)
         members = [np.flatnonzero(levels == u) for u in uniq]
-        quota = shares(len(pop) if n_survive is None else n_survive, [m.size for m in members])
+        quota = shares(n_survive, [m.size for m in members])
         survivors: list[int] = []
-        rank = np.full(len(pop), np.iinfo(np.int64).max // 2, dtype=np.int64)
-        crowd = np.zeros(len(pop))
+        rank = np.full(len(X), RANK_UNSET, dtype=np.int64)
+        crowd = np.zeros(len(X))
         for idx, q in zip(members, quota, strict=True):
             if q == 0:
                 continue
             feas = idx[CV[idx] <= 0.0]
             infeas = idx[CV[idx] > 0.0]
-            chosen = self._rank_and_crowd(X, F, feas, int(q), rank, crowd, random_state)
+            chosen = self._rank_and_crowd(X, F, feas, int(q), rank, crowd, rng)
             if len(chosen) < q:  # fill up with the least infeasible of this level
                 order = infeas[np.argsort(CV[infeas], kind="stable")]
                 chosen.extend(order[: q - len(chosen)].tolist())
             survivors.extend(chosen)
-        for i in survivors:  # what the binary tournament of step 5 reads
-            pop[i].data["rank"] = int(rank[i])
-            pop[i].data["crowding"] = float(crowd[i])
-        return pop[survivors]
+        return np.asarray(survivors, dtype=np.int64), rank, crowd
 
     def _rank_and_crowd(
         self,
@@ -226,7 +235,9 @@ class OversamplingMating(Mating):
     in the first round fills it at once; the surplus is dropped unevaluated.
     """
 
-    def __init__(self, *args: Any, factor: float = 1.25, **kwargs: Any) -> None:
+    FACTOR = 1.25
+
+    def __init__(self, *args: Any, factor: float = FACTOR, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.factor = factor
 
@@ -249,59 +260,68 @@ def niche_tournament(
     if P.shape[1] != 2:
         raise ValueError(f"niche_tournament: needs pairs; got {P.shape[1]} per tournament")
     rng = random_state if random_state is not None else np.random.default_rng()
-    cv = np.maximum(np.array([ind.G for ind in pop], dtype=np.float64), 0.0).sum(axis=1)
-    big = np.iinfo(np.int64).max // 2
-    rank = np.array([ind.data.get("rank", big) for ind in pop], dtype=np.int64)
+    cv = violation(np.array([ind.G for ind in pop], dtype=np.float64))
+    rank = np.array([ind.data.get("rank", RANK_UNSET) for ind in pop], dtype=np.int64)
     crowd = np.array([ind.data.get("crowding", 0.0) for ind in pop], dtype=np.float64)
-    a, b = P[:, 0], P[:, 1]
-    winner = np.where(rng.random(len(a)) < 0.5, a, b)
-    feasible = (cv[a] <= 0.0) & (cv[b] <= 0.0)
-    by = feasible & (crowd[a] != crowd[b])
-    winner = np.where(by, np.where(crowd[a] > crowd[b], a, b), winner)
-    by = feasible & (rank[a] != rank[b])
-    winner = np.where(by, np.where(rank[a] < rank[b], a, b), winner)
-    by = ~feasible & (cv[a] != cv[b])
-    winner = np.where(by, np.where(cv[a] < cv[b], a, b), winner)
+    winner = tournament(P, cv, rank, crowd, rng)
     return winner[:, None].astype(int, copy=False)
 
 
-class LeanStepIndexRepair(LeanRepair, StepIndexRepair):
-    """:class:`StepIndexRepair`, its result written back as the lean operators write."""
-
-
-def _mating(settings: NSGASettings, repair: Any, lean: bool = True) -> Mating:
-    sbx, pm = (LeanSBX, LeanPM) if lean else (SBX, PM)
+def _mating(settings: NSGASettings, repair: Any) -> Mating:
+    """pymoo's mating with Algorithm 1's operators (the baseline of ``lean=False``)."""
     return OversamplingMating(
         TournamentSelection(func_comp=niche_tournament),
-        sbx(prob=settings.crossover_prob, eta=settings.crossover_eta),
-        pm(prob_var=settings.mutation_prob, eta=settings.mutation_eta),
-        repair=LeanNoRepair() if repair is None and lean else repair,
-        eliminate_duplicates=LeanDuplicateElimination() if lean else DefaultDuplicateElimination(),
+        SBX(prob=settings.crossover_prob, eta=settings.crossover_eta),
+        PM(prob_var=settings.mutation_prob, eta=settings.mutation_eta),
+        repair=repair,
+        eliminate_duplicates=DefaultDuplicateElimination(),
         n_max_iterations=100,
     )
 
 
-def algorithm1(settings: NSGASettings, *, lean: bool = True) -> NSGA2:
+def _columns(
+    settings: NSGASettings, pop_size: int, sampling: Any, survival: Any, repair: Any = None
+) -> ColumnNSGA2:
+    return ColumnNSGA2(
+        pop_size,
+        sampling,
+        SBX(prob=settings.crossover_prob, eta=settings.crossover_eta),
+        PM(prob_var=settings.mutation_prob, eta=settings.mutation_eta),
+        survival,
+        repair=repair,
+        oversample=OversamplingMating.FACTOR,
+        n_max_iterations=100,
+    )
+
+
+Optimiser = NSGA2 | ColumnNSGA2
+
+
+def algorithm1(settings: NSGASettings, *, lean: bool = True) -> Optimiser:
     """The paper's Algorithm 1: NSGA-II over (lam, eta, level) with :class:`StepNichedSurvival`.
 
-    ``lean`` (the default): pymoo's operators as :mod:`vopf_study.optimize.lean`
-    writes them, the same results bit for bit in a fraction of the time; False:
-    pymoo's own classes (the baseline of ``benchmarks/bench_study.py --part lean``).
+    ``lean`` (the default): NSGA-II on arrays (:class:`~vopf_study.optimize.columns.ColumnNSGA2`),
+    pymoo's results bit for bit in a fraction of the time; False: pymoo's own
+    classes (the baseline of ``benchmarks/bench_study.py --part columns``).
     """
-    repair = LeanStepIndexRepair() if lean else StepIndexRepair()
-    algo = (LeanNSGA2 if lean else NSGA2)(
+    survival = StepNichedSurvival(crowding=settings.crowding)
+    if lean:
+        return _columns(settings, settings.pop_size, StratifiedSampling(), survival,
+                        StepIndexRepair()._do)  # fmt: skip
+    repair = StepIndexRepair()
+    algo = NSGA2(
         pop_size=settings.pop_size,
         sampling=StratifiedSampling(),
-        mating=_mating(settings, repair, lean),
-        survival=StepNichedSurvival(crowding=settings.crowding),
+        mating=_mating(settings, repair),
+        survival=survival,
         repair=repair,
-        eliminate_duplicates=LeanDuplicateElimination() if lean else True,
+        eliminate_duplicates=True,
     )
     algo.tournament_type = "comp_by_rank_and_crowding"  # what niche_tournament does
     return algo
 
 
-def plain_nsga2(settings: NSGASettings, pop_size: int, *, lean: bool = True) -> NSGA2:
+def plain_nsga2(settings: NSGASettings, pop_size: int, *, lean: bool = True) -> Optimiser:
     """Plain NSGA-II over (lam, eta): pymoo's rank-and-crowding survival.
 
     The sampling, tournament (Deb's crowded comparison: rank, then crowding),
@@ -309,32 +329,29 @@ def plain_nsga2(settings: NSGASettings, pop_size: int, *, lean: bool = True) -> 
     the two is about the survival and the shared population alone. ``lean`` as
     in :func:`algorithm1`.
     """
-    return rank_and_crowding_nsga2(
-        pop_size, StratifiedSampling(), _mating(settings, None, lean), lean
-    )
+    return rank_and_crowding_nsga2(settings, pop_size, StratifiedSampling(), lean=lean)
 
 
 def rank_and_crowding_nsga2(
-    pop_size: int, sampling: Any, mating: Mating, lean: bool = True
-) -> NSGA2:
-    """NSGA-II with pymoo's rank-and-crowding survival and duplicate elimination (the lean
-    operators, or pymoo's own with ``lean`` False) and Deb's crowded-comparison tournament."""
+    settings: NSGASettings, pop_size: int, sampling: Any, *, lean: bool = True
+) -> Optimiser:
+    """NSGA-II with pymoo's rank-and-crowding survival and duplicate elimination, Deb's
+    crowded-comparison tournament and Algorithm 1's SBX and mutation (on arrays, or
+    pymoo's own classes with ``lean`` False)."""
     if lean:
-        algo: NSGA2 = LeanNSGA2(
-            pop_size=pop_size,
-            sampling=sampling,
-            mating=mating,
-            survival=LeanRankAndCrowding(),
-            eliminate_duplicates=LeanDuplicateElimination(),
-        )
-    else:
-        algo = NSGA2(pop_size=pop_size, sampling=sampling, mating=mating, eliminate_duplicates=True)
+        return _columns(settings, pop_size, sampling, RankAndCrowdingSurvival())
+    algo = NSGA2(
+        pop_size=pop_size,
+        sampling=sampling,
+        mating=_mating(settings, None),
+        eliminate_duplicates=True,
+    )
     algo.tournament_type = "comp_by_rank_and_crowding"
     return algo
 
 
 def drive(
-    algo: Algorithm,
+    algo: Optimiser,
     problem: VOPFProblem,
     n_gen: int,
     seed: int,
@@ -342,7 +359,7 @@ def drive(
     *,
     checkpoint: Checkpoint | None = None,
     key: str = "run",
-) -> Algorithm:
+) -> Optimiser:
     """Run ``algo`` on ``problem`` for ``n_gen`` generations, one ``next()`` at a time.
 
     With a :class:`~vopf_study.optimize.checkpoint.Checkpoint`, the state is saved after

@@ -39,10 +39,11 @@ from pymoo.core.algorithm import Algorithm
 from pymoo.core.problem import Problem
 
 from vopf_runtime._atomic import atomic_write_bytes
+from vopf_study.optimize.columns import ColumnNSGA2
 
 T = TypeVar("T")
 STATE = "state.pkl"
-FORMAT = 1
+FORMAT = 2  # 2: the running algorithm is a ColumnNSGA2 (vopf_study.optimize.columns)
 _PROBLEM = "vopf-problem"
 
 
@@ -66,17 +67,17 @@ class _Unpickler(pickle.Unpickler):
         return self.problem
 
 
-def dump_algorithm(algo: Algorithm) -> bytes:
+def dump_algorithm(algo: Algorithm | ColumnNSGA2) -> bytes:
     """``algo`` pickled with its problem left out (a reference, see :func:`load_algorithm`)."""
     buf = io.BytesIO()
     _Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL).dump(algo)
     return buf.getvalue()
 
 
-def load_algorithm(data: bytes, problem: Problem) -> Algorithm:
+def load_algorithm(data: bytes, problem: Problem) -> Algorithm | ColumnNSGA2:
     """The algorithm of :func:`dump_algorithm`, attached to ``problem``."""
     algo = _Unpickler(data, problem).load()
-    if not isinstance(algo, Algorithm):
+    if not isinstance(algo, Algorithm | ColumnNSGA2):
         raise CheckpointError(f"checkpoint holds a {type(algo).__name__}, not an algorithm")
     return algo
 
@@ -180,12 +181,12 @@ class Checkpoint:
     def drive(
         self,
         key: str,
-        algo: Algorithm,
+        algo: Any,
         problem: Problem,
         n_gen: int,
         seed: int,
-        progress: Callable[[Algorithm], None] | None = None,
-    ) -> Algorithm:
+        progress: Callable[[Any], None] | None = None,
+    ) -> Any:
         """Run ``algo`` for ``n_gen`` generations, saving after each; resume ``key`` if it ran."""
         if self.current is not None and self.current[0] == key:
             algo = load_algorithm(self.current[2], problem)

@@ -24,14 +24,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.core.problem import Problem
 from pymoo.operators.sampling.rnd import FloatRandomSampling
 
 from vopf_runtime.dwa import GAIN_NAMES, DwaGains
 from vopf_study.optimize.algorithms import (
     NSGASettings,
-    _mating,
+    Optimiser,
     drive,
     non_dominated,
     rank_and_crowding_nsga2,
@@ -80,12 +79,10 @@ class DwaProblem(Problem):
         out["G"] = s.violation[:, None]
 
 
-def dwa_nsga2(settings: NSGASettings) -> NSGA2:
+def dwa_nsga2(settings: NSGASettings) -> Optimiser:
     """pymoo's NSGA-II: uniform sampling, the field's mating, rank-and-crowding survival
-    (the lean operators of :mod:`vopf_study.optimize.lean`, pymoo's results bit for bit)."""
-    return rank_and_crowding_nsga2(
-        settings.pop_size, FloatRandomSampling(), _mating(settings, None)
-    )
+    (on arrays, :mod:`vopf_study.optimize.columns`: pymoo's results bit for bit)."""
+    return rank_and_crowding_nsga2(settings, settings.pop_size, FloatRandomSampling())
 
 
 @dataclass(frozen=True, eq=False)
