@@ -50,6 +50,40 @@ def test_numba_draws_the_same_bits_as_python() -> None:
         )
 
 
+def test_numba_drops_and_clips_beams_as_python() -> None:
+    for k in range(2000):
+        seed, step, beam = (k * 7919) % (1 << 32), k // 13, k % 360
+        for dropout in (0.0, 0.02, 0.5):
+            assert jit.beam_dropped(dropout, seed, step, beam) is noise.beam_dropped(
+                dropout, seed, step, beam
+            )
+    for r in (0.0, 0.001, 3.0, 11.99, 12.0):
+        for offset in (-0.5, -0.001, 0.0, 0.001, 0.02, 0.5):
+            assert jit.noisy_hit(r, offset, 12.0) == noise.noisy_hit(r, offset, 12.0)
+
+
+def _composed(
+    r: float, max_range: float, sigma: float, dropout: float, seed: int, step: int, beam: int
+) -> float:
+    """noisy_range from beam_dropped and noisy_hit, the way the kernel's draws table uses them."""
+    if noise.beam_dropped(dropout, seed, step, beam):
+        return math.inf
+    if r > max_range or not sigma > 0.0:
+        return r
+    return noise.noisy_hit(r, sigma * noise.gaussian(seed, noise.RANGE, step, beam), max_range)
+
+
+def test_noisy_range_is_beam_dropped_then_noisy_hit() -> None:
+    for k in range(2000):
+        seed, step, beam = (k * 7919) % (1 << 32), k // 13, k % 360
+        r = (k % 140) / 10.0  # 0 .. 13.9 m: hits, hits near 0 and near 12, misses
+        for sigma, dropout in ((0.0, 0.0), (0.0, 0.02), (0.02, 0.0), (0.02, 0.02), (0.5, 0.3)):
+            args = (r, 12.0, sigma, dropout, seed, step, beam)
+            want = _composed(*args)
+            assert noise.noisy_range(*args) == want
+            assert jit.noisy_range(*args) == want
+
+
 def _mul32_narrow(x: int, c: int) -> int:
     """(x * c) mod 2**32 with no product above 2**48: the form the draws were defined by."""
     return ((x * (c & 0xFFFF)) + (((x * (c >> 16)) & 0xFFFF) << 16)) & 0xFFFFFFFF

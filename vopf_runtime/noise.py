@@ -111,14 +111,23 @@ def noisy_range(
     A dropped beam, or a miss (``r`` > ``max_range``), returns ``math.inf``; a hit
     gets Gaussian noise of ``sigma`` [m], clipped to [0, ``max_range``].
     """
-    if dropout > 0.0 and uniform(seed, DROPOUT, step, beam) < dropout:
+    if beam_dropped(dropout, seed, step, beam):
         return math.inf
     if r > max_range:
         return r
     if sigma > 0.0:
-        r = r + sigma * gaussian(seed, RANGE, step, beam)
-        r = min(max(r, 0.0), max_range)
+        r = noisy_hit(r, sigma * gaussian(seed, RANGE, step, beam), max_range)
     return r
+
+
+def beam_dropped(dropout: float, seed: int, step: int, beam: int) -> bool:
+    """Whether lidar beam ``beam`` returns nothing at ``step`` (probability ``dropout``)."""
+    return dropout > 0.0 and uniform(seed, DROPOUT, step, beam) < dropout
+
+
+def noisy_hit(r: float, offset: float, max_range: float) -> float:
+    """A hit's range ``r`` [m] with its noise ``offset`` [m], clipped to [0, ``max_range``] [m]."""
+    return min(max(r + offset, 0.0), max_range)
 
 
 def disc_missed(dropout: float, seed: int, step: int, disc: int) -> bool:

@@ -24,13 +24,14 @@ from vopf_runtime.law import ARRIVED, LOOSE, MOVED
 from vopf_runtime.law import STALLED as STALLED_MOVE
 from vopf_runtime.memory import CAPACITY as TRACKS
 from vopf_runtime.memory import TRACK_SIZE, scratch_size
-from vopf_runtime.noise import CENTRE_X, CENTRE_Y, DROPOUT, RANGE
+from vopf_runtime.noise import CENTRE_X, CENTRE_Y, RANGE
 from vopf_runtime.policy import CLEARANCE
 from vopf_runtime.sensing import DISC, FULL, LIDAR
 from vopf_study.engine._cache import invalidate_stale_kernels
 from vopf_study.engine.law import (
     advance,
     beam_directions,
+    beam_dropped,
     clearance_step,
     compose,
     cruise,
@@ -49,8 +50,8 @@ from vopf_study.engine.law import (
     monitor_start,
     monitor_watch,
     noise_gaussian,
-    noise_uniform,
     noisy_centre,
+    noisy_hit,
     noisy_pose,
     noisy_range,
     pace,
@@ -491,8 +492,7 @@ def rollout(
                         if o != o:  # dropped
                             t = math.inf
                         elif not t > cast and sigma > 0.0:
-                            t = t + o
-                            t = min(max(t, 0.0), cast)
+                            t = noisy_hit(t, o, cast)
                     elif noisy:
                         t = noisy_range(t, cast, sigma, dropout, seed, moves, b)
                     if t <= cast:
@@ -669,8 +669,8 @@ def beam_draws(seeds, beams, starts, rows, sigma, dropout, out):
     """Fill ``out`` with every beam's draws for moves 0 .. rows - 1, per scene.
 
     Scene j fills ``out[starts[j]:]``: at ``move * beams + beam``, NaN if the beam is
-    dropped at that move, else ``sigma * gaussian`` (:func:`vopf_runtime.noise.noisy_range`'s
-    draws; 0 with ``sigma`` 0).
+    dropped at that move (:func:`vopf_runtime.noise.beam_dropped`), else ``sigma * gaussian``
+    (:func:`vopf_runtime.noise.noisy_range`'s draws; 0 with ``sigma`` 0).
     """
     n_scenes = seeds.shape[0]
     for t in prange(n_scenes * rows):
@@ -679,7 +679,7 @@ def beam_draws(seeds, beams, starts, rows, sigma, dropout, out):
         seed = int(seeds[j])
         base = starts[j] + s * beams
         for b in range(beams):
-            if dropout > 0.0 and noise_uniform(seed, DROPOUT, s, b) < dropout:
+            if beam_dropped(dropout, seed, s, b):
                 out[base + b] = math.nan
             elif sigma > 0.0:
                 out[base + b] = sigma * noise_gaussian(seed, RANGE, s, b)

@@ -36,6 +36,7 @@ __all__ = [
     "advance",
     "attraction",
     "beam_directions",
+    "beam_dropped",
     "clearance_step",
     "compose",
     "cruise",
@@ -56,6 +57,7 @@ __all__ = [
     "noise_gaussian",
     "noise_uniform",
     "noisy_centre",
+    "noisy_hit",
     "noisy_pose",
     "noisy_range",
     "pace",
@@ -146,7 +148,11 @@ _noise_mul32 = _jit(_noise._mul32)
 _noise_hash32 = _compile_with(_noise.hash32, _mul32=_noise_mul32)
 noise_uniform = _compile_with(_noise.uniform, hash32=_noise_hash32)
 noise_gaussian = _compile_with(_noise.gaussian, uniform=noise_uniform)
-noisy_range = _compile_with(_noise.noisy_range, uniform=noise_uniform, gaussian=noise_gaussian)
+beam_dropped = _compile_with(_noise.beam_dropped, uniform=noise_uniform)
+noisy_hit = _jit(_noise.noisy_hit)
+noisy_range = _compile_with(
+    _noise.noisy_range, beam_dropped=beam_dropped, gaussian=noise_gaussian, noisy_hit=noisy_hit
+)
 disc_missed = _compile_with(_noise.disc_missed, uniform=noise_uniform)
 noisy_centre = _compile_with(_noise.noisy_centre, gaussian=noise_gaussian)
 noisy_pose = _compile_with(_noise.noisy_pose, gaussian=noise_gaussian)
