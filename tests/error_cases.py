@@ -241,12 +241,15 @@ def _resume(kind: str) -> Callable[[Path], list[str]]:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             _HELD.append(fd)  # held as long as this process lives, as by a running `vopf run`
             return ["run", "--resume", str(out)]
-        if kind in ("corrupt-checkpoint", "other-version"):
+        if kind in ("corrupt-checkpoint", "other-version", "old-format"):
             import pickle
+
+            from vopf_study.optimize.checkpoint import FORMAT
 
             out = _run_dir(d, complete=False)
             (out / "checkpoint").mkdir()
-            state = pickle.dumps({"format": 1, "identity": {"seed": 7, "pymoo": "0.1"},
+            state = pickle.dumps({"format": FORMAT - (kind == "old-format"),
+                                  "identity": {"seed": 7, "pymoo": "0.1"},
                                   "parts": {}, "current": None})  # fmt: skip
             data = state[: len(state) // 2] if kind == "corrupt-checkpoint" else state
             _write(out / "checkpoint" / "state.pkl", data)
@@ -456,6 +459,9 @@ CASES: list[Case] = [
          _resume("corrupt-checkpoint")),
     Case("resume-other-version", "arguments",
          "`--resume` of a checkpoint from another library version", _resume("other-version")),
+    Case("resume-old-format", "arguments",
+         "`--resume` of a checkpoint an older vopf wrote (another checkpoint format)",
+         _resume("old-format")),
     Case("resume-with-study", "arguments", "`--resume` with a study file as well",
          _resume("with-study")),
     Case("export-missing", "arguments", "`vopf export` of a folder that does not exist",
@@ -578,6 +584,7 @@ MESSAGES: dict[str, str] = {
     'resume-running': '{D}/run: another vopf process is running this study (it holds checkpoint/lock); wait for it to finish or stop it first',
     'resume-corrupt-checkpoint': '{D}/run/checkpoint/state.pkl: unreadable checkpoint (pickle data was truncated); start the run again with --force',
     'resume-other-version': "{D}/run/checkpoint/state.pkl: checkpoint of another study, seed or library version (expected {*}, found {'seed': 7, 'pymoo': '0.1'}); start the run again with --force",
+    'resume-old-format': "{D}/run/checkpoint/state.pkl: checkpoint of format 1, written by another vopf version; this one reads format 2; start the run again with --force",
     'resume-with-study': 'run: --resume DIR takes the study file, seed and output directory from DIR; give it alone',
     'export-missing': '{D}/nowhere: not a run directory (no such folder)',
     'export-incomplete': '{D}/run: the run did not complete (no `complete` marker)',

@@ -131,8 +131,13 @@ class Checkpoint:
             raise CheckpointError(
                 f"{path}: unreadable checkpoint ({exc}); start the run again with --force"
             ) from None
-        if not isinstance(state, dict) or state.get("format") != FORMAT:
-            raise CheckpointError(f"{path}: not a vopf checkpoint of format {FORMAT}")
+        if not isinstance(state, dict) or "format" not in state:
+            raise CheckpointError(f"{path}: not a vopf checkpoint (no `format` in it)")
+        if state["format"] != FORMAT:
+            raise CheckpointError(
+                f"{path}: checkpoint of format {state['format']!r}, written by another vopf "
+                f"version; this one reads format {FORMAT}; start the run again with --force"
+            )
         if state.get("identity") != ck.identity:
             raise CheckpointError(
                 f"{path}: checkpoint of another study, seed or library version (expected "
