@@ -260,7 +260,7 @@ class Members:
         return Members(*(a[idx] for a in (self.X, self.F, self.G, self.cv, self.rank, self.crowd)))
 
     def get(self, *keys: str) -> Any:
-        """Columns by pymoo's names (``Population.get``): X, F, G, CV and FEAS as (n, 1),
+        """Columns by pymoo's names (``Population.get``): X, F, G; CV and FEAS as (n, 1);
         rank and crowding (None for a member never ranked, as pymoo's ``data``)."""
         values = [self._column(k) for k in keys]
         return values[0] if len(values) == 1 else tuple(values)
