@@ -9,7 +9,6 @@ their robots. The interrupted and killed runs are tests/test_resume.py's.
 
 from __future__ import annotations
 
-import time
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -140,13 +139,3 @@ def test_workers_must_be_a_positive_integer(capsys: pytest.CaptureFixture[str]) 
         err = capsys.readouterr().err.strip().splitlines()[-1]
         assert err.endswith(f"argument --workers: expected an integer >= 1; got {bad!r}")
     assert cores() >= 1
-
-
-def test_beside_returns_the_result_or_raises_the_error() -> None:
-    from vopf_study.studies.parallel import Beside
-
-    assert Beside(divmod, 17, 5).result() == (3, 2)
-    with pytest.raises(ValueError, match=r"invalid literal for int\(\) with base 10: 'x'"):
-        Beside(int, "x").result()
-    slow = Beside(time.sleep, 30)
-    slow.stop()  # ends the worker at once, not after 30 s

@@ -202,16 +202,6 @@ def test_reproduce_small(tmp_path: Path) -> None:
     assert "## Sensitivity of the 3.3 optimum" in md and "## What did not reproduce" in md
     for name in ("figure_3", "figure_5", "figure_6", "figure_7", "figure_8", "figure_9"):
         assert (out / "figures" / f"{name}.png").is_file(), name
-    # one process (no process beside this one, the robots one after the other): the
-    # same reproduction, bit for bit, but for the run's commit and seconds
-    alone = tmp_path / "alone"
-    assert main(["reproduce", "--studies", str(folder), "--out", str(alone), "--workers", "1"]) == 0
-    serial = json.loads((alone / "reproduction.json").read_text())
-    assert {k: v for k, v in serial.items() if k != "meta"} == {
-        k: v for k, v in rep.items() if k != "meta"
-    }
-    for name in ("paper_3_2/results.json", "paper_3_3/results.json", "paper_3_4/pareto.json"):
-        assert (alone / "runs" / name).read_bytes() == (out / "runs" / name).read_bytes(), name
     # a second reproduce into the same folder is refused, --force replaces it
     assert main(["reproduce", "--studies", str(folder), "--out", str(out)]) == 2
     shutil.rmtree(out / "runs")

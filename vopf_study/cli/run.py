@@ -12,11 +12,11 @@ from pathlib import Path
 from vopf_runtime._atomic import atomic_write_bytes
 from vopf_study.optimize.distributed import connect, using
 from vopf_study.reports.reproduction import summary, write_report
-from vopf_study.runs.directory import RunDirError, RunInfo, prepare_dir
+from vopf_study.runs.directory import RunDirError, prepare_dir
 from vopf_study.runs.execute import CHECKPOINT_EVERY, resume_study, run_study
 from vopf_study.runs.progress import Progress
-from vopf_study.studies.config import Study, load_study
-from vopf_study.studies.parallel import Beside, cores
+from vopf_study.studies.config import load_study
+from vopf_study.studies.parallel import cores
 
 PAPER_STUDIES = ("paper_3_2", "paper_3_3", "paper_3_4")
 
@@ -95,18 +95,6 @@ def _run_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_studies(
-    jobs: list[tuple[Study, str]], out: Path, seed: int | None, command: list[str]
-) -> list[RunInfo]:
-    """In the process beside ``vopf reproduce``'s: each (study, its file's text) into
-    ``out/runs/NAME``, one after the other, without bars."""
-    return [
-        run_study(study, out / "runs" / study.name, seed=seed, study_text=text,
-                  progress=Progress(quiet=True), command=command)
-        for study, text in jobs
-    ]  # fmt: skip
-
-
 def reproduce_command(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     folder = Path(args.studies) if args.studies else default_studies_dir()
@@ -116,46 +104,27 @@ def reproduce_command(args: argparse.Namespace) -> int:
         raise RunDirError(f"{missing[0]}: study file not found (use --studies DIR)")
     studies = [load_study(f) for f in files]  # every file checked before any work
     out = prepare_dir(args.out, force=args.force, kind="reproduction")
-    workers = _workers(args)
+    infos = []
     pairs = list(zip(files, studies, strict=True))
-    # with two cores or more, the sweep studies run in a process beside this one while
-    # the Pareto study's robots run in theirs (this process only waits for those)
-    aside = [k for k, (_, s) in enumerate(pairs) if s.study.kind != "pareto"] if workers > 1 else []
-    here = [k for k in range(len(pairs)) if k not in aside]
-    infos: dict[int, RunInfo] = {}
     with _progress(args) as progress:  # its bars closed before an error message
-        beside = None
-        if aside:
-            names = ", ".join(pairs[k][0].name for k in aside)
-            progress.phase(f"running {names} in a process beside this one")
-            jobs = [(pairs[k][1], pairs[k][0].read_text(encoding="utf-8")) for k in aside]
-            beside = Beside(_run_studies, jobs, out, args.seed, list(sys.argv))
-        try:
-            for k in progress.track(here, "reproduce", unit="study"):
-                f, study = pairs[k]
-                progress.phase(f"running {f}")
-                infos[k] = run_study(
+        for f, study in progress.track(pairs, "reproduce", unit="study"):
+            progress.phase(f"running {f}")
+            infos.append(
+                run_study(
                     study,
                     out / "runs" / study.name,
                     seed=args.seed,
                     study_text=f.read_text(encoding="utf-8"),
                     progress=progress,
                     command=list(sys.argv),
-                    workers=workers,
+                    workers=_workers(args),
                 )
-            if beside is not None:
-                progress.phase("waiting for the process beside this one")
-                infos.update(zip(aside, beside.result(), strict=True))
-        except BaseException:
-            if beside is not None:
-                beside.stop()
-            raise
+            )
     (out / "figures").mkdir(exist_ok=True)
-    ordered = [infos[k] for k in range(len(pairs))]
-    for info in ordered:
+    for info in infos:
         for fig in info.figures:
             atomic_write_bytes(out / "figures" / fig.name, fig.read_bytes())
-    paths = write_report(out, ordered, seconds=time.perf_counter() - t0)
+    paths = write_report(out, infos, seconds=time.perf_counter() - t0)
     for line in summary(out):
         print(line)
     print(f"reproduction: {', '.join(str(p) for p in paths)} ({time.perf_counter() - t0:.1f} s)")

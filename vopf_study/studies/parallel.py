@@ -27,7 +27,7 @@ from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import TYPE_CHECKING, Any
 
 from vopf_study.optimize.checkpoint import Checkpoint
 
@@ -38,7 +38,6 @@ if TYPE_CHECKING:
 # study computations import this module)
 RobotResult = Any
 Work = Callable[["Study", int, int, Checkpoint], RobotResult]
-T = TypeVar("T")
 
 
 def cores() -> int:
@@ -124,7 +123,10 @@ def robots(
         folder = _folder(ck, i)
         if folder is not None:
             folder.mkdir(parents=True, exist_ok=True)
-    pool = _pool(n)
+    context = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(
+        max_workers=n, mp_context=context, initializer=_orphan_guard, initargs=(os.getpid(),)
+    )
     try:
         futures: dict[int, Future[RobotResult]] = {
             i: pool.submit(
@@ -139,65 +141,15 @@ def robots(
             # SIGTERM reaches this process too), or a crash; the checkpoints stand
             raise KeyboardInterrupt("a worker process stopped") from None
     except BaseException:
-        _stop(pool)
+        # stop the workers as a signal would (each after its next checkpoint), not wait
+        # for them to finish: the executor keeps its processes in a private mapping
+        for process in list(getattr(pool, "_processes", {}).values()):
+            if process.is_alive():
+                process.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)
         raise
     pool.shutdown(wait=True)
     return out
-
-
-def _pool(n: int) -> ProcessPoolExecutor:
-    """``n`` spawned worker processes, each ended with this one (:func:`_orphan_guard`)."""
-    context = multiprocessing.get_context("spawn")
-    return ProcessPoolExecutor(
-        max_workers=n, mp_context=context, initializer=_orphan_guard, initargs=(os.getpid(),)
-    )
-
-
-def _stop(pool: ProcessPoolExecutor) -> None:
-    """Stop the workers as a signal would (each after its next checkpoint), without waiting
-    for them to finish: the executor keeps its processes in a private mapping."""
-    for process in list(getattr(pool, "_processes", {}).values()):
-        if process.is_alive():
-            process.terminate()
-    pool.shutdown(wait=True, cancel_futures=True)
-
-
-def _alone(fn: Callable[..., T], args: tuple[Any, ...]) -> T:
-    """In a worker beside the study's process: ``fn(*args)`` on one numba thread."""
-    import numba  # in the worker only
-
-    numba.set_num_threads(1)
-    try:
-        return fn(*args)
-    except KeyboardInterrupt:
-        os._exit(130)  # stopped by a signal, its checkpoints saved (as in _robot)
-
-
-class Beside:
-    """``fn(*args)`` in one worker process beside this one, started at once.
-
-    ``vopf reproduce`` computes the paper's sweep studies (sections 3.2 and 3.3) here
-    while the section 3.4 robots run in their own workers: this process only waits for
-    those, and its core would idle. ``fn`` is a module-level function (sent by
-    reference); its result or exception comes back through :meth:`result`.
-    """
-
-    def __init__(self, fn: Callable[..., T], *args: Any) -> None:
-        self._pool = _pool(1)
-        self._future: Future[Any] = self._pool.submit(_alone, fn, args)
-
-    def result(self) -> Any:
-        """What ``fn`` returned (its exception raised here); waits for it."""
-        try:
-            return self._future.result()
-        except BrokenProcessPool:
-            raise KeyboardInterrupt("a worker process stopped") from None
-        finally:
-            self._pool.shutdown(wait=True)
-
-    def stop(self) -> None:
-        """Stop the worker (after its next checkpoint, as a signal would)."""
-        _stop(self._pool)
 
 
 def tidy(ck: Checkpoint, done: dict[int, Any]) -> None:
