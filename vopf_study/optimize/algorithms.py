@@ -54,7 +54,13 @@ from vopf_study.optimize.columns import (
     tournament,
     violation,
 )
-from vopf_study.optimize.problem import Setting, StepIndexRepair, StratifiedSampling, VOPFProblem
+from vopf_study.optimize.problem import (
+    Setting,
+    StepIndexRepair,
+    StratifiedSampling,
+    VOPFProblem,
+    round_levels,
+)
 
 Crowding = Literal["objectives+eta", "objectives"]
 Progress = Callable[[Any], None]  # called with the algorithm after each generation
@@ -307,7 +313,7 @@ def algorithm1(settings: NSGASettings, *, lean: bool = True) -> Optimiser:
     survival = StepNichedSurvival(crowding=settings.crowding)
     if lean:
         return _columns(settings, settings.pop_size, StratifiedSampling(), survival,
-                        StepIndexRepair()._do)  # fmt: skip
+                        round_levels)  # fmt: skip
     repair = StepIndexRepair()
     algo = NSGA2(
         pop_size=settings.pop_size,

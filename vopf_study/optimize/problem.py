@@ -378,14 +378,20 @@ class VOPFProblem(Problem):
         out["G"] = s.violation[:, None]
 
 
+def round_levels(problem: Any, X: np.ndarray) -> np.ndarray:
+    """A copy of ``X`` with the step-level variable (column 2, if any) rounded to its
+    integer level within the problem's bounds; lam and eta untouched."""
+    X = np.array(X, dtype=np.float64)
+    if X.ndim == 2 and X.shape[1] > 2:
+        X[:, 2] = np.clip(np.rint(X[:, 2]), problem.xl[2], problem.xu[2])
+    return X
+
+
 class StepIndexRepair(Repair):
-    """Round the step-level variable (column 2) to its integer level; lam, eta untouched."""
+    """pymoo's repair of :func:`round_levels`."""
 
     def _do(self, problem: Any, X: np.ndarray, **kwargs: Any) -> np.ndarray:
-        X = np.array(X, dtype=np.float64)
-        if X.ndim == 2 and X.shape[1] > 2:
-            X[:, 2] = np.clip(np.rint(X[:, 2]), problem.xl[2], problem.xu[2])
-        return X
+        return round_levels(problem, X)
 
 
 class StratifiedSampling(Sampling):
