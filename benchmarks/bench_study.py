@@ -171,38 +171,41 @@ def bench_columns(repeat: int, n_gen: int | None) -> None:
     per_level = settings.pop_size // len(steps)
     cases = {
         f"Algorithm 1, population {settings.pop_size}": (
-            lambda lean: algorithm1(settings, lean=lean), VOPFProblem(setting, steps, **bounds)),
+            lambda stock: algorithm1(settings, stock=stock), VOPFProblem(setting, steps, **bounds)),
         f"per-level NSGA-II, population {per_level}": (
-            lambda lean: plain_nsga2(settings, per_level, lean=lean),
+            lambda stock: plain_nsga2(settings, per_level, stock=stock),
             VOPFProblem(setting, [steps[len(steps) // 2]], **bounds)),
     }  # fmt: skip
     print(f"(d) pymoo's classes against vopf's NSGA-II on arrays, {robot.label}, "
           f"{gens} generations, least of {repeat} interleaved runs "
           f"(median in brackets):")  # fmt: skip
     for name, (make, problem) in cases.items():
-        drive(make(True), problem, 3, 0)  # warm-up: imports, numba dispatch
-        times: dict[bool, list[float]] = {False: [], True: []}
+        drive(make(False), problem, 3, 0)  # warm-up: imports, numba dispatch
+        times: dict[bool, list[float]] = {True: [], False: []}  # stock (pymoo), arrays
         final: dict[bool, np.ndarray] = {}
         for _ in range(repeat):
-            for lean in (False, True):
+            for stock in (True, False):
                 t = time.perf_counter()
-                algo = drive(make(lean), problem, gens, 1)
-                times[lean].append((time.perf_counter() - t) / gens)
-                final[lean] = np.column_stack([algo.pop.get("X"), algo.pop.get("F")])
-        same = final[False].shape == final[True].shape and bool(np.all(final[False] == final[True]))
-        dumps = {lean: _dump_seconds(make(lean), problem) for lean in (False, True)}
-        a, b = min(times[False]), min(times[True])
-        ratios = ", ".join(f"{x / y:.2f}x" for x, y in zip(times[False], times[True], strict=True))
+                algo = drive(make(stock), problem, gens, 1)
+                times[stock].append((time.perf_counter() - t) / gens)
+                final[stock] = np.column_stack([algo.pop.get("X"), algo.pop.get("F")])
+        same = final[True].shape == final[False].shape and bool(np.all(final[True] == final[False]))
+        dumps = {stock: _dump_seconds(make(stock), problem) for stock in (True, False)}
+        a, b = min(times[True]), min(times[False])
+        ratios = ", ".join(f"{x / y:.2f}x" for x, y in zip(times[True], times[False], strict=True))
         med = {k: statistics.median(v) * 1e3 for k, v in times.items()}
-        print(f"    {name:36s} pymoo {a * 1e3:7.2f} ms ({med[False]:.2f})"
-              f"  arrays {b * 1e3:7.2f} ms ({med[True]:.2f})"
+        print(f"    {name:36s} pymoo {a * 1e3:7.2f} ms ({med[True]:.2f})"
+              f"  arrays {b * 1e3:7.2f} ms ({med[False]:.2f})"
               f"  {a / b:.2f}x (run by run {ratios}); same final population: {same}")  # fmt: skip
-        print(f"    {'':36s} a checkpoint of its state: pymoo {dumps[False] * 1e3:.1f} ms, "
-              f"arrays {dumps[True] * 1e3:.2f} ms (least of 5)")  # fmt: skip
+        (ts, ns), (ta, na) = dumps[True], dumps[False]
+        print(f"    {'':36s} a checkpoint of its state: pymoo {ts * 1e3:.1f} ms, "
+              f"{ns / 1e3:.0f} kB; arrays {ta * 1e3:.2f} ms, {na / 1e3:.0f} kB "
+              f"(least of 5)")  # fmt: skip
 
 
-def _dump_seconds(algo, problem) -> float:  # type: ignore[no-untyped-def]
-    """The least time of five checkpoints (``dump_algorithm``) of ``algo`` after 3 generations."""
+def _dump_seconds(algo, problem) -> tuple[float, int]:  # type: ignore[no-untyped-def]
+    """The least time of five checkpoints (``dump_algorithm``) of ``algo`` after 3
+    generations, and the checkpoint's size [bytes]."""
     from vopf_study.optimize.algorithms import drive
     from vopf_study.optimize.checkpoint import dump_algorithm
 
@@ -210,9 +213,9 @@ def _dump_seconds(algo, problem) -> float:  # type: ignore[no-untyped-def]
     best = float("inf")
     for _ in range(5):
         t = time.perf_counter()
-        dump_algorithm(algo)
+        data = dump_algorithm(algo)
         best = min(best, time.perf_counter() - t)
-    return best
+    return best, len(data)
 
 
 def bench_seeds(seeds: list[int], study_file: str | None) -> None:

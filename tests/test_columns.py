@@ -126,7 +126,7 @@ def test_algorithm1_is_pymoo_bit_for_bit(setting: Setting) -> None:
     problem = VOPFProblem(setting, step_levels(R, 3), **BOUNDS)
     settings = NSGASettings(pop_size=30, n_gen=8)
     ours = drive(algorithm1(settings), problem, settings.n_gen, seed=5)
-    stock = drive(algorithm1(settings, lean=False), problem, settings.n_gen, seed=5)
+    stock = drive(algorithm1(settings, stock=True), problem, settings.n_gen, seed=5)
     assert isinstance(ours, ColumnNSGA2)
     assert ours.evaluator.n_eval == stock.evaluator.n_eval == 30 * 8
     assert ours.n_gen == stock.n_gen == 9
@@ -141,7 +141,7 @@ def test_plain_nsga2_is_pymoo_bit_for_bit(setting: Setting) -> None:
     first = drive(plain_nsga2(settings, 24), problem, 1, seed=3)
     assert 0 < int((first.pop.get("CV") > 0.0).sum()) < 24
     ours = drive(plain_nsga2(settings, 24), problem, settings.n_gen, seed=3)
-    stock = drive(plain_nsga2(settings, 24, lean=False), problem, settings.n_gen, seed=3)
+    stock = drive(plain_nsga2(settings, 24, stock=True), problem, settings.n_gen, seed=3)
     assert ours.evaluator.n_eval == stock.evaluator.n_eval
     _same(_state(ours), _state(stock))
 
@@ -157,7 +157,7 @@ def test_nsga2_on_pymoos_test_problems(name: str) -> None:
     settings = NSGASettings(pop_size=40)
     ours = drive(rank_and_crowding_nsga2(settings, 40, FloatRandomSampling()), problem, 25, 4)
     stock = drive(
-        rank_and_crowding_nsga2(settings, 40, FloatRandomSampling(), lean=False), problem, 25, 4
+        rank_and_crowding_nsga2(settings, 40, FloatRandomSampling(), stock=True), problem, 25, 4
     )
     assert ours.evaluator.n_eval == stock.evaluator.n_eval
     _same(_state(ours), _state(stock))

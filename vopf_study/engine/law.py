@@ -40,6 +40,7 @@ __all__ = [
     "clearance_step",
     "compose",
     "cruise",
+    "disc_missed",
     "dwa_command",
     "escape_reset",
     "field",

@@ -274,7 +274,7 @@ def niche_tournament(
 
 
 def _mating(settings: NSGASettings, repair: Any) -> Mating:
-    """pymoo's mating with Algorithm 1's operators (the baseline of ``lean=False``)."""
+    """pymoo's mating with Algorithm 1's operators (the baseline of ``stock=True``)."""
     return OversamplingMating(
         TournamentSelection(func_comp=niche_tournament),
         SBX(prob=settings.crossover_prob, eta=settings.crossover_eta),
@@ -303,15 +303,15 @@ def _columns(
 Optimiser = NSGA2 | ColumnNSGA2
 
 
-def algorithm1(settings: NSGASettings, *, lean: bool = True) -> Optimiser:
+def algorithm1(settings: NSGASettings, *, stock: bool = False) -> Optimiser:
     """The paper's Algorithm 1: NSGA-II over (lam, eta, level) with :class:`StepNichedSurvival`.
 
-    ``lean`` (the default): NSGA-II on arrays (:class:`~vopf_study.optimize.columns.ColumnNSGA2`),
-    pymoo's results bit for bit in a fraction of the time; False: pymoo's own
+    By default NSGA-II on arrays (:class:`~vopf_study.optimize.columns.ColumnNSGA2`),
+    pymoo's results bit for bit in a fraction of the time; ``stock``: pymoo's own
     classes (the baseline of ``benchmarks/bench_study.py --part columns``).
     """
     survival = StepNichedSurvival(crowding=settings.crowding)
-    if lean:
+    if not stock:
         return _columns(settings, settings.pop_size, StratifiedSampling(), survival,
                         round_levels)  # fmt: skip
     repair = StepIndexRepair()
@@ -327,24 +327,24 @@ def algorithm1(settings: NSGASettings, *, lean: bool = True) -> Optimiser:
     return algo
 
 
-def plain_nsga2(settings: NSGASettings, pop_size: int, *, lean: bool = True) -> Optimiser:
+def plain_nsga2(settings: NSGASettings, pop_size: int, *, stock: bool = False) -> Optimiser:
     """Plain NSGA-II over (lam, eta): pymoo's rank-and-crowding survival.
 
     The sampling, tournament (Deb's crowded comparison: rank, then crowding),
     SBX, mutation and mating are Algorithm 1's, so that the comparison between
-    the two is about the survival and the shared population alone. ``lean`` as
+    the two is about the survival and the shared population alone. ``stock`` as
     in :func:`algorithm1`.
     """
-    return rank_and_crowding_nsga2(settings, pop_size, StratifiedSampling(), lean=lean)
+    return rank_and_crowding_nsga2(settings, pop_size, StratifiedSampling(), stock=stock)
 
 
 def rank_and_crowding_nsga2(
-    settings: NSGASettings, pop_size: int, sampling: Any, *, lean: bool = True
+    settings: NSGASettings, pop_size: int, sampling: Any, *, stock: bool = False
 ) -> Optimiser:
     """NSGA-II with pymoo's rank-and-crowding survival and duplicate elimination, Deb's
     crowded-comparison tournament and Algorithm 1's SBX and mutation (on arrays, or
-    pymoo's own classes with ``lean`` False)."""
-    if lean:
+    pymoo's own classes with ``stock``)."""
+    if not stock:
         return _columns(settings, pop_size, sampling, RankAndCrowdingSurvival())
     algo = NSGA2(
         pop_size=pop_size,
