@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pytest
 
+from vopf_study import SEC_3_4, paper_figure2
+from vopf_study.optimize.problem import Setting
 from vopf_study.scenes.bundled import bundled_path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -17,3 +19,9 @@ def barn_path() -> Path:
     if not BARN.is_file():
         pytest.fail(f"the bundled BARN scenes are missing: expected the file {BARN}")
     return BARN
+
+
+@pytest.fixture(scope="module")
+def paper_setting() -> Setting:
+    """Section 3.4's rollout setting: the paper's figure 2 scene, radius 0.35 m, margin 0.75 R."""
+    return Setting([paper_figure2()], 0.35, 0.75 * 0.35, SEC_3_4)

@@ -12,7 +12,6 @@ from pymoo.core.population import Population
 from pymoo.core.problem import Problem
 from pymoo.operators.survival.rank_and_crowding import RankAndCrowding
 
-from vopf_study import SEC_3_4, paper_figure2
 from vopf_study.optimize.algorithms import (
     NSGASettings,
     algorithm1,
@@ -30,13 +29,13 @@ from vopf_study.optimize.columns import (
 )
 from vopf_study.optimize.problem import Setting, VOPFProblem, step_levels
 
-R = 0.35
+R = 0.35  # [m] section 3.4's robot radius (the paper_setting fixture's)
 BOUNDS = {"lambda_bounds": (0.01, 0.99), "eta_bounds": (0.0, 6.0)}
 
 
 @pytest.fixture(scope="module")
-def setting() -> Setting:
-    return Setting([paper_figure2()], R, 0.75 * R, SEC_3_4)
+def setting(paper_setting: Setting) -> Setting:
+    return paper_setting
 
 
 def _state(algo) -> tuple[np.ndarray, ...]:  # type: ignore[no-untyped-def]

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vopf_study import SEC_3_4, paper_figure2
 from vopf_study.optimize.algorithms import (
     LevelFront,
     NSGASettings,
@@ -22,13 +21,13 @@ from vopf_study.optimize.grid import (
 )
 from vopf_study.optimize.problem import Setting, score, step_levels
 
-R = 0.35
+R = 0.35  # [m] section 3.4's robot radius (the paper_setting fixture's)
 BOUNDS = {"lambda_bounds": (0.01, 0.99), "eta_bounds": (0.0, 6.0)}
 
 
 @pytest.fixture(scope="module")
-def setting() -> Setting:
-    return Setting([paper_figure2()], R, 0.75 * R, SEC_3_4)
+def setting(paper_setting: Setting) -> Setting:
+    return paper_setting
 
 
 def _front(F: list[list[float]]) -> LevelFront:
