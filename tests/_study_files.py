@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+PAPER_R = 0.35  # [m] section 3.4's robot radius (conftest's paper_setting)
+PAPER_BOUNDS = {"lambda_bounds": (0.01, 0.99), "eta_bounds": (0.0, 6.0)}  # its study's bounds
+
 SWEEP = """
 [study]
 kind = "sweep"

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from _study_files import PAPER_R
 
 from vopf_study import SEC_3_4, paper_figure2
 from vopf_study.optimize.problem import Setting
@@ -24,4 +25,4 @@ def barn_path() -> Path:
 @pytest.fixture(scope="module")
 def paper_setting() -> Setting:
     """Section 3.4's rollout setting: the paper's figure 2 scene, radius 0.35 m, margin 0.75 R."""
-    return Setting([paper_figure2()], 0.35, 0.75 * 0.35, SEC_3_4)
+    return Setting([paper_figure2()], PAPER_R, 0.75 * PAPER_R, SEC_3_4)

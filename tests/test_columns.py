@@ -7,6 +7,7 @@ import pickle
 
 import numpy as np
 import pytest
+from _study_files import PAPER_BOUNDS, PAPER_R
 from pymoo.core.duplicate import DefaultDuplicateElimination
 from pymoo.core.population import Population
 from pymoo.core.problem import Problem
@@ -28,14 +29,6 @@ from vopf_study.optimize.columns import (
     violation,
 )
 from vopf_study.optimize.problem import Setting, VOPFProblem, step_levels
-
-R = 0.35  # [m] section 3.4's robot radius (the paper_setting fixture's)
-BOUNDS = {"lambda_bounds": (0.01, 0.99), "eta_bounds": (0.0, 6.0)}
-
-
-@pytest.fixture(scope="module")
-def setting(paper_setting: Setting) -> Setting:
-    return paper_setting
 
 
 def _state(algo) -> tuple[np.ndarray, ...]:  # type: ignore[no-untyped-def]
@@ -121,8 +114,8 @@ def test_duplicates_are_pymoos() -> None:
     assert not duplicates(X, X[:0], 1e-16).any()
 
 
-def test_algorithm1_is_pymoo_bit_for_bit(setting: Setting) -> None:
-    problem = VOPFProblem(setting, step_levels(R, 3), **BOUNDS)
+def test_algorithm1_is_pymoo_bit_for_bit(paper_setting: Setting) -> None:
+    problem = VOPFProblem(paper_setting, step_levels(PAPER_R, 3), **PAPER_BOUNDS)
     settings = NSGASettings(pop_size=30, n_gen=8)
     ours = drive(algorithm1(settings), problem, settings.n_gen, seed=5)
     stock = drive(algorithm1(settings, stock=True), problem, settings.n_gen, seed=5)
@@ -132,8 +125,8 @@ def test_algorithm1_is_pymoo_bit_for_bit(setting: Setting) -> None:
     _same(_state(ours), _state(stock))
 
 
-def test_plain_nsga2_is_pymoo_bit_for_bit(setting: Setting) -> None:
-    problem = VOPFProblem(setting, [R], **BOUNDS)
+def test_plain_nsga2_is_pymoo_bit_for_bit(paper_setting: Setting) -> None:
+    problem = VOPFProblem(paper_setting, [PAPER_R], **PAPER_BOUNDS)
     settings = NSGASettings(pop_size=24, n_gen=10)
     # the first population holds members that break the margin: the survival's split
     # into feasible and infeasible members is exercised
@@ -162,8 +155,8 @@ def test_nsga2_on_pymoos_test_problems(name: str) -> None:
     _same(_state(ours), _state(stock))
 
 
-def test_a_pickled_run_carries_on_as_the_uninterrupted_one(setting: Setting) -> None:
-    problem = VOPFProblem(setting, step_levels(R, 3), **BOUNDS)
+def test_a_pickled_run_carries_on_as_the_uninterrupted_one(paper_setting: Setting) -> None:
+    problem = VOPFProblem(paper_setting, step_levels(PAPER_R, 3), **PAPER_BOUNDS)
     settings = NSGASettings(pop_size=30, n_gen=8)
     whole = drive(algorithm1(settings), problem, 8, seed=2)
     half = algorithm1(settings).setup(problem, termination=("n_gen", 8), seed=2)
@@ -178,11 +171,11 @@ def test_a_pickled_run_carries_on_as_the_uninterrupted_one(setting: Setting) -> 
     assert pickle.loads(pickle.dumps(whole.pop)).X.tolist() == whole.pop.X.tolist()
 
 
-def test_bad_setup_is_refused(setting: Setting) -> None:
+def test_bad_setup_is_refused(paper_setting: Setting) -> None:
     algo = algorithm1(NSGASettings(pop_size=10, n_gen=2))
     with pytest.raises(RuntimeError, match=r"call `setup\(problem, \.\.\.\)` before `next\(\)`"):
         algo.next()
-    problem = VOPFProblem(setting, [R], **BOUNDS)
+    problem = VOPFProblem(paper_setting, [PAPER_R], **PAPER_BOUNDS)
     with pytest.raises(ValueError, match=r"termination must be \('n_gen', n\); got 'time'"):
         algo.setup(problem, termination=("time", 2), seed=1)
     with pytest.raises(KeyError, match=r"no column 'Z'"):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _study_files import PAPER_BOUNDS, PAPER_R
 
 from vopf_study.optimize.algorithms import (
     LevelFront,
@@ -20,14 +21,6 @@ from vopf_study.optimize.grid import (
     reference_point,
 )
 from vopf_study.optimize.problem import Setting, score, step_levels
-
-R = 0.35  # [m] section 3.4's robot radius (the paper_setting fixture's)
-BOUNDS = {"lambda_bounds": (0.01, 0.99), "eta_bounds": (0.0, 6.0)}
-
-
-@pytest.fixture(scope="module")
-def setting(paper_setting: Setting) -> Setting:
-    return paper_setting
 
 
 def _front(F: list[list[float]]) -> LevelFront:
@@ -47,14 +40,16 @@ def test_hypervolume_of_a_known_front() -> None:
     assert reference_point(LevelFront(0.1, *(np.zeros(0),) * 5)) is None
 
 
-def test_grid_front_is_the_non_dominated_feasible_set(setting: Setting) -> None:
+def test_grid_front_is_the_non_dominated_feasible_set(paper_setting: Setting) -> None:
     lam, eta = axis((0.01, 0.99), 15), axis((0.0, 6.0), 13)
-    steps = step_levels(R, 2)
-    g = grid_fronts(setting, steps, lam, eta)
+    steps = step_levels(PAPER_R, 2)
+    g = grid_fronts(paper_setting, steps, lam, eta)
     assert g.evaluations == 2 * 15 * 13
     L, E = np.meshgrid(lam, eta, indexing="ij")
     for k, step in enumerate(steps):
-        s = score(setting.evaluate(np.column_stack([L.ravel(), E.ravel(), np.full(L.size, step)])))
+        s = score(
+            paper_setting.evaluate(np.column_stack([L.ravel(), E.ravel(), np.full(L.size, step)]))
+        )
         ok = np.flatnonzero(s.feasible)
         F = np.column_stack([s.d[ok], s.alphapath[ok]])
         # brute force: a feasible point is on the front iff no feasible point dominates it
@@ -67,11 +62,11 @@ def test_grid_front_is_the_non_dominated_feasible_set(setting: Setting) -> None:
     assert [s.ratio for s in compare_to_grid(g, g)] == [1.0, 1.0]
 
 
-def test_nsga2_front_against_the_grid_on_a_tiny_case(setting: Setting) -> None:
-    steps = step_levels(R, 3)
-    g = grid_fronts(setting, steps, axis((0.01, 0.99), 50), axis((0.0, 6.0), 50))
+def test_nsga2_front_against_the_grid_on_a_tiny_case(paper_setting: Setting) -> None:
+    steps = step_levels(PAPER_R, 3)
+    g = grid_fronts(paper_setting, steps, axis((0.01, 0.99), 50), axis((0.0, 6.0), 50))
     settings = NSGASettings(pop_size=60, n_gen=40)
-    a1 = run_algorithm1(setting, steps, settings, seed=11, **BOUNDS)
+    a1 = run_algorithm1(paper_setting, steps, settings, seed=11, **PAPER_BOUNDS)
     assert a1.evaluations <= g.evaluations / 3
     scores = compare_to_grid(a1, g)
     ratios = [s.ratio for s in scores]
@@ -80,11 +75,13 @@ def test_nsga2_front_against_the_grid_on_a_tiny_case(setting: Setting) -> None:
     # every front point is feasible and non-dominated within its level
     for f in a1.fronts:
         assert non_dominated(f.F).size == len(f)
-    pl = run_per_level(setting, steps, settings, seed=11, **BOUNDS)
+    pl = run_per_level(paper_setting, steps, settings, seed=11, **PAPER_BOUNDS)
     assert pl.evaluations == pytest.approx(a1.evaluations, rel=0.05)  # equal budgets
     assert min(s.ratio for s in compare_to_grid(pl, g)) >= 0.95
 
 
-def test_algorithm1_with_one_step_level(setting: Setting) -> None:
-    a1 = run_algorithm1(setting, [0.245], NSGASettings(pop_size=20, n_gen=5), seed=1, **BOUNDS)
+def test_algorithm1_with_one_step_level(paper_setting: Setting) -> None:
+    a1 = run_algorithm1(
+        paper_setting, [0.245], NSGASettings(pop_size=20, n_gen=5), seed=1, **PAPER_BOUNDS
+    )
     assert len(a1.fronts) == 1 and len(a1.fronts[0]) >= 1
