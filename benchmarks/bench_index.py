@@ -69,7 +69,7 @@ def per_step(obs, start, goal, index: bool, repeat: int) -> tuple[float, int]:
     policy = np.array([0.0, STEP, STEP, 1.0])  # constant step
     args = (*start, *goal, obs, 0.6, 0.05, STEP, 0.1, 1.0, 2.0, True, steps,
             0, 2.0, 1, 0.1, False, esc, levels, 0, policy, index, g.meta, g.start, g.items,
-            g.near_start, g.near_items, np.zeros(4), np.zeros(1), 0, 0.0,
+            g.listed, g.near_start, g.near_items, np.zeros(4), np.zeros(1), 0, 0.0,
             np.array([0.0, 0.0, 0.0, 1.0]),
             np.array([0.1, np.inf]),
             np.zeros(6), np.zeros(6), path, clear)  # fmt: skip
@@ -110,6 +110,8 @@ def baseline_builder(rev: str):  # type: ignore[no-untyped-def]
     src = subprocess.run(["git", "-C", str(REPO), "show", f"{rev}:vopf_study/engine/index.py"],
                          check=True, capture_output=True, text=True).stdout  # fmt: skip
     module = types.ModuleType("baseline_index")
+    # source without a file: numba cannot cache it (it compiles it afresh, untimed)
+    src = src.replace("@njit(cache=True)", "@njit").replace("@njit(cache=True,", "@njit(")
     exec(compile(src, f"{rev}:index.py", "exec"), module.__dict__)
     return module.build_index
 
@@ -131,7 +133,7 @@ def part_build(repeat: int, baseline: str | None) -> list[tuple[int, float, floa
                 f"| {cpu / n * 1e9:.0f} |")  # fmt: skip
         if old is not None and n <= 10000:
             ow, _ = _best(lambda obs=obs: old(obs, 2.0), 1 if n >= 3000 else repeat)
-            line += f" {ow * 1e3:.1f} | {ow / wall:.0f}x |"
+            line += f" {ow * 1e3:.1f} | {ow / wall:.2f}x |"
         elif old is not None:
             line += " | |"
         print(line, flush=True)

@@ -66,6 +66,7 @@ def time_numba(obs: np.ndarray, goal: tuple[float, float], repeat: int) -> tuple
         g.meta,
         g.start,
         g.items,
+        g.listed,
         g.near_start,
         g.near_items,
         np.zeros(4),  # no noise

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from vopf_runtime.sensing import Sensor
@@ -94,6 +94,7 @@ def test_index_lists_hold_every_obstacle_in_reach():
     n=st.integers(0, 60),
     sensor=st.sampled_from([Sensor.full(), Sensor.disc(1.0), Sensor.disc(3.0), Sensor.lidar(90)]),
 )
+@example(seed=99, n=35, sensor=Sensor.full())  # the escape's straight-way test, beyond reach
 def test_property_batch_with_and_without_index(seed, n, sensor):
     rng = np.random.default_rng(seed)
     obs = _field(rng, n, 4.0)
@@ -106,6 +107,24 @@ def test_property_batch_with_and_without_index(seed, n, sensor):
     b = evaluate_batch(params, scenes, **kw, index=True)
     for name in ("d", "alphapath", "min_safe", "status", "moves", "length", "escapes"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+
+
+@pytest.mark.parametrize("keep", [0.0, 0.1])
+def test_with_full_sensing_the_escape_sees_every_obstacle_with_or_without_index(keep):
+    """Full sensing: the escape's straight-way test (``free``) looks at the goal's nearest
+    surface, which can lie beyond the law's reach; the index must not hide it. Found by
+    hypothesis (seed 99, 35 obstacles): runs 1 and 2 left the plain loop's path at moves
+    23 and 40 when the escape saw the index's near obstacles alone."""
+    rng = np.random.default_rng(99)
+    obs = _field(rng, 35, 4.0)
+    params = np.column_stack(
+        [rng.uniform(0.1, 1, 6), rng.uniform(0, 2, 6), rng.uniform(0.05, 0.3, 6)]
+    )
+    for lam, eta, step in params:
+        kw = dict(robot_radius=0.1, max_steps=300, escape=True, keep=keep)
+        a = simulate((-4.0, 0.0), (4.0, 0.0), obs, lam, eta, step, index=False, **kw)
+        b = simulate((-4.0, 0.0), (4.0, 0.0), obs, lam, eta, step, index=True, **kw)
+        _same(a, b)
 
 
 def test_nearest_surface_through_the_index_is_exact_everywhere():
@@ -172,6 +191,9 @@ def test_compiled_builder_gives_the_reference_index(n, size, radii, subdivisions
     np.testing.assert_array_equal(g.meta, meta)
     np.testing.assert_array_equal(g.start, starts)
     np.testing.assert_array_equal(g.items, items)  # every list ascending, as the reference's
+    m = len(items)  # the listed obstacles' x, then y, then r, in list order
+    np.testing.assert_array_equal(g.listed, obs[np.asarray(items, dtype=np.int64)].T.reshape(-1))
+    assert g.listed.shape == (3 * m,)
     np.testing.assert_array_equal(g.near_start, near_starts)
     np.testing.assert_array_equal(g.near_items, near_items)
     assert g.near_items.size > 0 and g.items.size >= obs.shape[0] > 0  # not vacuous

@@ -222,3 +222,34 @@ def test_the_studys_constraint_counts_an_unsafe_arrival_as_a_failure() -> None:
     assert scored[0.0].violation[0] == 0.0 and scored[0.05].violation[0] == 0.0
     assert scored[0.10].violation[0] == 1.0 and scored[0.10].failed[0] == 1.0
     assert scored[0.05].d[0] == scored[0.0].d[0]  # the objectives are the reached runs'
+
+
+def test_with_full_sensing_the_controller_and_the_kernel_see_every_grown_obstacle() -> None:
+    """Full sensing and keep 0.1 m: the escape of the kernel (with or without the index)
+    and of the Controller sees every obstacle grown by keep, not only those within
+    reach, and the three follow one path bit for bit. A field where the plain loop's
+    escape and the index's once parted (tests/test_index.py)."""
+    from test_index import _field
+
+    rng = np.random.default_rng(99)
+    obs = _field(rng, 35, 4.0)
+    start, goal = (-4.0, 0.0), (4.0, 0.0)
+    paths = []
+    for index in (False, True):
+        sim = simulate(start, goal, obs, 0.6, 0.3, 0.05, robot_radius=R, max_steps=600,
+                       escape=True, keep=0.1, index=index)  # fmt: skip
+        paths.append(sim.path)
+    np.testing.assert_array_equal(paths[0], paths[1])
+    assert sim.status == "reached" and sim.escapes >= 1  # the escape had work to do
+    table = fixed_table(0.6, 0.3, ESCAPE, margin=0.1, keep=0.1)
+    controller = Controller(table, R, sensing_range=math.inf)
+    q = start
+    driven = [q]
+    rows = [tuple(o) for o in obs.tolist()]
+    for _ in range(sim.path.shape[0] - 1):
+        out = controller.step(q, goal, rows, 0.05)
+        q = out.position
+        driven.append(q)
+        if out.status == "reached":
+            break
+    np.testing.assert_array_equal(np.array(driven), sim.path)

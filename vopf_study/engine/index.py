@@ -9,9 +9,12 @@ small allowance for rounding), in ascending obstacle order. A robot in a cell
 visits that one list: no search over neighbouring cells, no duplicates, no
 sorting at run time, and the original order, so that the sums of eq. 2 are
 bit-for-bit those of the plain loop (obstacles left out would contribute
-exactly zero). A robot outside the grid is farther than ``reach`` from every
-obstacle; it is clamped to the nearest cell, whose list is then a superset of
-the (empty) set it needs.
+exactly zero). Beside the lists, the index keeps the listed obstacles' coordinates
+in list order, as a structure of arrays (``GridIndex.listed``): the kernel reads a
+cell's obstacles from contiguous memory, without an indirect load per obstacle.
+A robot outside the grid is farther than ``reach`` from every obstacle; it is
+clamped to the nearest cell, whose list is then a superset of the (empty) set it
+needs.
 
 Where no obstacle lies within ``reach``, the robot's clearance (recorded for the
 objectives) is still the exact nearest surface distance. For every cell where
@@ -49,11 +52,15 @@ CACHE_BYTES = 256 << 20  # ... within this many bytes of index arrays
 @dataclass(frozen=True, eq=False)
 class GridIndex:
     """``meta`` = (x0, y0, cell, nx, ny) [m, m, m, -, -]; cell c's list is
-    ``items[start[c]:start[c + 1]]``, ascending obstacle indices."""
+    ``items[start[c]:start[c + 1]]``, ascending obstacle indices; ``listed`` holds
+    the listed obstacles' x, then y, then r [m], in list order (``listed[t]``,
+    ``listed[M + t]``, ``listed[2M + t]`` for ``items[t]``), so that the kernel reads
+    a cell's obstacles from contiguous memory."""
 
     meta: np.ndarray  # (5,) float64
     start: np.ndarray  # (nx * ny + 1,) int64
     items: np.ndarray  # (M,) int64
+    listed: np.ndarray  # (3 M,) float64: x, y, r of items, structure of arrays
     near_start: np.ndarray  # (nx * ny + 1,) int64: nearest-obstacle candidates, see below
     near_items: np.ndarray  # (L,) int64
 
@@ -67,8 +74,8 @@ class GridIndex:
 
     @property
     def nbytes(self) -> int:
-        return sum(a.nbytes for a in (self.meta, self.start, self.items, self.near_start,
-                                      self.near_items))  # fmt: skip
+        return sum(a.nbytes for a in (self.meta, self.start, self.items, self.listed,
+                                      self.near_start, self.near_items))  # fmt: skip
 
 
 def build_index(
@@ -105,13 +112,27 @@ def build_index(
         obs, b_start, b_items, covered, lo_x, lo_y, cell, nx, ny, per_bucket, slack
     )
     meta = np.array([lo_x, lo_y, cell, float(nx), float(ny)])
-    return GridIndex(meta, start, items, near_start, near_items)
+    listed = _listed(obs, items)
+    return GridIndex(meta, start, items, listed, near_start, near_items)
 
 
 def _writeable(obstacles: np.ndarray) -> np.ndarray:
     """(n, 3) float64, C-contiguous and writeable: numba types a read-only array apart."""
     obs = np.ascontiguousarray(obstacles, dtype=np.float64).reshape(-1, 3)
     return obs if obs.flags.writeable else obs.copy()
+
+
+@njit(cache=True)
+def _listed(obs, items):
+    """x, then y, then r of ``obs[items]``, in one pass: :attr:`GridIndex.listed`."""
+    m = items.shape[0]
+    out = np.empty(3 * m)
+    for t in range(m):
+        i = items[t]
+        out[t] = obs[i, 0]
+        out[m + t] = obs[i, 1]
+        out[2 * m + t] = obs[i, 2]
+    return out
 
 
 @njit(cache=True)
@@ -374,7 +395,7 @@ def plain() -> GridIndex:
     """An empty index, and the placeholder the kernels ignore with ``use_index=False``."""
     z = np.zeros(2, np.int64)
     e = np.zeros(0, np.int64)
-    return GridIndex(np.array([0.0, 0.0, 1.0, 1.0, 1.0]), z, e, z.copy(), e.copy())
+    return GridIndex(np.array([0.0, 0.0, 1.0, 1.0, 1.0]), z, e, np.zeros(0), z.copy(), e.copy())
 
 
 _PLAIN = plain()

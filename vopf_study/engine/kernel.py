@@ -139,24 +139,59 @@ def nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _gather(qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, out, ids, cent):
-    """Copy into ``out`` the obstacles whose surface may lie within ``reach``, in order,
-    their indices into ``ids`` and their centre distances from ``(qx, qy)`` into ``cent``
-    (``cent[i] - r`` is :func:`vopf_runtime.sensing.surface_distance` bit for bit, so a
-    caller reuses them instead of taking the square roots again).
+def _gather(
+    qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, list_x, list_y, list_r, reach,
+    rows, out, ids, cent, dist2, flag, at,
+):  # fmt: skip
+    """The obstacles whose surface may lie within ``reach``, in order: their centre
+    distances from ``(qx, qy)`` into ``cent`` (``cent[i] - r`` is
+    :func:`vopf_runtime.sensing.surface_distance` bit for bit, so a caller reuses them
+    instead of taking the square roots again) and, with ``rows``, their rows into
+    ``out`` and their indices into ``ids``.
 
     Returns ``(k, nearest)``: how many, and the exact smallest surface distance
-    among them (inf if none). Without the index every obstacle is a candidate.
+    among them (inf if none). Without the index every obstacle is a candidate, and
+    the rows are always written.
+
+    With the index, two passes over the cell's list: the squared distances and the
+    test of every listed obstacle, read from the index's structure of arrays
+    (``list_x``, ``list_y``, ``list_r``: :attr:`GridIndex.listed`) in one loop
+    without a dependence or a branch, which the compiler vectorises; then the kept
+    ones' positions in those arrays (``at``, unsigned: no negative-index fix-up when
+    a caller reads them) and squared distances, written at k and kept if near.
+    ``dist2`` and ``flag`` are scratch at least as long as the longest list.
     """
+    k = 0
+    nearest = math.inf
     if use_index:
         c, _ = _cell_of(qx, qy, grid_meta)
         lo = nb_start[c]
-        hi = nb_start[c + 1]
-    else:
-        lo, hi = 0, obstacles.shape[0]
-    k = 0
-    for t in range(lo, hi):  # without a branch: every candidate is written at k, kept if near
-        i = nb_items[t] if use_index else t
+        lo = lo if lo > 0 else 0  # known >= 0: the loads below need no negative-index fix-up
+        n_list = nb_start[c + 1] - lo
+        for t in range(n_list):  # vectorised: every listed obstacle, no branch
+            dx = qx - list_x[lo + t]
+            dy = qy - list_y[lo + t]
+            lim = reach + list_r[lo + t]
+            c2 = dx * dx + dy * dy
+            dist2[t] = c2
+            flag[t] = not c2 > lim * lim * LOOSE
+        for t in range(n_list):  # the kept ones, in order, without a branch
+            at[k] = lo + t
+            cent[k] = dist2[t]
+            k += flag[t]
+        for j in range(k):  # the square roots of the kept ones alone, vectorised
+            cent[j] = math.sqrt(cent[j])
+        for j in range(k):
+            u = at[j]
+            rho = cent[j] - list_r[u]
+            nearest = rho if rho < nearest else nearest
+            if rows:
+                out[j, 0] = list_x[u]
+                out[j, 1] = list_y[u]
+                out[j, 2] = list_r[u]
+                ids[j] = nb_items[u]
+        return k, nearest
+    for i in range(obstacles.shape[0]):  # without a branch: written at k, kept if near
         ox = obstacles[i, 0]
         oy = obstacles[i, 1]
         r = obstacles[i, 2]
@@ -172,7 +207,6 @@ def _gather(qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, reach, 
         k += not c2 > lim * lim * LOOSE
     for j in range(k):  # the square roots of the kept ones alone, vectorised
         cent[j] = math.sqrt(cent[j])
-    nearest = math.inf
     for j in range(k):
         rho = cent[j] - out[j, 2]
         nearest = rho if rho < nearest else nearest
@@ -212,8 +246,8 @@ def _field(qx, qy, gx, gy, src, m, terms, lam, eta, zeta, rho0, virtual):
 def rollout(
     sx, sy, gx, gy, obstacles, lam, eta, step, robot_radius, zeta, rho0, virtual, max_steps,
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
-    use_index, grid_meta, nb_start, nb_items, near_start, near_items, noise, draws, draw_rows,
-    keep, memory, watch, kinematics, dwa, path, clearance,
+    use_index, grid_meta, nb_start, nb_items, nb_listed, near_start, near_items, noise, draws,
+    draw_rows, keep, memory, watch, kinematics, dwa, path, clearance,
 ):  # fmt: skip
     """Fill ``path[:n]`` and ``clearance[:n]``; return ``(n, status, escapes)``.
 
@@ -235,6 +269,10 @@ def rollout(
     ``draws`` holds this scene's sensing draws for the moves below ``draw_rows``, as
     :func:`disc_draws` or :func:`beam_draws` fill them (the same numbers, drawn once
     for every candidate); later moves draw their own (``draw_rows`` 0: every move).
+
+    With ``use_index``, ``grid_meta``, ``nb_start``, ``nb_items`` and ``nb_listed`` are
+    the scene's :class:`~vopf_study.engine.index.GridIndex` (``meta``, ``start``,
+    ``items``, ``listed``), ``near_start`` and ``near_items`` its nearest-candidate lists.
 
     ``keep`` [m] >= 0: the clearance the controller keeps (docs/model.md):
     every sensed obstacle is grown by it before the law, the escape and the landing
@@ -295,6 +333,15 @@ def rollout(
     near = np.empty((n_obs if n_obs > 0 else 1, 3))
     near_ids = np.empty(n_obs if n_obs > 0 else 1, dtype=np.int64)
     near_cent = np.empty(n_obs if n_obs > 0 else 1)  # their centre distances from the robot
+    dist2 = np.empty(n_obs if n_obs > 0 else 1)  # _gather's scratch: a list has <= n_obs
+    n_items = nb_items.shape[0]
+    list_x = nb_listed[0:n_items]  # the index's structure of arrays, GridIndex.listed
+    list_y = nb_listed[n_items : 2 * n_items]
+    list_r = nb_listed[2 * n_items : 3 * n_items]
+    flag = np.empty(n_obs if n_obs > 0 else 1, dtype=np.bool_)
+    at = np.empty(n_obs if n_obs > 0 else 1, dtype=np.uint64)  # positions in list_x ...
+    # the exact disc sensor reads the near discs straight from the index's arrays
+    direct = use_index and sensor == DISC and not noisy and not remembering
     sensed = np.empty((cap if cap > 0 else 1, 3))
     terms = np.empty((6, cap if cap > 0 else 1))  # _field's scratch
     remember = escape and keep > 0.0  # the landing check also sees the last move's obstacles
@@ -343,6 +390,18 @@ def rollout(
         src = near
     else:
         src = sensed
+    # what the escape's steering sees: with full sensing every obstacle (grown by keep), as
+    # in the plain loop, whether or not the index or keep narrows the law's list to the
+    # near ones (its straight-way test looks at the goal's surroundings, beyond reach)
+    if sensor == FULL and keep > 0.0:
+        known = obstacles.copy()
+        for i in range(n_obs):
+            known[i, 2] += keep
+    elif sensor == FULL:
+        known = obstacles
+    else:
+        known = src
+    every = sensor == FULL
     m = n_obs
     for moves in range(max_steps + 1):
         lam_k = lam
@@ -400,10 +459,17 @@ def rollout(
                 grid_meta,
                 nb_start,
                 nb_items,
+                list_x,
+                list_y,
+                list_r,
                 reach,
+                not direct,
                 near,
                 near_ids,
                 near_cent,
+                dist2,
+                flag,
+                at,
             )
             if not true_clear <= reach and n_obs > 0:
                 if use_index:
@@ -441,6 +507,20 @@ def rollout(
                     c = surface_distance(bx, by, sensed[i, 0], sensed[i, 1], sensed[i, 2])
                     if c < sensed_clear:
                         sensed_clear = c
+            elif direct:  # the next branch, the discs read from the index's arrays
+                m = 0
+                sensed_clear = math.inf
+                for i in range(k):
+                    u = at[i]
+                    r0 = list_r[u]
+                    r = r0 + keep if keep > 0.0 else r0  # grown by keep
+                    seen = near_cent[i] - r0 <= sensor_range
+                    c = near_cent[i] - r  # surface_distance(qx, qy, *sensed[m])
+                    sensed[m, 0] = list_x[u]
+                    sensed[m, 1] = list_y[u]
+                    sensed[m, 2] = r
+                    sensed_clear = c if seen and c < sensed_clear else sensed_clear
+                    m += seen
             elif sensor == DISC and not noisy:  # the loop below without its branches
                 m = 0
                 sensed_clear = math.inf
@@ -567,7 +647,7 @@ def rollout(
                     escape_credit(state, step_k, speed * dt)
                 fx, fy = steer(
                     state, escape_params, ax, ay, gx, gy, fx, fy, rx, ry, lead_clear, step_k,
-                    src, m, reach,
+                    known, n_obs if every else m, reach,
                 )  # fmt: skip
             tx, ty, outcome = advance(ax, ay, gx, gy, fx, fy, step_k)
             if outcome == STALLED_MOVE:
@@ -820,7 +900,7 @@ def evaluate_batch(
     max_steps, max_travel,
     penalty, scale, window, turn, sharp_factor, inside_tolerance, inside_gain,
     sensor, sensor_range, beams, resolution, escape, escape_params, levels, n_levels, policy,
-    use_index, grid_meta, nb_start, start_offsets, nb_items, nb_offsets, near_start,
+    use_index, grid_meta, nb_start, start_offsets, nb_items, nb_listed, nb_offsets, near_start,
     near_items, near_offsets, noise, draws, draw_offsets, draw_rows, keep, memory, watch,
     kinematics, dwa, out_d, out_alpha, out_min_safe, out_status, out_moves, out_length,
     out_escapes, out_turn,
@@ -833,7 +913,8 @@ def evaluate_batch(
     used where ``n_levels`` > 0 (see :func:`rollout`). Scene j's obstacles are
     ``obstacles[offsets[j]:offsets[j + 1]]``; its index (:mod:`vopf_study.engine.index`) is
     ``grid_meta[j]``, ``nb_start[start_offsets[j]:start_offsets[j + 1]]`` and
-    ``nb_items[nb_offsets[j]:nb_offsets[j + 1]]``; ``noise[j]`` its noise (see
+    ``nb_items[nb_offsets[j]:nb_offsets[j + 1]]``, with its obstacles' coordinates
+    ``nb_listed[3 nb_offsets[j]:3 nb_offsets[j + 1]]``; ``noise[j]`` its noise (see
     :func:`rollout`), its sensing draws ``draws[draw_offsets[j]:]`` for the moves below
     ``draw_rows`` (see :func:`rollout`); ``dwa[i]`` candidate i's DWA row (see
     :func:`rollout`; ``on`` 0: the field). Outputs are (m, k).
@@ -857,6 +938,7 @@ def evaluate_batch(
             sensor, sensor_range, beams, resolution, escape, escape_params, levels[i], n_levels,
             policy, use_index, grid_meta[j], nb_start[start_offsets[j]:start_offsets[j + 1]],
             nb_items[nb_offsets[j]:nb_offsets[j + 1]],
+            nb_listed[3 * nb_offsets[j]:3 * nb_offsets[j + 1]],
             near_start[start_offsets[j]:start_offsets[j + 1]],
             near_items[near_offsets[j]:near_offsets[j + 1]], noise[j], draws[draw_offsets[j]:],
             draw_rows, keep, memory, watch,

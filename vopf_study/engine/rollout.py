@@ -425,7 +425,7 @@ def simulate(
     n, status, escapes = kernel.rollout(
         sx, sy, gx, gy, obs, lam, eta, step, robot_radius, zeta, rho0, bool(virtual), max_steps,
         *options, table, table.shape[0], pol, bool(index), grid.meta, grid.start, grid.items,
-        grid.near_start,
+        grid.listed, grid.near_start,
         grid.near_items, noise_row, _NO_DRAWS, 0, keep, memory_array(where, memory, sensor),
         watch_array(options, stop_stuck), kin, dwa_row, path, clearance,
     )  # fmt: skip
@@ -495,7 +495,7 @@ class PackedScenes:
     def indexes(self, reach: float) -> tuple[np.ndarray, ...]:
         """Every scene's :class:`GridIndex` for ``reach`` [m], flattened for the batch kernel.
 
-        Returns ``(meta (k, 5), start, start_offsets, items, item_offsets,
+        Returns ``(meta (k, 5), start, start_offsets, items, listed, item_offsets,
         near_start, near_items, near_offsets)``; flattened once per reach and kept,
         each scene's index built once (:func:`~vopf_study.engine.index.cached_index`).
         """
@@ -600,6 +600,7 @@ def _flatten(grids: Sequence[GridIndex]) -> tuple[np.ndarray, ...]:
         np.concatenate([g.start for g in grids]),
         start_offsets,
         np.concatenate([g.items for g in grids]),
+        np.concatenate([g.listed for g in grids]),
         item_offsets,
         np.concatenate([g.near_start for g in grids]),
         np.concatenate([g.near_items for g in grids]),
