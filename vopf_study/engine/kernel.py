@@ -214,6 +214,22 @@ def _gather(
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _may_touch(x, y, terms, m, radius):
+    """False if a disc of ``radius`` [m] at ``(x, y)`` surely overlaps none of the m
+    obstacles in ``terms``' rows 3-5: the squared-distance test with which
+    :func:`vopf_runtime.escape._clear` skips an obstacle, for all of them at once (an
+    or-reduction without a branch, vectorised). True: ask :func:`land`."""
+    near = False
+    for i in range(m):
+        dx = x - terms[3, i]
+        dy = y - terms[4, i]
+        c2 = dx * dx + dy * dy
+        lim = radius + terms[5, i]
+        near |= not (lim >= 0.0 and c2 > lim * lim * LOOSE)
+    return near
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _field(qx, qy, gx, gy, src, m, terms, lam, eta, zeta, rho0, virtual):
     """:func:`vopf_runtime.law.field` of ``src[:m]``, bit for bit, in three passes.
 
@@ -402,6 +418,9 @@ def rollout(
     else:
         known = src
     every = sensor == FULL
+    # _field leaves src[:m] in terms' rows 3-5 at every move (not the plain loop's scalar
+    # field, not the unicycle's leader, which moves only some periods)
+    sensed_soa = not plain and not unicycle
     m = n_obs
     for moves in range(max_steps + 1):
         lam_k = lam
@@ -653,7 +672,10 @@ def rollout(
             if outcome == STALLED_MOVE:
                 return n, STALLED, int(state[EVENTS])
             if escape and outcome == MOVED:
-                tx, ty = land(ax, ay, tx, ty, src, m, robot_radius, unicycle)
+                # the landing check's first test, vectorised on the field's copy of src[:m]:
+                # with nothing near the target, land would return it as it is
+                if not sensed_soa or _may_touch(tx, ty, terms, m, robot_radius):
+                    tx, ty = land(ax, ay, tx, ty, src, m, robot_radius, unicycle)
                 if remember and m_last > 0:
                     tx, ty = land(ax, ay, tx, ty, last, m_last, robot_radius, unicycle)
             if remember:
