@@ -526,29 +526,24 @@ def rollout(
                     c = surface_distance(bx, by, sensed[i, 0], sensed[i, 1], sensed[i, 2])
                     if c < sensed_clear:
                         sensed_clear = c
-            elif direct:  # the next branch, the discs read from the index's arrays
-                m = 0
-                sensed_clear = math.inf
-                for i in range(k):
-                    u = at[i]
-                    r0 = list_r[u]
-                    r = r0 + keep if keep > 0.0 else r0  # grown by keep
-                    seen = near_cent[i] - r0 <= sensor_range
-                    c = near_cent[i] - r  # surface_distance(qx, qy, *sensed[m])
-                    sensed[m, 0] = list_x[u]
-                    sensed[m, 1] = list_y[u]
-                    sensed[m, 2] = r
-                    sensed_clear = c if seen and c < sensed_clear else sensed_clear
-                    m += seen
             elif sensor == DISC and not noisy:  # the loop below without its branches
                 m = 0
                 sensed_clear = math.inf
                 for i in range(k):
-                    r = near[i, 2] + keep if keep > 0.0 else near[i, 2]  # grown by keep
-                    seen = near_cent[i] - near[i, 2] <= sensor_range
+                    if direct:  # read straight from the index's arrays
+                        u = at[i]
+                        ox = list_x[u]
+                        oy = list_y[u]
+                        r0 = list_r[u]
+                    else:
+                        ox = near[i, 0]
+                        oy = near[i, 1]
+                        r0 = near[i, 2]
+                    r = r0 + keep if keep > 0.0 else r0  # grown by keep
+                    seen = near_cent[i] - r0 <= sensor_range
                     c = near_cent[i] - r  # surface_distance(qx, qy, *sensed[m])
-                    sensed[m, 0] = near[i, 0]
-                    sensed[m, 1] = near[i, 1]
+                    sensed[m, 0] = ox
+                    sensed[m, 1] = oy
                     sensed[m, 2] = r
                     sensed_clear = c if seen and c < sensed_clear else sensed_clear
                     m += seen
