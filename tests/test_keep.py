@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_controller import drive
 from test_controller_escape import fixed_table
 from test_escape import u_trap
 from test_noise_rollout import GOAL, MODELS, START, R, drive_with_noise, field_scene
@@ -243,13 +244,6 @@ def test_with_full_sensing_the_controller_and_the_kernel_see_every_grown_obstacl
     assert sim.status == "reached" and sim.escapes >= 1  # the escape had work to do
     table = fixed_table(0.6, 0.3, ESCAPE, margin=0.1, keep=0.1)
     controller = Controller(table, R, sensing_range=math.inf)
-    q = start
-    driven = [q]
     rows = [tuple(o) for o in obs.tolist()]
-    for _ in range(sim.path.shape[0] - 1):
-        out = controller.step(q, goal, rows, 0.05)
-        q = out.position
-        driven.append(q)
-        if out.status == "reached":
-            break
-    np.testing.assert_array_equal(np.array(driven), sim.path)
+    driven, _ = drive(controller, start, goal, rows, 0.05, sim.path.shape[0] - 1)
+    np.testing.assert_array_equal(driven, sim.path)
