@@ -219,6 +219,31 @@ def test_landing_refuses_a_move_into_an_obstacle_and_lets_a_leader_inside_back_o
     assert land(0.75, 0.0, 0.75, 0.3, two, 2, 0.2, True) == (0.75, 0.15)
 
 
+def test_a_refused_holonomic_move_slides_along_the_disc_or_steps_out_of_it() -> None:
+    from vopf_runtime.escape import land
+
+    wall = [(1.0, 0.0, 0.1)]  # surface at 0.9 m; a 0.2 m robot is clear from x <= 0.7
+    # clear by 1 mm, a move at 37 degrees into the wall: its eighth overlaps already
+    q, move = (0.699, 0.0), (0.739, 0.03)
+    assert land(*q, *move, wall, 1, 0.2) == q  # without the slide: no move
+    x, y = land(*q, *move, wall, 1, 0.2, slide=True)
+    assert (x, y) == (0.699, 0.03)  # its part along the wall: the inward 0.04 m dropped
+    assert math.hypot(x - 1.0, y) - 0.1 >= 0.2  # and it lands clear
+    # 0.05 m inside (noise moved the disc onto it), a move that goes deeper: no slide
+    # (it runs head-on) but a step of the move's length straight out, which is clear
+    x, y = land(0.75, 0.0, 0.85, 0.0, wall, 1, 0.2, slide=True)
+    assert (x, y) == pytest.approx((0.65, 0.0), abs=1e-12)
+    assert land(0.75, 0.0, 0.85, 0.0, wall, 1, 0.2) == (0.75, 0.0)
+    # a step out shorter than the overlap lands inside: refused, no move
+    assert land(0.75, 0.0, 0.77, 0.0, wall, 1, 0.2, slide=True) == (0.75, 0.0)
+    # a slide that would run into a second disc is shortened, here to its quarter
+    two = [(1.0, 0.0, 0.1), (0.699, 0.31, 0.1)]
+    x, y = land(*q, *move, two, 2, 0.2, slide=True)
+    assert (x, y) == pytest.approx((0.699, 0.0075), abs=1e-12)
+    # a move that is clear is not touched
+    assert land(0.0, 0.0, 0.1, 0.0, wall, 1, 0.2, slide=True) == (0.1, 0.0)
+
+
 def test_a_robot_leaves_a_boundary_only_closer_than_it_ever_left_one():
     """Bug2's leave rule with a record: a leave point 0.15 m closer than the hit point is
     taken, and the record kept; stuck again farther away (the field led it into another

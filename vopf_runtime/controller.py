@@ -25,6 +25,7 @@ from .escape import (
     FOLLOWING,
     HOMING,
     MODE,
+    NORMAL,
     STATE_SIZE,
     Escape,
     credit,
@@ -708,10 +709,13 @@ class Controller:
         )  # fmt: skip
         x, y, outcome = advance(qx, qy, gx, gy, dx, dy, step)
         if outcome == MOVED:
-            back_out = self._kinematics is not None  # a unicycle's leader backs out
-            x, y = land(qx, qy, x, y, sensed, len(sensed), self._radius, back_out)
+            # a unicycle's leader backs out; a holonomic robot in normal mode slides
+            back_out = self._kinematics is not None
+            slide = not back_out and state[MODE] == NORMAL
+            radius = self._radius
+            x, y = land(qx, qy, x, y, sensed, len(sensed), radius, back_out, slide)
             if keep > 0.0 and self._last:  # nor into what it sensed at the move before
-                x, y = land(qx, qy, x, y, self._last, len(self._last), self._radius, back_out)
+                x, y = land(qx, qy, x, y, self._last, len(self._last), radius, back_out, slide)
         if keep > 0.0:
             self._last = sensed
         if outcome == ARRIVED:

@@ -257,6 +257,7 @@ def land(
     n_obstacles: int,
     radius: float,
     back_out: bool = False,
+    slide: bool = False,
 ) -> tuple[float, float]:
     """Where a move from ``(qx, qy)`` to ``(x, y)`` may land [m], given the sensed discs.
 
@@ -270,17 +271,85 @@ def land(
     that finds itself inside a grown obstacle (noise moved what it senses) is not
     pinned there, and the robot behind it not stopped; from a clear position
     nothing changes.
+
+    ``slide`` (a holonomic robot, docs/model.md): where the move and all its
+    fractions are refused, the robot slides along what it runs into, or steps out
+    of what it overlaps, instead of standing still (:func:`_slide`).
     """
     if _clear(qx, qy, x, y, obstacles, n_obstacles, radius, back_out):
         return x, y
-    fraction = 0.5
-    for _ in range(3):
-        tx = qx + fraction * (x - qx)
-        ty = qy + fraction * (y - qy)
+    found, tx, ty = _shortened(
+        qx, qy, x - qx, y - qy, 0.5, 3, obstacles, n_obstacles, radius, back_out
+    )
+    if found or not slide:
+        return tx, ty
+    return _slide(qx, qy, x, y, obstacles, n_obstacles, radius)
+
+
+def _shortened(
+    qx: float,
+    qy: float,
+    dx: float,
+    dy: float,
+    fraction: float,
+    tries: int,
+    obstacles: Sequence[Sequence[float]],
+    n_obstacles: int,
+    radius: float,
+    back_out: bool,
+) -> tuple[bool, float, float]:
+    """The first clear landing (:func:`_clear`) of the move ``(dx, dy)`` [m] from ``(qx, qy)``
+    scaled by ``fraction``, its half, and so on, ``tries`` of them: ``(True, x, y)``, or
+    ``(False, qx, qy)`` if none is clear."""
+    for _ in range(tries):
+        tx = qx + fraction * dx
+        ty = qy + fraction * dy
         if _clear(qx, qy, tx, ty, obstacles, n_obstacles, radius, back_out):
-            return tx, ty
+            return True, tx, ty
         fraction *= 0.5
-    return qx, qy
+    return False, qx, qy
+
+
+def _slide(
+    qx: float,
+    qy: float,
+    x: float,
+    y: float,
+    obstacles: Sequence[Sequence[float]],
+    n_obstacles: int,
+    radius: float,
+) -> tuple[float, float]:
+    """A refused move's fallback: slide along what it runs into, or step out of it.
+
+    The move from ``(qx, qy)`` to ``(x, y)`` less its part into the obstacle of
+    ``obstacles[:n_obstacles]`` nearest to ``(x, y)`` (eq. 2's rho; its normal taken
+    at ``(qx, qy)``), else, if the robot's disc of ``radius`` [m] overlaps the nearest
+    obstacle at ``(qx, qy)``, a move of the same length straight out of it: the first
+    of the whole, half, quarter and eighth that lands clear; else no move.
+    """
+    mx = x - qx
+    my = y - qy
+    nx, ny, _ = _blocking_normal(qx, qy, x, y, obstacles, n_obstacles, 0.0, 0.0)
+    inward = mx * nx + my * ny
+    if inward < 0.0:
+        found, tx, ty = _shortened(
+            qx, qy, mx - inward * nx, my - inward * ny, 1.0, 4, obstacles, n_obstacles, radius,
+            False,
+        )  # fmt: skip
+        if found:
+            return tx, ty
+    pick, rho = _nearest(qx, qy, obstacles, n_obstacles)
+    if pick < 0 or not rho < radius:
+        return qx, qy
+    row = obstacles[pick]
+    dx = qx - row[0]
+    dy = qy - row[1]
+    c = math.sqrt(dx * dx + dy * dy)
+    if not c > 0.0:
+        return qx, qy
+    length = math.sqrt(mx * mx + my * my) / c
+    _, tx, ty = _shortened(qx, qy, dx, dy, length, 4, obstacles, n_obstacles, radius, False)
+    return tx, ty
 
 
 def free(

@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit, prange
 
 from vopf_runtime.dwa import GOAL_TOLERANCE, STALL_TIME
-from vopf_runtime.escape import EVENTS, STATE_SIZE
+from vopf_runtime.escape import EVENTS, MODE, NORMAL, STATE_SIZE
 from vopf_runtime.kinematics import STEP_FLOOR, UNICYCLE
 from vopf_runtime.law import ARRIVED, LOOSE, MOVED
 from vopf_runtime.law import STALLED as STALLED_MOVE
@@ -669,10 +669,12 @@ def rollout(
             if escape and outcome == MOVED:
                 # the landing check's first test, vectorised on the field's copy of src[:m]:
                 # with nothing near the target, land would return it as it is
+                # a unicycle's leader backs out; a holonomic robot in normal mode slides
+                slide = not unicycle and state[MODE] == NORMAL
                 if not sensed_soa or _may_touch(tx, ty, terms, m, robot_radius):
-                    tx, ty = land(ax, ay, tx, ty, src, m, robot_radius, unicycle)
+                    tx, ty = land(ax, ay, tx, ty, src, m, robot_radius, unicycle, slide)
                 if remember and m_last > 0:
-                    tx, ty = land(ax, ay, tx, ty, last, m_last, robot_radius, unicycle)
+                    tx, ty = land(ax, ay, tx, ty, last, m_last, robot_radius, unicycle, slide)
             if remember:
                 for i in range(m):
                     last[i, 0] = src[i, 0]

@@ -124,11 +124,20 @@ memory_believe = _jit(_memory.believe)
 steer_along = _jit(_escape._along_boundary)
 escape_guard = _jit(_escape._guard)
 escape_clear = _jit(_escape._clear)
-land = _compile_with(_escape.land, _clear=escape_clear)
 escape_nearest = _jit(_escape._nearest)
+escape_blocking_normal = _compile_with(_escape._blocking_normal, _nearest=escape_nearest)
+escape_shortened = _compile_with(_escape._shortened, _clear=escape_clear)
+escape_slide = _compile_with(
+    _escape._slide,
+    _nearest=escape_nearest,
+    _shortened=escape_shortened,
+    _blocking_normal=escape_blocking_normal,
+)
+land = _compile_with(
+    _escape.land, _clear=escape_clear, _shortened=escape_shortened, _slide=escape_slide
+)
 escape_free = _compile_with(_escape.free, _nearest=escape_nearest)
 escape_nearest_normal = _jit(_escape._nearest_normal)
-escape_blocking_normal = _compile_with(_escape._blocking_normal, _nearest=escape_nearest)
 escape_ray_room = _compile_with(_escape._ray_room, ray_disc=ray_disc)
 escape_open_side = _compile_with(_escape._open_side, _ray_room=escape_ray_room)
 steer = _compile_with(
