@@ -23,7 +23,11 @@ It also counts the obstacles in range per move (surface within 2 m of the robot,
 along the rollouts of a sample of candidates) to give the cost per in-range
 obstacle-move.
 
+The speed-up is the ratio of the costs per move; with ``--other-paths`` (a baseline
+whose rules differ, so that its paths may) the two may simulate different moves.
+
 Run: python benchmarks/bench_moves.py --baseline 2cac89e [--rounds 3] [--candidates 40]
+[--other-paths]
 """
 
 from __future__ import annotations
@@ -121,6 +125,9 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--candidates", type=int, default=40)
     parser.add_argument("--settings", nargs="+", default=["plain", "noise"], choices=list(STUDIES))
+    parser.add_argument("--other-paths", action="store_true",
+                        help="the baseline's rules differ, so may its paths: compare the cost "
+                             "per move (µs/move) instead of refusing")  # fmt: skip
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp) / "baseline"
@@ -129,9 +136,9 @@ def main() -> None:
         try:
             print(f"baseline {args.baseline}, {args.candidates} candidates x 140 BARN worlds, "
                   f"1 numba thread, least CPU of 2 per process\n")  # fmt: skip
-            print("| setting | round | baseline CPU [s] | this tree CPU [s] | moves "
-                  "| baseline µs/move | this tree µs/move | baseline / this tree "
-                  "| this tree, first evaluation [s] |")  # fmt: skip
+            print("| setting | round | baseline CPU [s] | this tree CPU [s] "
+                  "| moves (baseline / this) | baseline µs/move | this tree µs/move "
+                  "| baseline / this tree | this tree, first evaluation [s] |")  # fmt: skip
             print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
             ratios: dict[str, list[float]] = {}
             for setting in args.settings:
@@ -143,13 +150,14 @@ def main() -> None:
                 for r in range(args.rounds):
                     a = run(base, study, args.candidates)
                     b = run(REPO, study, args.candidates)
-                    if a["moves"] != b["moves"]:
+                    if a["moves"] != b["moves"] and not args.other_paths:
                         raise SystemExit(f"{setting}: the moves differ ({a['moves']} against "
-                                         f"{b['moves']}): not the same paths")  # fmt: skip
-                    ratio = a["cpu"] / b["cpu"]
+                                         f"{b['moves']}): not the same paths (--other-paths "
+                                         f"compares the cost per move)")  # fmt: skip
+                    ratio = (a["cpu"] / a["moves"]) / (b["cpu"] / b["moves"])
                     ratios.setdefault(setting, []).append(ratio)
                     print(f"| {setting} | {r + 1} | {a['cpu']:.2f} | {b['cpu']:.2f} | "
-                          f"{b['moves']:,} | {a['cpu'] / a['moves'] * 1e6:.2f} | "
+                          f"{a['moves']:,} / {b['moves']:,} | {a['cpu'] / a['moves'] * 1e6:.2f} | "
                           f"{b['cpu'] / b['moves'] * 1e6:.2f} | {ratio:.2f}x | "
                           f"{b['first']:.2f} |")  # fmt: skip
             print()
