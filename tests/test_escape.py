@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from vopf_runtime import escape as esc
 from vopf_runtime import shipped_table
@@ -242,6 +244,42 @@ def test_a_refused_holonomic_move_slides_along_the_disc_or_steps_out_of_it() -> 
     assert (x, y) == pytest.approx((0.699, 0.0075), abs=1e-12)
     # a move that is clear is not touched
     assert land(0.0, 0.0, 0.1, 0.0, wall, 1, 0.2, slide=True) == (0.1, 0.0)
+
+
+coordinate = st.floats(-1.0, 1.0)  # [m]
+discs = st.lists(st.tuples(coordinate, coordinate, st.floats(0.0, 0.3)), min_size=1, max_size=6)
+
+
+angle = st.floats(0.0, 2.0 * math.pi)
+
+
+@settings(max_examples=400, deadline=None)
+@given(discs, angle, st.floats(-0.05, 0.01), angle, st.floats(0.001, 0.1))
+def test_a_landing_is_no_longer_than_the_move_and_clear_unless_it_stays(
+    obstacles: list[tuple[float, float, float]],
+    bearing: float,
+    gap: float,
+    heading: float,
+    length: float,
+) -> None:
+    """Whatever the discs: the landing check, sliding or not, moves the robot no farther
+    than the move and ends clear of every disc, or leaves the robot where it is. The
+    robot starts ``gap`` [m] clear of the first disc's surface (inside it if negative),
+    where the plain check refuses most moves and the slide acts."""
+    radius = 0.2
+    ox, oy, r = obstacles[0]
+    qx = ox + (r + radius + gap) * math.cos(bearing)
+    qy = oy + (r + radius + gap) * math.sin(bearing)
+    x, y = qx + length * math.cos(heading), qy + length * math.sin(heading)
+    for slide in (False, True):
+        lx, ly = esc.land(qx, qy, x, y, obstacles, len(obstacles), radius, False, slide)
+        assert math.hypot(lx - qx, ly - qy) <= length * (1.0 + 1e-12)
+        if (lx, ly) != (qx, qy):
+            assert all(math.hypot(lx - ox, ly - oy) - r >= radius for ox, oy, r in obstacles)
+    # the slide only adds moves: where the plain check moves, the slide moves the same
+    plain = esc.land(qx, qy, x, y, obstacles, len(obstacles), radius)
+    if plain != (qx, qy):
+        assert esc.land(qx, qy, x, y, obstacles, len(obstacles), radius, slide=True) == plain
 
 
 def test_a_robot_leaves_a_boundary_only_closer_than_it_ever_left_one():
