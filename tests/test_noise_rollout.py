@@ -78,18 +78,24 @@ def drive_with_noise(
     moves: int,
     *,
     from_believed: bool = False,
+    start: tuple[float, float] = START,
+    goal: tuple[float, float] = GOAL,
+    statuses: list[str] | None = None,
 ) -> np.ndarray:
     """The kernel's noisy loop in plain Python around ``Controller.step``; the true path.
 
     ``from_believed``: the move starts where the controller believes it is
     (``Controller.believed``, a memory that smooths the pose), not at the noisy pose.
+    ``statuses``, if given, collects each step's status.
     """
     eyes = NoisySensor(obstacles, sensor, model, controller.reach)
-    q, g = START, GOAL
+    q, g = start, goal
     path = [q]
     for k in range(moves):
         b = eyes.believed(q, k)
         out = controller.step(b, g, eyes.sense(q, b, k), 0.05)
+        if statuses is not None:
+            statuses.append(out.status)
         if out.status == "stalled":
             break
         if from_believed:

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_noise_rollout import NoisySensor
+from test_noise_rollout import drive_with_noise
 
 from vopf_runtime import Controller, shipped_table
 from vopf_runtime import escape as esc
@@ -41,28 +41,16 @@ def held_out_world(name: str) -> tuple[int, Any]:
 
 
 def drive(scene: Any, model: Noise, moves: int) -> tuple[np.ndarray, str, int]:
-    """The shipped table's Controller in ``scene`` fed the kernel's noisy observations:
-    the true path, the last status, and the moves it stood still."""
+    """The shipped table's Controller in ``scene`` fed the kernel's noisy observations
+    (its memory smooths the pose: the moves start where it believes it is): the true
+    path, the last status, and the moves it stood still."""
     controller = Controller(shipped_table("default"), D / 2, sensing_range=math.inf)
-    eyes = NoisySensor(scene.obstacle_array(), DISC, model, controller.reach)
-    q, g = (
-        (float(scene.start[0]), float(scene.start[1])),
-        (float(scene.goal[0]), float(scene.goal[1])),
-    )
-    path, still, status = [q], 0, "moving"
-    for k in range(moves):
-        b = eyes.believed(q, k)
-        out = controller.step(b, g, eyes.sense(q, b, k), 0.05)
-        status = out.status
-        assert controller.believed is not None  # the entry's memory smooths the pose
-        b = controller.believed
-        nq = (q[0] + (out.position[0] - b[0]), q[1] + (out.position[1] - b[1]))
-        still += nq == q
-        q = nq
-        path.append(q)
-        if status in ("reached", "stuck"):
-            break
-    return np.array(path), status, still
+    statuses: list[str] = []
+    path = drive_with_noise(controller, scene.obstacle_array(), DISC, model, moves,
+                            from_believed=True, start=tuple(map(float, scene.start)),
+                            goal=tuple(map(float, scene.goal)), statuses=statuses)  # fmt: skip
+    still = int(np.all(path[1:] == path[:-1], axis=1).sum())
+    return path, statuses[-1], still
 
 
 def test_a_robot_refused_in_a_narrow_gap_slides_through(monkeypatch: pytest.MonkeyPatch) -> None:
