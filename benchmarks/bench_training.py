@@ -29,7 +29,7 @@ from vopf_study.engine import kernel
 from vopf_study.optimize import problem as problem_mod
 from vopf_study.runs.execute import run_study
 from vopf_study.scenes.format import load_scenes, save_scenes
-from vopf_study.studies.compute import scenes_of
+from vopf_study.studies.compute import scene_file, scenes_of
 from vopf_study.studies.config import load_study
 
 REPO = Path(__file__).resolve().parents[1]
@@ -64,8 +64,7 @@ class Counter:
 def held_out(study, path: Path) -> Path:  # type: ignore[no-untyped-def]
     """The scenes of the study's file that its split leaves out, as a scene file."""
     sc = study.scene
-    file = Path(sc.file) if Path(sc.file).is_absolute() else Path(study.base_dir) / sc.file
-    scenes = [s for i, s in enumerate(load_scenes(file)) if i % sc.every >= sc.keep]
+    scenes = [s for i, s in enumerate(load_scenes(scene_file(study))) if i % sc.every >= sc.keep]
     save_scenes(path, scenes, source=f"held out of {study.study.name}")
     return path
 
@@ -90,7 +89,8 @@ def main() -> None:
     study = load_study(args.study)
     if args.scenes is not None:
         study = dataclasses.replace(
-            study, scene=dataclasses.replace(study.scene, file=str(args.scenes.resolve()))
+            study,
+            scene=dataclasses.replace(study.scene, file=str(args.scenes.resolve()), bundled=None),
         )
     if study.table.policy is None:
         study = dataclasses.replace(study, table=dataclasses.replace(study.table, policy="min-F"))

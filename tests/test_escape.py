@@ -282,6 +282,42 @@ def test_a_landing_is_no_longer_than_the_move_and_clear_unless_it_stays(
         assert esc.land(qx, qy, x, y, obstacles, len(obstacles), radius, slide=True) == plain
 
 
+grid_coordinate = st.sampled_from([-0.5, 0.0, 0.25, 0.5])  # [m] ties and centred discs
+tied_discs = st.lists(
+    st.tuples(grid_coordinate, grid_coordinate, st.sampled_from([0.0, 0.1, 0.25])),
+    min_size=1,
+    max_size=6,
+)
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.one_of(discs, tied_discs), st.sampled_from([(0.0, 0.0), (0.5, 0.0), (0.1, -0.3)]))
+def test_the_nearest_normal_is_the_same_with_the_callers_nearest_index(
+    obstacles: list[tuple[float, float, float]], q: tuple[float, float]
+) -> None:
+    """The kernel passes steer the index of the first disc of least rho it found as it
+    sensed; the normal is then the one the search finds, bit for bit, also where rhos
+    tie and where the nearest disc's centre is the robot's (the search skips it)."""
+    qx, qy = q
+    rho = [math.sqrt((qx - ox) * (qx - ox) + (qy - oy) * (qy - oy)) - r for ox, oy, r in obstacles]
+    first = min(range(len(rho)), key=lambda i: (rho[i], i))
+    n = len(obstacles)
+    searched = esc._nearest_normal(qx, qy, obstacles, n, 0.6, 0.8)
+    assert esc._nearest_normal(qx, qy, obstacles, n, 0.6, 0.8, first) == searched
+    dx, dy = qx - obstacles[first][0], qy - obstacles[first][1]
+    c = math.sqrt(dx * dx + dy * dy)
+    if c > 0.0:  # the index picks the disc the search picks
+        assert searched == (dx / c, dy / c)
+
+
+def test_the_callers_nearest_index_spares_the_search() -> None:
+    """steer trusts the index it is given (the search would take the near disc, 0)."""
+    two = [(1.0, 0.0, 0.5), (0.0, 2.0, 0.5)]
+    assert esc._nearest_normal(0.0, 0.0, two, 2, 0.6, 0.8) == (-1.0, 0.0)
+    assert esc._nearest_normal(0.0, 0.0, two, 2, 0.6, 0.8, 1) == (0.0, -1.0)
+    assert esc._nearest_normal(0.0, 0.0, two, 2, 0.6, 0.8, 2) == (-1.0, 0.0)  # out of range
+
+
 def test_a_robot_leaves_a_boundary_only_closer_than_it_ever_left_one():
     """Bug2's leave rule with a record: a leave point 0.15 m closer than the hit point is
     taken, and the record kept; stuck again farther away (the field led it into another

@@ -130,6 +130,7 @@ def steer(
     obstacles: Sequence[Sequence[float]],
     n_obstacles: int,
     reach: float,
+    nearest: int = -1,
 ) -> tuple[float, float]:
     """The direction to move in, given the field ``(fx, fy)`` of eqs. 1-4 at ``(qx, qy)``.
 
@@ -140,6 +141,10 @@ def steer(
     normal mode this returns ``(fx, fy)`` (less its inward part near contact);
     when following, a unit vector along the boundary; when homing, the vector to
     the goal. Updates ``state`` for one move of length ``step`` [m].
+
+    ``nearest``: the index of the first of the obstacles nearest ``(qx, qy)`` (least
+    eq. 2's rho), where the caller has found it already (the kernel does, as it
+    senses); -1: found here. The result is the same either way.
     """
     dx = gx - qx
     dy = gy - qy
@@ -183,7 +188,7 @@ def steer(
             return _along_boundary(state[SIDE], nx, ny, clearance, state[TARGET], params[RADIUS])
         # on the wall: the nearest surface's tangent; in an inner corner, where the landing
         # check would drop the move along it, the tangent of the wall it runs into
-        nx, ny = _nearest_normal(qx, qy, obstacles, n_obstacles, nx, ny)
+        nx, ny = _nearest_normal(qx, qy, obstacles, n_obstacles, nx, ny, nearest)
         tx, ty = _along_boundary(state[SIDE], nx, ny, clearance, state[TARGET], params[RADIUS])
         ax = qx + step * tx
         ay = qy + step * ty
@@ -452,12 +457,23 @@ def _nearest_normal(
     n_obstacles: int,
     nx: float,
     ny: float,
+    nearest: int = -1,
 ) -> tuple[float, float]:
     """The unit normal at ``(qx, qy)`` of the nearest of ``obstacles[:n_obstacles]``.
 
     Pointing from the obstacle's centre to the robot (eq. 2's direction for that
     obstacle alone); ``(nx, ny)`` if no obstacle has a centre apart from the robot's.
+    ``nearest``, if >= 0, is the index of the first obstacle of least rho (as
+    :func:`steer` takes it): its normal, unless its centre is the robot's, without
+    the search, which would find the same.
     """
+    if 0 <= nearest < n_obstacles:
+        row = obstacles[nearest]
+        dx = qx - row[0]
+        dy = qy - row[1]
+        c = math.sqrt(dx * dx + dy * dy)
+        if c > 0.0:
+            return dx / c, dy / c
     best = math.inf
     for i in range(n_obstacles):
         row = obstacles[i]

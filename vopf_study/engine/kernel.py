@@ -428,6 +428,7 @@ def rollout(
         step_k = step
         bx = qx
         by = qy
+        nearest = -1  # the first of src[:m] nearest (bx, by), where the sensing finds it
         if plain:
             if use_dwa:
                 sensed_clear = nearest_surface(qx, qy, obstacles)
@@ -526,6 +527,7 @@ def rollout(
                     c = surface_distance(bx, by, sensed[i, 0], sensed[i, 1], sensed[i, 2])
                     if c < sensed_clear:
                         sensed_clear = c
+                        nearest = i
             elif sensor == DISC and not noisy:  # the loop below without its branches
                 m = 0
                 sensed_clear = math.inf
@@ -545,7 +547,9 @@ def rollout(
                     sensed[m, 0] = ox
                     sensed[m, 1] = oy
                     sensed[m, 2] = r
-                    sensed_clear = c if seen and c < sensed_clear else sensed_clear
+                    nearer = seen and c < sensed_clear
+                    sensed_clear = c if nearer else sensed_clear
+                    nearest = m if nearer else nearest
                     m += seen
             elif sensor == DISC:  # noisy: a disc may be missed, its centre is off
                 m = 0
@@ -570,6 +574,7 @@ def rollout(
                     m += 1
                     if c < sensed_clear:
                         sensed_clear = c
+                        nearest = m - 1
             else:
                 start = 0.0
                 if not full_scan:
@@ -597,6 +602,7 @@ def rollout(
                         m += 1
                         if c < sensed_clear:
                             sensed_clear = c
+                            nearest = m - 1
             if use_dwa:
                 pass  # the window needs the sensing alone
             elif unicycle:
@@ -661,7 +667,7 @@ def rollout(
                     escape_credit(state, step_k, speed * dt)
                 fx, fy = steer(
                     state, escape_params, ax, ay, gx, gy, fx, fy, rx, ry, lead_clear, step_k,
-                    known, n_obs if every else m, reach,
+                    known, n_obs if every else m, reach, -1 if unicycle else nearest,
                 )  # fmt: skip
             tx, ty, outcome = advance(ax, ay, gx, gy, fx, fy, step_k)
             if outcome == STALLED_MOVE:
