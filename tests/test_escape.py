@@ -306,16 +306,54 @@ def test_the_nearest_normal_is_the_same_with_the_callers_nearest_index(
     assert esc._nearest_normal(qx, qy, obstacles, n, 0.6, 0.8, first) == searched
     dx, dy = qx - obstacles[first][0], qy - obstacles[first][1]
     c = math.sqrt(dx * dx + dy * dy)
+    assert searched[2] == rho[first]  # the least rho of them all
     if c > 0.0:  # the index picks the disc the search picks
-        assert searched == (dx / c, dy / c)
+        assert searched == (dx / c, dy / c, rho[first])
+
+
+@settings(max_examples=400, deadline=None)
+@given(discs, angle, st.floats(-0.02, 0.3), st.floats(0.001, 0.3), st.sampled_from([1.0, -1.0]))
+def test_on_the_wall_the_room_bound_turns_the_way_the_landing_check_would(
+    obstacles: list[tuple[float, float, float]],
+    bearing: float,
+    gap: float,
+    step: float,
+    side: float,
+) -> None:
+    """A follower on the wall moves along the tangent without the landing check where
+    the move is shorter than the least rho less the radius (and SURE); it turns the same
+    way, bit for bit, as with the check asked every time (SURE infinite)."""
+    params = esc.Escape().params(robot_radius=0.2)
+    ox, oy, r = obstacles[0]
+    qx = ox + (r + 0.2 + gap) * math.cos(bearing)
+    qy = oy + (r + 0.2 + gap) * math.sin(bearing)
+    rho = [math.hypot(qx - x, qy - y) - rr for x, y, rr in obstacles]
+    clearance = min(rho)
+    turns = []
+    for sure in (esc.SURE, math.inf):
+        state = [0.0] * esc.STATE_SIZE
+        esc.reset(state, 10.0)
+        state[esc.MODE] = esc.FOLLOWING
+        state[esc.SIDE] = side
+        state[esc.HIT] = 1.0
+        state[esc.STUCK_DIST] = state[esc.RECORD] = 10.0
+        state[esc.TARGET] = params[esc.RADIUS] + params[esc.GAP]
+        old, esc.SURE = esc.SURE, sure
+        try:
+            turn = esc.steer(state, params, qx, qy, qx + 10.0, qy, 0.0, 0.0, qx - ox, qy - oy,
+                             clearance, step, obstacles, len(obstacles), 2.0)  # fmt: skip
+            turns.append(turn)
+        finally:
+            esc.SURE = old
+    assert turns[0] == turns[1]
 
 
 def test_the_callers_nearest_index_spares_the_search() -> None:
     """steer trusts the index it is given (the search would take the near disc, 0)."""
     two = [(1.0, 0.0, 0.5), (0.0, 2.0, 0.5)]
-    assert esc._nearest_normal(0.0, 0.0, two, 2, 0.6, 0.8) == (-1.0, 0.0)
-    assert esc._nearest_normal(0.0, 0.0, two, 2, 0.6, 0.8, 1) == (0.0, -1.0)
-    assert esc._nearest_normal(0.0, 0.0, two, 2, 0.6, 0.8, 2) == (-1.0, 0.0)  # out of range
+    assert esc._nearest_normal(0.0, 0.0, two, 2, 0.6, 0.8) == (-1.0, 0.0, 0.5)
+    assert esc._nearest_normal(0.0, 0.0, two, 2, 0.6, 0.8, 1) == (0.0, -1.0, 1.5)
+    assert esc._nearest_normal(0.0, 0.0, two, 2, 0.6, 0.8, 2) == (-1.0, 0.0, 0.5)  # out of range
 
 
 def test_a_robot_leaves_a_boundary_only_closer_than_it_ever_left_one():

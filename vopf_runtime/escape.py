@@ -88,6 +88,7 @@ LEAVE_DEFAULT = 0.1  # [m] how much closer than the stuck point before leaving t
 GIVE_UP_DEFAULT = 30.0  # [m] boundary travel before turning round
 GAP_DEFAULT = 0.1  # [m] least surface gap the boundary-following holds beyond the robot radius
 TURN_BACK = 1.0  # [m] first turn-round of a boundary that leads away (then 2x, 4x, ...)
+SURE = 1e-6  # [m] slack of a clearance bound that spares the landing check, far above rounding
 AWAY_BAND = 0.05  # [m] the least clearance error over which the follower turns fully away
 OPEN_TURNS = 36  # directions the side choice tries on each side, up to straight away
 OPEN_STEP = math.pi / OPEN_TURNS  # [rad] 5 degrees apart
@@ -188,10 +189,15 @@ def steer(
             return _along_boundary(state[SIDE], nx, ny, clearance, state[TARGET], params[RADIUS])
         # on the wall: the nearest surface's tangent; in an inner corner, where the landing
         # check would drop the move along it, the tangent of the wall it runs into
-        nx, ny = _nearest_normal(qx, qy, obstacles, n_obstacles, nx, ny, nearest)
+        nx, ny, least = _nearest_normal(qx, qy, obstacles, n_obstacles, nx, ny, nearest)
         tx, ty = _along_boundary(state[SIDE], nx, ny, clearance, state[TARGET], params[RADIUS])
         ax = qx + step * tx
         ay = qy + step * ty
+        mx = ax - qx
+        my = ay - qy
+        room = least - params[RADIUS] - SURE  # [m] a shorter move surely lands clear
+        if (mx != 0.0 or my != 0.0) and math.sqrt(mx * mx + my * my) < room:
+            return tx, ty  # what land would let be, without its test of every obstacle
         lx, ly = land(qx, qy, ax, ay, obstacles, n_obstacles, params[RADIUS])
         if lx != qx or ly != qy:
             return tx, ty
@@ -458,14 +464,15 @@ def _nearest_normal(
     nx: float,
     ny: float,
     nearest: int = -1,
-) -> tuple[float, float]:
-    """The unit normal at ``(qx, qy)`` of the nearest of ``obstacles[:n_obstacles]``.
+) -> tuple[float, float, float]:
+    """The unit normal at ``(qx, qy)`` of the nearest of ``obstacles[:n_obstacles]``,
+    and the least surface distance (eq. 2's rho) of them all [m] (inf if none).
 
-    Pointing from the obstacle's centre to the robot (eq. 2's direction for that
-    obstacle alone); ``(nx, ny)`` if no obstacle has a centre apart from the robot's.
-    ``nearest``, if >= 0, is the index of the first obstacle of least rho (as
-    :func:`steer` takes it): its normal, unless its centre is the robot's, without
-    the search, which would find the same.
+    The normal points from the obstacle's centre to the robot (eq. 2's direction for
+    that obstacle alone); ``(nx, ny)`` if no obstacle has a centre apart from the
+    robot's. ``nearest``, if >= 0, is the index of the first obstacle of least rho
+    (as :func:`steer` takes it): its normal and rho, unless its centre is the
+    robot's, without the search, which would find the same.
     """
     if 0 <= nearest < n_obstacles:
         row = obstacles[nearest]
@@ -473,19 +480,21 @@ def _nearest_normal(
         dy = qy - row[1]
         c = math.sqrt(dx * dx + dy * dy)
         if c > 0.0:
-            return dx / c, dy / c
+            return dx / c, dy / c, c - row[2]
     best = math.inf
+    least = math.inf
     for i in range(n_obstacles):
         row = obstacles[i]
         dx = qx - row[0]
         dy = qy - row[1]
         c = math.sqrt(dx * dx + dy * dy)
         rho = c - row[2]
+        least = rho if rho < least else least
         if rho < best and c > 0.0:
             best = rho
             nx = dx / c
             ny = dy / c
-    return nx, ny
+    return nx, ny, least
 
 
 def _blocking_normal(
