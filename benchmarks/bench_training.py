@@ -10,8 +10,12 @@ moves of the rollouts that did not reach the goal, then validates each run's tab
 (policy min-F) on the worlds the study's split holds out (``vopf validate``, disc
 sensing as trained).
 
+The held-out success is `vopf validate`'s default: an arrival counts only with the
+robot's 0.10 m margin kept all the way (the study trains without a kept clearance).
+
 Run: PYTHONPATH=. python benchmarks/bench_training.py [--seeds 1 2] [--modes full raced]
-     [--scenes FILE]  (FILE: the BARN scenes, if not where the study file says)
+     [--scenes FILE] [--n-gen N]  (FILE: the BARN scenes, if not where the study file
+     says; N: generations, if not the study file's)
 """
 
 from __future__ import annotations
@@ -85,8 +89,11 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[1])
     parser.add_argument("--modes", nargs="+", default=["full", "raced"],
                         choices=["full", "raced"])  # fmt: skip
+    parser.add_argument("--n-gen", type=int, help="generations, instead of the study's")
     args = parser.parse_args()
     study = load_study(args.study)
+    if args.n_gen is not None:
+        study = dataclasses.replace(study, nsga=dataclasses.replace(study.nsga, n_gen=args.n_gen))
     if args.scenes is not None:
         study = dataclasses.replace(
             study,

@@ -93,16 +93,20 @@ def test_index_lists_hold_every_obstacle_in_reach():
     seed=st.integers(0, 2**32 - 1),
     n=st.integers(0, 60),
     sensor=st.sampled_from([Sensor.full(), Sensor.disc(1.0), Sensor.disc(3.0), Sensor.lidar(90)]),
+    keep=st.sampled_from([0.0, 0.05]),
 )
-@example(seed=99, n=35, sensor=Sensor.full())  # the escape's straight-way test, beyond reach
-def test_property_batch_with_and_without_index(seed, n, sensor):
+@example(seed=99, n=35, sensor=Sensor.full(), keep=0.0)  # the escape's straight way, far
+def test_property_batch_with_and_without_index(seed, n, sensor, keep):
+    """The same batch with and without the index, every sensor, with and without a kept
+    clearance: the disc sensor's ranges 1 m (some gathered discs unseen) and 3 m (all
+    seen: the index's copy without compaction) against the loop without the index."""
     rng = np.random.default_rng(seed)
     obs = _field(rng, n, 4.0)
     scenes = [Scene("s", (-4.0, 0.0), (4.0, 0.0), obs)]
     params = np.column_stack(
         [rng.uniform(0.1, 1, 6), rng.uniform(0, 2, 6), rng.uniform(0.05, 0.3, 6)]
     )
-    kw = dict(robot_radius=0.1, margin=0.1, max_steps=300, sensor=sensor, escape=True)
+    kw = dict(robot_radius=0.1, margin=0.1, max_steps=300, sensor=sensor, escape=True, keep=keep)
     a = evaluate_batch(params, scenes, **kw)
     b = evaluate_batch(params, scenes, **kw, index=True)
     for name in ("d", "alphapath", "min_safe", "status", "moves", "length", "escapes"):

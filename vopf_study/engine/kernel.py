@@ -214,6 +214,16 @@ def _gather(
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _all_seen(cent, at, list_r, k, sensor_range):
+    """True if the disc sensor sees every one of the k gathered discs (surface
+    ``cent[j] - list_r[at[j]]`` within ``sensor_range`` [m]): a count without a branch."""
+    unseen = 0
+    for j in range(k):
+        unseen += not cent[j] - list_r[at[j]] <= sensor_range
+    return unseen == 0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _may_touch(x, y, terms, m, radius):
     """False if a disc of ``radius`` [m] at ``(x, y)`` surely overlaps none of the m
     obstacles in ``terms``' rows 3-5: the squared-distance test with which
@@ -528,6 +538,25 @@ def rollout(
                     if c < sensed_clear:
                         sensed_clear = c
                         nearest = i
+            elif (
+                sensor == DISC
+                and not noisy
+                and direct
+                and _all_seen(near_cent, at, list_r, k, sensor_range)
+            ):  # every gathered disc in range (the common case): copied, no compaction
+                m = k
+                sensed_clear = math.inf
+                for i in range(k):
+                    u = at[i]
+                    r0 = list_r[u]
+                    r = r0 + keep if keep > 0.0 else r0  # grown by keep
+                    sensed[i, 0] = list_x[u]
+                    sensed[i, 1] = list_y[u]
+                    sensed[i, 2] = r
+                    c = near_cent[i] - r  # the first of least surface distance, as below
+                    nearer = c < sensed_clear
+                    sensed_clear = c if nearer else sensed_clear
+                    nearest = i if nearer else nearest
             elif sensor == DISC and not noisy:  # the loop below without its branches
                 m = 0
                 sensed_clear = math.inf
