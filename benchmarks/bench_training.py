@@ -32,8 +32,9 @@ from pathlib import Path
 from vopf_study.engine import kernel
 from vopf_study.optimize import problem as problem_mod
 from vopf_study.runs.execute import run_study
-from vopf_study.scenes.format import load_scenes, save_scenes
-from vopf_study.studies.compute import scene_file, scenes_of
+from vopf_study.scenes.format import save_scenes
+from vopf_study.studies.compute import held_out as compute_held_out
+from vopf_study.studies.compute import scenes_of
 from vopf_study.studies.config import load_study
 
 REPO = Path(__file__).resolve().parents[1]
@@ -67,9 +68,7 @@ class Counter:
 
 def held_out(study, path: Path) -> Path:  # type: ignore[no-untyped-def]
     """The scenes of the study's file that its split leaves out, as a scene file."""
-    sc = study.scene
-    scenes = [s for i, s in enumerate(load_scenes(scene_file(study))) if i % sc.every >= sc.keep]
-    save_scenes(path, scenes, source=f"held out of {study.study.name}")
+    save_scenes(path, compute_held_out(study), source=f"held out of {study.study.name}")
     return path
 
 
