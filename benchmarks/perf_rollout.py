@@ -7,17 +7,25 @@ sample to the function whose code starts last below it. The child compiles the
 kernels afresh into an empty numba cache (a minute or two: the call graph is read
 from the compiled code's IR, which a cached kernel no longer has).
 
+numba's reference counts (``NRT_incref``, ``NRT_decref``: an atomic operation each
+on an array's memory handle) are compiled in the same engine and named too; they took
+41 % of the samples before the rollout borrowed its arrays (vopf_study.engine._borrow,
+docs/performance.md).
+
 The workload: the rollouts of `benchmarks/barn_train_size.toml`'s setting (0.4 m
 robot, disc sensing 2 m, the escape, the index) on every 5th of its 140 training
 worlds, for two candidates ((lambda, eta, step) = (0.5, 0.2, 0.1) and (0.3, 0.4,
-0.05)), called from Python in a loop; one thread. With ``--noise``, the noise of
+0.05)), called from Python in a loop; one thread. With ``--batch``, the training batch
+of `benchmarks/bench_moves.py` instead (40 random candidates on all 140 worlds, one
+`Setting.evaluate` after another; the rollouts run inside the batch's compiled loop,
+whose own code counts as unresolved). With ``--noise``, the noise of
 `benchmarks/barn_train_size_noise.toml`.
 
 Needs Linux `perf` (Debian: `apt-get install linux-perf`), binutils' `nm` (each
 function's extent, from its compiled object) and the right to sample a process of
 the same user (`kernel.perf_event_paranoid` <= 2).
 
-Run: python benchmarks/perf_rollout.py [--seconds 12] [--noise]
+Run: python benchmarks/perf_rollout.py [--seconds 12] [--noise] [--batch]
 """
 
 from __future__ import annotations
@@ -54,8 +62,19 @@ real = kernel.rollout
 def grab(*args):
     calls.append(args)
     return real(*args)
-ro.kernel.rollout = grab
-for s in scenes[::5]:
+batch = sys.argv[3] == "batch"
+if not batch:  # the batch's compiled loop calls the kernel itself
+    ro.kernel.rollout = grab
+if batch:  # the training batch of benchmarks/bench_moves.py: 40 random rows, every world
+    import numba
+    numba.set_num_threads(1)
+    steps = compute.step_levels(robot.robot_radius, study.pareto.step_levels)
+    rng = np.random.default_rng(0)
+    lam = rng.uniform(*study.pareto.lambda_bounds, 40)
+    eta = rng.uniform(*study.pareto.eta_bounds, 40)
+    X = np.column_stack([lam, eta, steps[rng.integers(0, steps.size, 40)]])
+    setting.evaluate(X)
+for s in scenes[::5] if not batch else ():
     for lam, eta, step in ((0.5, 0.2, 0.1), (0.3, 0.4, 0.05)):
         simulate(s.start, s.goal, s.obstacles, lam, eta, step, robot_radius=robot.robot_radius,
                  sensor=setting.sensor, escape=setting.escape, keep=setting.keep,
@@ -86,9 +105,15 @@ with tempfile.TemporaryDirectory() as tmp:
                 if len(p) == 4 and p[2] in "tT" and p[3] == name:
                     print("FN", hex(engine.get_function_address(name)), int(p[1], 16), name,
                           flush=True)
+for name in ("NRT_incref", "NRT_decref"):  # numba's reference counts, compiled in the engine
+    address = engine.get_function_address(name)
+    if address:
+        print("FN", hex(address), 32, name, flush=True)
 print("READY", flush=True)
 end = time.time() + float(sys.argv[2])
 while time.time() < end:
+    if batch:
+        setting.evaluate(X)
     for args in calls:
         real(*args)
 """
@@ -96,6 +121,8 @@ while time.time() < end:
 
 def readable(symbol: str) -> str:
     """``vopf_runtime.escape.steer`` from numba's mangled name."""
+    if symbol.startswith("NRT_"):
+        return f"{symbol} (numba's reference count: an atomic operation)"
     s, parts = symbol[3:], []
     while s and s[0].isdigit():
         digits = re.match(r"\d+", s)
@@ -110,6 +137,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=12.0, help="how long to sample [s]")
     parser.add_argument("--noise", action="store_true", help="the noisy training setting")
+    parser.add_argument(
+        "--batch",
+        action="store_true",
+        help="the training batch (Setting.evaluate) instead of single rollouts",
+    )
     args = parser.parse_args()
     for tool, package in (("perf", "linux-perf"), ("nm", "binutils")):
         if shutil.which(tool) is None:
@@ -119,7 +151,8 @@ def main() -> None:
     cache = tempfile.TemporaryDirectory()
     env = dict(os.environ, PYTHONPATH=str(REPO), NUMBA_NUM_THREADS="1", NUMBA_CACHE_DIR=cache.name)
     child = subprocess.Popen(
-        [sys.executable, "-c", CHILD, str(study), str(args.seconds + 30.0)],
+        [sys.executable, "-c", CHILD, str(study), str(args.seconds + 30.0),
+         "batch" if args.batch else "single"],
         stdout=subprocess.PIPE, text=True, env=env,
     )  # fmt: skip
     assert child.stdout is not None

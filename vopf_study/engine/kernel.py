@@ -27,6 +27,7 @@ from vopf_runtime.memory import TRACK_SIZE, scratch_size
 from vopf_runtime.noise import CENTRE_X, CENTRE_Y, RANGE
 from vopf_runtime.policy import CLEARANCE
 from vopf_runtime.sensing import DISC, FULL, LIDAR
+from vopf_study.engine._borrow import borrowed, hold
 from vopf_study.engine._cache import invalidate_stale_kernels
 from vopf_study.engine.law import (
     advance,
@@ -149,9 +150,9 @@ def _gather(
     instead of taking the square roots again) and, with ``rows``, their rows into
     ``out`` and their indices into ``ids``.
 
-    Returns ``(k, nearest)``: how many, and the exact smallest surface distance
-    among them (inf if none). Without the index every obstacle is a candidate, and
-    the rows are always written.
+    Returns ``(k, nearest, first)``: how many, the exact smallest surface distance
+    among them (inf if none) and the first of them at it (-1 if none). Without the
+    index every obstacle is a candidate, and the rows are always written.
 
     With the index, two passes over the cell's list: the squared distances and the
     test of every listed obstacle, read from the index's structure of arrays
@@ -163,6 +164,7 @@ def _gather(
     """
     k = 0
     nearest = math.inf
+    first = -1
     if use_index:
         c, _ = _cell_of(qx, qy, grid_meta)
         lo = nb_start[c]
@@ -184,13 +186,14 @@ def _gather(
         for j in range(k):
             u = at[j]
             rho = cent[j] - list_r[u]
+            first = j if rho < nearest else first
             nearest = rho if rho < nearest else nearest
             if rows:
                 out[j, 0] = list_x[u]
                 out[j, 1] = list_y[u]
                 out[j, 2] = list_r[u]
                 ids[j] = nb_items[u]
-        return k, nearest
+        return k, nearest, first
     for i in range(obstacles.shape[0]):  # without a branch: written at k, kept if near
         ox = obstacles[i, 0]
         oy = obstacles[i, 1]
@@ -209,8 +212,9 @@ def _gather(
         cent[j] = math.sqrt(cent[j])
     for j in range(k):
         rho = cent[j] - out[j, 2]
+        first = j if rho < nearest else first
         nearest = rho if rho < nearest else nearest
-    return k, nearest
+    return k, nearest, first
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -383,6 +387,47 @@ def rollout(
     escape_reset(state, math.hypot(gx - sx, gy - sy))
     progress_state = np.zeros(2)
     monitor_start(progress_state, math.hypot(gx - sx, gy - sy))
+    # The loop sees its arrays borrowed (vopf_study.engine._borrow): no atomic reference
+    # counts at its calls. The scratch is held in `owned` until the rollout returns; the
+    # arguments are the caller's, alive for the call.
+    owned = (tracks, taken, near, near_ids, near_cent, dist2, flag, at, sensed, terms, last,
+             ranges, ux, uy, state, progress_state)  # fmt: skip
+    obstacles = borrowed(obstacles)
+    escape_params = borrowed(escape_params)
+    levels = borrowed(levels)
+    policy = borrowed(policy)
+    grid_meta = borrowed(grid_meta)
+    nb_start = borrowed(nb_start)
+    nb_items = borrowed(nb_items)
+    near_start = borrowed(near_start)
+    near_items = borrowed(near_items)
+    draws = borrowed(draws)
+    memory = borrowed(memory)
+    watch = borrowed(watch)
+    dwa = borrowed(dwa)
+    kinematics = borrowed(kinematics)
+    noise = borrowed(noise)
+    path = borrowed(path)
+    clearance = borrowed(clearance)
+    list_x = borrowed(list_x)
+    list_y = borrowed(list_y)
+    list_r = borrowed(list_r)
+    tracks = borrowed(tracks)
+    taken = borrowed(taken)
+    near = borrowed(near)
+    near_ids = borrowed(near_ids)
+    near_cent = borrowed(near_cent)
+    dist2 = borrowed(dist2)
+    flag = borrowed(flag)
+    at = borrowed(at)
+    sensed = borrowed(sensed)
+    terms = borrowed(terms)
+    last = borrowed(last)
+    ranges = borrowed(ranges)
+    ux = borrowed(ux)
+    uy = borrowed(uy)
+    state = borrowed(state)
+    progress_state = borrowed(progress_state)
     hopeless = False
     qx = sx
     qy = sy
@@ -419,10 +464,11 @@ def rollout(
     # what the escape's steering sees: with full sensing every obstacle (grown by keep), as
     # in the plain loop, whether or not the index or keep narrows the law's list to the
     # near ones (its straight-way test looks at the goal's surroundings, beyond reach)
+    grown = obstacles.copy() if sensor == FULL and keep > 0.0 else obstacles[:0].copy()
     if sensor == FULL and keep > 0.0:
-        known = obstacles.copy()
         for i in range(n_obs):
-            known[i, 2] += keep
+            grown[i, 2] += keep
+        known = borrowed(grown)
     elif sensor == FULL:
         known = obstacles
     else:
@@ -431,6 +477,11 @@ def rollout(
     # _field leaves src[:m] in terms' rows 3-5 at every move (not the plain loop's scalar
     # field, not the unicycle's leader, which moves only some periods)
     sensed_soa = not plain and not unicycle
+    # the progress watch adds each move's step to the travel since the best: where every
+    # move at the largest step could not pass its limit, it never ends the rollout and is
+    # not asked (a hypot and the watch per move saved; the same path)
+    largest = step if not by_clearance else max(policy[1], policy[2])  # [m]
+    watching = unicycle or not watch[1] > 2.0 * (max_steps + 1) * largest
     m = n_obs
     for moves in range(max_steps + 1):
         lam_k = lam
@@ -481,7 +532,7 @@ def rollout(
             ly = by
             if smoothing and moves > 0:  # blended with the pose its last move predicts
                 bx, by = memory_believe(bx, by, pred_x, pred_y, pose_gain)
-            k, true_clear = _gather(
+            k, true_clear, first = _gather(
                 qx,
                 qy,
                 obstacles,
@@ -501,6 +552,7 @@ def rollout(
                 flag,
                 at,
             )
+            gathered_clear = true_clear  # [m] the nearest gathered surface (inf if none)
             if not true_clear <= reach and n_obs > 0:
                 if use_index:
                     true_clear = nearest_indexed(
@@ -546,7 +598,15 @@ def rollout(
             ):  # every gathered disc in range (the common case): copied, no compaction
                 m = k
                 sensed_clear = math.inf
-                for i in range(k):
+                if keep == 0.0:  # the surfaces the gather took the least of: its least, its first
+                    for i in range(k):
+                        u = at[i]
+                        sensed[i, 0] = list_x[u]
+                        sensed[i, 1] = list_y[u]
+                        sensed[i, 2] = list_r[u]
+                    sensed_clear = gathered_clear
+                    nearest = first
+                for i in range(k if keep > 0.0 else 0):
                     u = at[i]
                     r0 = list_r[u]
                     r = r0 + keep if keep > 0.0 else r0  # grown by keep
@@ -716,7 +776,7 @@ def rollout(
                     last[i, 1] = src[i, 1]
                     last[i, 2] = src[i, 2]
                 m_last = m
-            if outcome != ARRIVED:
+            if outcome != ARRIVED and watching:
                 hopeless = monitor_watch(
                     progress_state, math.hypot(gx - tx, gy - ty), step_k, watch[0], watch[1]
                 )
@@ -748,6 +808,8 @@ def rollout(
         if qx != px or qy != py:
             hx = qx - px
             hy = qy - py
+    hold(owned)
+    hold(grown)
     return n, MAX_STEPS, int(state[EVENTS])  # unreachable: the loop returns at moves == max_steps
 
 
