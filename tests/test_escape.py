@@ -282,6 +282,43 @@ def test_a_landing_is_no_longer_than_the_move_and_clear_unless_it_stays(
         assert esc.land(qx, qy, x, y, obstacles, len(obstacles), radius, slide=True) == plain
 
 
+def _ray_room(qx, qy, ux, uy, obstacles, radius, cap):
+    """The room along the ray by its definition: the least hit of every disc ahead, or cap."""
+    room = cap
+    for ox, oy, r in obstacles:
+        if (ox - qx) * ux + (oy - qy) * uy > 0.0:
+            room = min(room, esc.ray_disc(qx, qy, ux, uy, ox, oy, radius + r))
+    return room
+
+
+# discs placed along the ray near where a disc of the robot's radius would first touch
+# them at cap: the skip's edge, where its rounding allowance matters
+along_cap = st.tuples(st.floats(-0.4, 0.4), st.floats(-0.5, 0.5), st.floats(0.0, 0.3))
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.one_of(discs, st.lists(along_cap, min_size=1, max_size=6)), angle,
+       st.sampled_from([0.05, 0.2, 0.45]), st.sampled_from([0.3, 1.0, 2.0]))  # fmt: skip
+def test_a_ray_is_clear_exactly_where_its_room_reaches_the_cap(
+    obstacles: list[tuple[float, float, float]], heading: float, radius: float, cap: float
+) -> None:
+    """The side choice asks whether a ray is clear for cap: it stops at the first disc in
+    the way and skips the discs too far along the ray to be touched first. Its answer is
+    the least hit's against cap, also for discs at the edge of the skip."""
+    ux, uy = math.cos(heading), math.sin(heading)
+    qx, qy = 0.0, 0.0
+    placed = []
+    for a, side, r in obstacles:
+        if a > 0.45 or a < -0.45 or abs(side) > 0.55:  # the general discs, as they come
+            placed.append((a, side, r))
+            continue
+        t = cap + radius + r + a * 1e-6  # [m] along the ray: within a few slacks of the edge
+        placed.append((qx + t * ux - side * uy, qy + t * uy + side * ux, r))
+    room = _ray_room(qx, qy, ux, uy, placed, radius, cap)
+    got = esc._ray_clear(qx, qy, ux, uy, placed, len(placed), radius, cap)
+    assert got == (room >= cap)
+
+
 grid_coordinate = st.sampled_from([-0.5, 0.0, 0.25, 0.5])  # [m] ties and centred discs
 tied_discs = st.lists(
     st.tuples(grid_coordinate, grid_coordinate, st.sampled_from([0.0, 0.1, 0.25])),

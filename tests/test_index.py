@@ -148,8 +148,9 @@ def test_nearest_surface_through_the_index_is_exact_everywhere():
 def _reference_index(obs, reach, subdivisions):
     """The index by its definition, in numpy: every cell against every obstacle."""
     x, y, r = obs[:, 0], obs[:, 1], obs[:, 2]
-    lo_x, lo_y = float(np.min(x - r)) - reach, float(np.min(y - r)) - reach
-    hi_x, hi_y = float(np.max(x + r)) + reach, float(np.max(y + r)) + reach
+    grow = index_mod.GROW * reach
+    lo_x, lo_y = float(np.min(x - r)) - grow, float(np.min(y - r)) - grow
+    hi_x, hi_y = float(np.max(x + r)) + grow, float(np.max(y + r)) + grow
     cell = reach / subdivisions
     nx = int(np.floor((hi_x - lo_x) / cell)) + 1
     ny = int(np.floor((hi_y - lo_y) / cell)) + 1
@@ -259,3 +260,21 @@ def test_default_takes_the_index_from_the_threshold_on(monkeypatch):
     assert calls == [5]
     with pytest.raises(ValueError, match=r"`index` must be True, False or None .*got 'yes'"):
         simulate((-12.0, 0.0), (12.0, 0.0), obs, 0.6, 0.1, 0.1, index="yes")
+
+
+def test_a_barn_worlds_start_and_goal_lie_inside_its_grid():
+    # the goal lies 3.5 m past the last obstacle: inside the grid (GROW reaches past reach),
+    # a robot approaching it finds its nearest obstacle through the lists, without a scan
+    from vopf_study import load_barn
+    from vopf_study.engine.kernel import _cell_of, nearest_indexed, nearest_surface
+
+    for scene in load_barn()[::20]:
+        obs = np.asarray(scene.obstacles, dtype=np.float64)
+        g = build_index(obs, 2.0)
+        for qx, qy in (scene.start, scene.goal):
+            c, inside = _cell_of(qx, qy, g.meta)
+            assert inside
+            assert g.near_start[c + 1] > g.near_start[c] or g.start[c + 1] > g.start[c]
+            assert nearest_indexed(qx, qy, obs, g.meta, g.near_start, g.near_items) == (
+                nearest_surface(qx, qy, obs)
+            )

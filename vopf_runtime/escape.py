@@ -93,6 +93,8 @@ AWAY_BAND = 0.05  # [m] the least clearance error over which the follower turns 
 OPEN_TURNS = 36  # directions the side choice tries on each side, up to straight away
 OPEN_STEP = math.pi / OPEN_TURNS  # [rad] 5 degrees apart
 OPEN_LENGTH = 2.0  # [m] how far a direction must be free (or to the goal) to count as open
+RAY_SLACK = 1e-6  # relative: room for rounding where _ray_clear skips a disc far along a ray
+#   (a hit's distance is rounded far less than this: a few 1e-8 of the distances involved)
 
 ESCAPE_KIND = "boundary-following"
 """The ``kind`` of this escape in a parameter table's ``robots[i].escape`` object."""
@@ -526,7 +528,7 @@ def _blocking_normal(
     return dx / c, dy / c, c - row[2]
 
 
-def _ray_room(
+def _ray_clear(
     qx: float,
     qy: float,
     ux: float,
@@ -535,19 +537,27 @@ def _ray_room(
     n_obstacles: int,
     radius: float,
     cap: float,
-) -> float:
-    """How far [m] a disc of ``radius`` runs from ``(qx, qy)`` along the unit ``(ux, uy)``
-    before it touches one of ``obstacles[:n_obstacles]``, up to ``cap``; an obstacle
-    whose centre lies behind (the ray moves away from it) does not count."""
-    room = cap
+) -> bool:
+    """True if a disc of ``radius`` [m] runs ``cap`` [m] from ``(qx, qy)`` along the unit
+    ``(ux, uy)`` without touching one of ``obstacles[:n_obstacles]``; an obstacle whose
+    centre lies behind (the ray moves away from it) does not count.
+
+    The first obstacle the disc touches before ``cap`` ends the search. An obstacle whose
+    centre lies farther along the ray than ``cap`` plus its reach (radius plus the
+    obstacle's) is touched no nearer than ``cap`` (:func:`ray_disc`'s hit lies at least
+    that far; :data:`RAY_SLACK` covers the rounding) and is not asked.
+    """
     for i in range(n_obstacles):
         row = obstacles[i]
-        if (row[0] - qx) * ux + (row[1] - qy) * uy <= 0.0:
+        along = (row[0] - qx) * ux + (row[1] - qy) * uy
+        if along <= 0.0:
             continue
-        t = ray_disc(qx, qy, ux, uy, row[0], row[1], radius + row[2])
-        if t < room:
-            room = t
-    return room
+        reach = radius + row[2]
+        if along - reach > cap + RAY_SLACK * (1.0 + along + reach):
+            continue
+        if ray_disc(qx, qy, ux, uy, row[0], row[1], reach) < cap:
+            return False
+    return True
 
 
 def _open_side(
@@ -581,7 +591,7 @@ def _open_side(
             a = base + s * k * OPEN_STEP
             ux = math.cos(a)
             uy = math.sin(a)
-            if _ray_room(qx, qy, ux, uy, obstacles, n_obstacles, radius, cap) >= cap:
+            if _ray_clear(qx, qy, ux, uy, obstacles, n_obstacles, radius, cap):
                 return s
     return side
 

@@ -2,7 +2,7 @@
 
 Only obstacles within ``reach`` = max(rho0, robot radius) of the robot act on it
 or can collide with it. The index cuts the plane into square cells of side
-``reach / SUBDIVISIONS`` over the obstacles' bounding box grown by ``reach``,
+``reach / SUBDIVISIONS`` over the obstacles' bounding box grown by ``GROW * reach``,
 and stores for every cell the list of obstacles whose disc comes within
 ``reach`` of some point of the cell (tested against the cell's rectangle, with a
 small allowance for rounding), in ascending obstacle order. A robot in a cell
@@ -12,9 +12,11 @@ bit-for-bit those of the plain loop (obstacles left out would contribute
 exactly zero). Beside the lists, the index keeps the listed obstacles' coordinates
 in list order, as a structure of arrays (``GridIndex.listed``): the kernel reads a
 cell's obstacles from contiguous memory, without an indirect load per obstacle.
-A robot outside the grid is farther than ``reach`` from every obstacle; it is
+A robot outside the grid is farther than ``GROW * reach`` from every obstacle; it is
 clamped to the nearest cell, whose list is then a superset of the (empty) set it
-needs.
+needs. The grid reaches past ``reach`` so that a robot approaching a goal beyond
+the obstacles (a BARN world's lies 3.5 m past the last one) still finds its nearest
+obstacle through the lists below, not by a scan of every obstacle.
 
 Where no obstacle lies within ``reach``, the robot's clearance (recorded for the
 objectives) is still the exact nearest surface distance. For every cell where
@@ -41,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+GROW = 2.0  # the grid covers the obstacles' bounding box grown by GROW * reach
 SUBDIVISIONS = 2  # cells per reach: smaller cells hug the disc of influence more tightly,
 # at more list items to build (docs/performance.md: 2 against 4, the same cost per step)
 MAX_CELLS = 1 << 20  # cap on the grid's size; cells grow instead
@@ -92,10 +95,10 @@ def build_index(
         return plain()
     reach = float(reach)
     x, y, r = obs[:, 0], obs[:, 1], obs[:, 2]
-    lo_x = float(np.min(x - r)) - reach
-    lo_y = float(np.min(y - r)) - reach
-    hi_x = float(np.max(x + r)) + reach
-    hi_y = float(np.max(y + r)) + reach
+    lo_x = float(np.min(x - r)) - GROW * reach
+    lo_y = float(np.min(y - r)) - GROW * reach
+    hi_x = float(np.max(x + r)) + GROW * reach
+    hi_y = float(np.max(y + r)) + GROW * reach
     cell = reach / (subdivisions or SUBDIVISIONS)
     while True:
         nx = int(np.floor((hi_x - lo_x) / cell)) + 1

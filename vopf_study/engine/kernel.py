@@ -133,7 +133,13 @@ def nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items):
         i = near_items[t]
         dx = qx - obstacles[i, 0]
         dy = qy - obstacles[i, 1]
-        rho = math.sqrt(dx * dx + dy * dy) - obstacles[i, 2]
+        r = obstacles[i, 2]
+        c2 = dx * dx + dy * dy
+        if best < math.inf:  # as in nearest_surface: no square root for a farther one
+            reach = best + r
+            if reach >= 0.0 and c2 > reach * reach * LOOSE:
+                continue
+        rho = math.sqrt(c2) - r
         if rho < best:
             best = rho
     return best

@@ -138,8 +138,8 @@ land = _compile_with(
 )
 escape_free = _compile_with(_escape.free, _nearest=escape_nearest)
 escape_nearest_normal = _jit(_escape._nearest_normal)
-escape_ray_room = _compile_with(_escape._ray_room, ray_disc=ray_disc)
-escape_open_side = _compile_with(_escape._open_side, _ray_room=escape_ray_room)
+escape_ray_clear = _compile_with(_escape._ray_clear, ray_disc=ray_disc)
+escape_open_side = _compile_with(_escape._open_side, _ray_clear=escape_ray_clear)
 steer = _compile_with(
     _escape.steer,
     _along_boundary=steer_along,
