@@ -54,7 +54,14 @@ def repulsion(
     """
     dx = qx - ox
     dy = qy - oy
-    centre = math.sqrt(dx * dx + dy * dy)
+    return repulsion_at(dx, dy, math.sqrt(dx * dx + dy * dy), radius, eta, rho0)
+
+
+def repulsion_at(
+    dx: float, dy: float, centre: float, radius: float, eta: float, rho0: float
+) -> tuple[float, float, float]:
+    """:func:`repulsion` from the offset ``(dx, dy)`` of the robot from the disc's centre
+    [m] and its length ``centre`` = sqrt(dx**2 + dy**2) [m], where a caller has it."""
     rho = centre - radius
     r = rho if rho > RHO_FLOOR else RHO_FLOOR
     # computed before the test, and the test a choice of values: compiled, a loop of

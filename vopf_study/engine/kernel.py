@@ -57,6 +57,7 @@ from vopf_study.engine.law import (
     noisy_range,
     pace,
     repulsion,
+    repulsion_at,
     scan_start,
     steer,
     surface_distance,
@@ -133,15 +134,8 @@ def nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items):
         i = near_items[t]
         dx = qx - obstacles[i, 0]
         dy = qy - obstacles[i, 1]
-        r = obstacles[i, 2]
-        c2 = dx * dx + dy * dy
-        if best < math.inf:  # as in nearest_surface: no square root for a farther one
-            reach = best + r
-            if reach >= 0.0 and c2 > reach * reach * LOOSE:
-                continue
-        rho = math.sqrt(c2) - r
-        if rho < best:
-            best = rho
+        rho = math.sqrt(dx * dx + dy * dy) - obstacles[i, 2]
+        best = rho if rho < best else best  # no branch: the lists are short
     return best
 
 
@@ -250,23 +244,31 @@ def _may_touch(x, y, terms, m, radius):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _field(qx, qy, gx, gy, src, m, terms, lam, eta, zeta, rho0, virtual):
+def _field(qx, qy, gx, gy, src, m, terms, lam, eta, zeta, rho0, virtual, cent, known):
     """:func:`vopf_runtime.law.field` of ``src[:m]``, bit for bit, in three passes.
 
     The obstacles are copied into the rows 3-5 of ``terms`` (structure of arrays);
     eq. 2 (:func:`vopf_runtime.law.repulsion`) fills rows 0-2 for every obstacle at
     once, a loop without a dependence or a branch that the compiler vectorises; the
     terms are then summed in the obstacles' order, as ``field`` sums them, and
-    :func:`vopf_runtime.law.compose` adds eqs. 1, 3 and 4.
+    :func:`vopf_runtime.law.compose` adds eqs. 1, 3 and 4. With ``known``, ``cent[:m]``
+    holds the obstacles' centre distances from ``(qx, qy)``, the very square roots eq. 2
+    takes (:func:`vopf_runtime.law.repulsion_at`), and they are not taken again.
     """
     for i in range(m):
         terms[3, i] = src[i, 0]
         terms[4, i] = src[i, 1]
         terms[5, i] = src[i, 2]
-    for i in range(m):
-        terms[0, i], terms[1, i], terms[2, i] = repulsion(
-            qx, qy, terms[3, i], terms[4, i], terms[5, i], eta, rho0
-        )
+    if known:
+        for i in range(m):
+            terms[0, i], terms[1, i], terms[2, i] = repulsion_at(
+                qx - terms[3, i], qy - terms[4, i], cent[i], terms[5, i], eta, rho0
+            )
+    else:
+        for i in range(m):
+            terms[0, i], terms[1, i], terms[2, i] = repulsion(
+                qx, qy, terms[3, i], terms[4, i], terms[5, i], eta, rho0
+            )
     rx = 0.0
     ry = 0.0
     rho_min = math.inf
@@ -496,6 +498,7 @@ def rollout(
         bx = qx
         by = qy
         nearest = -1  # the first of src[:m] nearest (bx, by), where the sensing finds it
+        copied = False  # src[:m] is the gathered list, near_cent its distances from (bx, by)
         if plain:
             if use_dwa:
                 sensed_clear = nearest_surface(qx, qy, obstacles)
@@ -612,6 +615,7 @@ def rollout(
                         sensed[i, 2] = list_r[u]
                     sensed_clear = gathered_clear
                     nearest = first
+                    copied = True  # exact sensing: the robot believes it is where it is
                 for i in range(k if keep > 0.0 else 0):
                     u = at[i]
                     r0 = list_r[u]
@@ -711,15 +715,17 @@ def rollout(
                 lead = not home and math.hypot(cx - bx, cy - by) <= leash(step_k, v)
                 if lead:
                     fx, fy, rx, ry, lead_clear = _field(
-                        cx, cy, gx, gy, src, m, terms, lam_k, eta_k, zeta, rho0, virtual
-                    )
+                        cx, cy, gx, gy, src, m, terms, lam_k, eta_k, zeta, rho0, virtual,
+                        near_cent, False,
+                    )  # fmt: skip
             else:
                 step_k, lam_k, eta_k = _schedule(
                     sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels
                 )
                 fx, fy, rx, ry, _ = _field(
-                    bx, by, gx, gy, src, m, terms, lam_k, eta_k, zeta, rho0, virtual
-                )
+                    bx, by, gx, gy, src, m, terms, lam_k, eta_k, zeta, rho0, virtual,
+                    near_cent, copied,
+                )  # fmt: skip
                 lead_clear = sensed_clear
         path[n, 0] = qx
         path[n, 1] = qy

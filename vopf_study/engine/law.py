@@ -64,6 +64,7 @@ __all__ = [
     "pace",
     "ray_disc",
     "repulsion",
+    "repulsion_at",
     "scan_start",
     "steer",
     "stopping_distance",
@@ -103,7 +104,8 @@ def _compile_with(fn: Callable[..., Any], **callees: Any) -> Any:
 
 advance = _jit(_law.advance)
 attraction = _jit(_law.attraction)
-repulsion = _jit(_law.repulsion)
+repulsion_at = _jit(_law.repulsion_at)
+repulsion = _compile_with(_law.repulsion, repulsion_at=repulsion_at)
 virtual_force = _jit(_law.virtual_force)
 compose = _compile_with(_law.compose, attraction=attraction, virtual_force=virtual_force)
 field = _compile_with(_law.field, repulsion=repulsion, compose=compose)
