@@ -142,7 +142,7 @@ def nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items):
 @njit(cache=True, error_model="numpy", inline="always")
 def _gather(
     qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, list_x, list_y, list_r, reach,
-    rows, out, ids, cent, dist2, flag, at,
+    rows, out, ids, cent, dist2, flag, at, soa, within,
 ):  # fmt: skip
     """The obstacles whose surface may lie within ``reach``, in order: their centre
     distances from ``(qx, qy)`` into ``cent`` (``cent[i] - r`` is
@@ -150,21 +150,24 @@ def _gather(
     instead of taking the square roots again) and, with ``rows``, their rows into
     ``out`` and their indices into ``ids``.
 
-    Returns ``(k, nearest, first)``: how many, the exact smallest surface distance
-    among them (inf if none) and the first of them at it (-1 if none). Without the
-    index every obstacle is a candidate, and the rows are always written.
+    Returns ``(k, nearest, first, unseen)``: how many, the exact smallest surface
+    distance among them (inf if none), the first of them at it (-1 if none) and how
+    many of them lie farther than ``within`` [m] (a sensing range). Without the index
+    every obstacle is a candidate, and the rows are always written.
 
     With the index, two passes over the cell's list: the squared distances and the
     test of every listed obstacle, read from the index's structure of arrays
     (``list_x``, ``list_y``, ``list_r``: :attr:`GridIndex.listed`) in one loop
     without a dependence or a branch, which the compiler vectorises; then the kept
     ones' positions in those arrays (``at``, unsigned: no negative-index fix-up when
-    a caller reads them) and squared distances, written at k and kept if near.
-    ``dist2`` and ``flag`` are scratch at least as long as the longest list.
+    a caller reads them), squared distances and coordinates (into the rows 3-5 of
+    ``soa``, as :func:`_field` reads them), written at k and kept if near. ``dist2``
+    and ``flag`` are scratch at least as long as the longest list.
     """
     k = 0
     nearest = math.inf
     first = -1
+    unseen = 0
     if use_index:
         c, _ = _cell_of(qx, qy, grid_meta)
         lo = nb_start[c]
@@ -180,20 +183,23 @@ def _gather(
         for t in range(n_list):  # the kept ones, in order, without a branch
             at[k] = lo + t
             cent[k] = dist2[t]
+            soa[3, k] = list_x[lo + t]
+            soa[4, k] = list_y[lo + t]
+            soa[5, k] = list_r[lo + t]
             k += flag[t]
         for j in range(k):  # the square roots of the kept ones alone, vectorised
             cent[j] = math.sqrt(cent[j])
         for j in range(k):
-            u = at[j]
-            rho = cent[j] - list_r[u]
+            rho = cent[j] - soa[5, j]
             first = j if rho < nearest else first
             nearest = rho if rho < nearest else nearest
+            unseen += not rho <= within
             if rows:
-                out[j, 0] = list_x[u]
-                out[j, 1] = list_y[u]
-                out[j, 2] = list_r[u]
-                ids[j] = nb_items[u]
-        return k, nearest, first
+                out[j, 0] = soa[3, j]
+                out[j, 1] = soa[4, j]
+                out[j, 2] = soa[5, j]
+                ids[j] = nb_items[at[j]]
+        return k, nearest, first, unseen
     for i in range(obstacles.shape[0]):  # without a branch: written at k, kept if near
         ox = obstacles[i, 0]
         oy = obstacles[i, 1]
@@ -214,17 +220,8 @@ def _gather(
         rho = cent[j] - out[j, 2]
         first = j if rho < nearest else first
         nearest = rho if rho < nearest else nearest
-    return k, nearest, first
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _all_seen(cent, at, list_r, k, sensor_range):
-    """True if the disc sensor sees every one of the k gathered discs (surface
-    ``cent[j] - list_r[at[j]]`` within ``sensor_range`` [m]): a count without a branch."""
-    unseen = 0
-    for j in range(k):
-        unseen += not cent[j] - list_r[at[j]] <= sensor_range
-    return unseen == 0
+        unseen += not rho <= within
+    return k, nearest, first, unseen
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -251,14 +248,16 @@ def _field(qx, qy, gx, gy, src, m, terms, lam, eta, zeta, rho0, virtual, cent, k
     eq. 2 (:func:`vopf_runtime.law.repulsion`) fills rows 0-2 for every obstacle at
     once, a loop without a dependence or a branch that the compiler vectorises; the
     terms are then summed in the obstacles' order, as ``field`` sums them, and
-    :func:`vopf_runtime.law.compose` adds eqs. 1, 3 and 4. With ``known``, ``cent[:m]``
-    holds the obstacles' centre distances from ``(qx, qy)``, the very square roots eq. 2
-    takes (:func:`vopf_runtime.law.repulsion_at`), and they are not taken again.
+    :func:`vopf_runtime.law.compose` adds eqs. 1, 3 and 4. With ``known``, the rows 3-5
+    hold ``src[:m]`` already (:func:`_gather` wrote them) and ``cent[:m]`` their centre
+    distances from ``(qx, qy)``, the very square roots eq. 2 takes
+    (:func:`vopf_runtime.law.repulsion_at`): neither is made again.
     """
-    for i in range(m):
-        terms[3, i] = src[i, 0]
-        terms[4, i] = src[i, 1]
-        terms[5, i] = src[i, 2]
+    if not known:
+        for i in range(m):
+            terms[3, i] = src[i, 0]
+            terms[4, i] = src[i, 1]
+            terms[5, i] = src[i, 2]
     if known:
         for i in range(m):
             terms[0, i], terms[1, i], terms[2, i] = repulsion_at(
@@ -541,7 +540,7 @@ def rollout(
             ly = by
             if smoothing and moves > 0:  # blended with the pose its last move predicts
                 bx, by = memory_believe(bx, by, pred_x, pred_y, pose_gain)
-            k, true_clear, first = _gather(
+            k, true_clear, first, unseen = _gather(
                 qx,
                 qy,
                 obstacles,
@@ -560,6 +559,8 @@ def rollout(
                 dist2,
                 flag,
                 at,
+                terms,
+                sensor_range if sensor == DISC else math.inf,
             )
             gathered_clear = true_clear  # [m] the nearest gathered surface (inf if none)
             if not true_clear <= reach and n_obs > 0:
@@ -600,19 +601,15 @@ def rollout(
                         sensed_clear = c
                         nearest = i
             elif (
-                sensor == DISC
-                and not noisy
-                and direct
-                and _all_seen(near_cent, at, list_r, k, sensor_range)
+                sensor == DISC and not noisy and direct and unseen == 0
             ):  # every gathered disc in range (the common case): copied, no compaction
                 m = k
                 sensed_clear = math.inf
                 if keep == 0.0:  # the surfaces the gather took the least of: its least, its first
-                    for i in range(k):
-                        u = at[i]
-                        sensed[i, 0] = list_x[u]
-                        sensed[i, 1] = list_y[u]
-                        sensed[i, 2] = list_r[u]
+                    for i in range(k):  # the discs it left in terms' rows 3-5, for _field
+                        sensed[i, 0] = terms[3, i]
+                        sensed[i, 1] = terms[4, i]
+                        sensed[i, 2] = terms[5, i]
                     sensed_clear = gathered_clear
                     nearest = first
                     copied = True  # exact sensing: the robot believes it is where it is
