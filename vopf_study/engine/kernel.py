@@ -142,7 +142,7 @@ def nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items):
 @njit(cache=True, error_model="numpy", inline="always")
 def _gather(
     qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, list_x, list_y, list_r, reach,
-    rows, out, ids, cent, dist2, flag, at, soa, within,
+    rows, out, ids, cent, dist2, flag, at, to_soa, soa, within,
 ):  # fmt: skip
     """The obstacles whose surface may lie within ``reach``, in order: their centre
     distances from ``(qx, qy)`` into ``cent`` (``cent[i] - r`` is
@@ -160,9 +160,9 @@ def _gather(
     (``list_x``, ``list_y``, ``list_r``: :attr:`GridIndex.listed`) in one loop
     without a dependence or a branch, which the compiler vectorises; then the kept
     ones' positions in those arrays (``at``, unsigned: no negative-index fix-up when
-    a caller reads them), squared distances and coordinates (into the rows 3-5 of
-    ``soa``, as :func:`_field` reads them), written at k and kept if near. ``dist2``
-    and ``flag`` are scratch at least as long as the longest list.
+    a caller reads them) and squared distances (with ``to_soa`` also their coordinates,
+    into the rows 3-5 of ``soa``, as :func:`_field` reads them), written at k and kept
+    if near. ``dist2`` and ``flag`` are scratch at least as long as the longest list.
     """
     k = 0
     nearest = math.inf
@@ -180,25 +180,39 @@ def _gather(
             c2 = dx * dx + dy * dy
             dist2[t] = c2
             flag[t] = not c2 > lim * lim * LOOSE
-        for t in range(n_list):  # the kept ones, in order, without a branch
-            at[k] = lo + t
-            cent[k] = dist2[t]
-            soa[3, k] = list_x[lo + t]
-            soa[4, k] = list_y[lo + t]
-            soa[5, k] = list_r[lo + t]
-            k += flag[t]
+        if to_soa:
+            for t in range(n_list):  # the kept ones, in order, without a branch
+                at[k] = lo + t
+                cent[k] = dist2[t]
+                soa[3, k] = list_x[lo + t]
+                soa[4, k] = list_y[lo + t]
+                soa[5, k] = list_r[lo + t]
+                k += flag[t]
+        else:
+            for t in range(n_list):
+                at[k] = lo + t
+                cent[k] = dist2[t]
+                k += flag[t]
         for j in range(k):  # the square roots of the kept ones alone, vectorised
             cent[j] = math.sqrt(cent[j])
+        if to_soa:  # the exact disc sensor's: no rows
+            for j in range(k):
+                rho = cent[j] - soa[5, j]
+                first = j if rho < nearest else first
+                nearest = rho if rho < nearest else nearest
+                unseen += not rho <= within
+            return k, nearest, first, unseen
         for j in range(k):
-            rho = cent[j] - soa[5, j]
+            u = at[j]
+            rho = cent[j] - list_r[u]
             first = j if rho < nearest else first
             nearest = rho if rho < nearest else nearest
             unseen += not rho <= within
             if rows:
-                out[j, 0] = soa[3, j]
-                out[j, 1] = soa[4, j]
-                out[j, 2] = soa[5, j]
-                ids[j] = nb_items[at[j]]
+                out[j, 0] = list_x[u]
+                out[j, 1] = list_y[u]
+                out[j, 2] = list_r[u]
+                ids[j] = nb_items[u]
         return k, nearest, first, unseen
     for i in range(obstacles.shape[0]):  # without a branch: written at k, kept if near
         ox = obstacles[i, 0]
@@ -559,6 +573,7 @@ def rollout(
                 dist2,
                 flag,
                 at,
+                direct,
                 terms,
                 sensor_range if sensor == DISC else math.inf,
             )
