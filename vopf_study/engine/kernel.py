@@ -142,7 +142,7 @@ def nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items):
 @njit(cache=True, error_model="numpy", inline="always")
 def _gather(
     qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, list_x, list_y, list_r, reach,
-    rows, out, ids, cent, dist2, flag, at, to_soa, soa, within,
+    rows, out, ids, cent, dist2, flag, at, soa, within,
 ):  # fmt: skip
     """The obstacles whose surface may lie within ``reach``, in order: their centre
     distances from ``(qx, qy)`` into ``cent`` (``cent[i] - r`` is
@@ -160,7 +160,7 @@ def _gather(
     (``list_x``, ``list_y``, ``list_r``: :attr:`GridIndex.listed`) in one loop
     without a dependence or a branch, which the compiler vectorises; then the kept
     ones' positions in those arrays (``at``, unsigned: no negative-index fix-up when
-    a caller reads them) and squared distances (with ``to_soa`` also their coordinates,
+    a caller reads them) and squared distances (without ``rows``, also their coordinates,
     into the rows 3-5 of ``soa``, as :func:`_field` reads them), written at k and kept
     if near. ``dist2`` and ``flag`` are scratch at least as long as the longest list.
     """
@@ -180,7 +180,7 @@ def _gather(
             c2 = dx * dx + dy * dy
             dist2[t] = c2
             flag[t] = not c2 > lim * lim * LOOSE
-        if to_soa:
+        if not rows:  # the exact disc sensor's: the coordinates for _field instead
             for t in range(n_list):  # the kept ones, in order, without a branch
                 at[k] = lo + t
                 cent[k] = dist2[t]
@@ -195,7 +195,7 @@ def _gather(
                 k += flag[t]
         for j in range(k):  # the square roots of the kept ones alone, vectorised
             cent[j] = math.sqrt(cent[j])
-        if to_soa:  # the exact disc sensor's: no rows
+        if not rows:
             for j in range(k):
                 rho = cent[j] - soa[5, j]
                 first = j if rho < nearest else first
@@ -267,17 +267,16 @@ def _field(qx, qy, gx, gy, src, m, terms, lam, eta, zeta, rho0, virtual, cent, k
     distances from ``(qx, qy)``, the very square roots eq. 2 takes
     (:func:`vopf_runtime.law.repulsion_at`): neither is made again.
     """
-    if not known:
-        for i in range(m):
-            terms[3, i] = src[i, 0]
-            terms[4, i] = src[i, 1]
-            terms[5, i] = src[i, 2]
     if known:
         for i in range(m):
             terms[0, i], terms[1, i], terms[2, i] = repulsion_at(
                 qx - terms[3, i], qy - terms[4, i], cent[i], terms[5, i], eta, rho0
             )
     else:
+        for i in range(m):
+            terms[3, i] = src[i, 0]
+            terms[4, i] = src[i, 1]
+            terms[5, i] = src[i, 2]
         for i in range(m):
             terms[0, i], terms[1, i], terms[2, i] = repulsion(
                 qx, qy, terms[3, i], terms[4, i], terms[5, i], eta, rho0
@@ -573,7 +572,6 @@ def rollout(
                 dist2,
                 flag,
                 at,
-                direct,
                 terms,
                 sensor_range if sensor == DISC else math.inf,
             )
@@ -618,27 +616,27 @@ def rollout(
             elif (
                 sensor == DISC and not noisy and direct and unseen == 0
             ):  # every gathered disc in range (the common case): copied, no compaction
-                m = k
-                sensed_clear = math.inf
+                m = k  # the gathered discs, which the gather left in terms' rows 3-5
                 if keep == 0.0:  # the surfaces the gather took the least of: its least, its first
-                    for i in range(k):  # the discs it left in terms' rows 3-5, for _field
+                    for i in range(k):
                         sensed[i, 0] = terms[3, i]
                         sensed[i, 1] = terms[4, i]
                         sensed[i, 2] = terms[5, i]
                     sensed_clear = gathered_clear
                     nearest = first
-                    copied = True  # exact sensing: the robot believes it is where it is
-                for i in range(k if keep > 0.0 else 0):
-                    u = at[i]
-                    r0 = list_r[u]
-                    r = r0 + keep if keep > 0.0 else r0  # grown by keep
-                    sensed[i, 0] = list_x[u]
-                    sensed[i, 1] = list_y[u]
-                    sensed[i, 2] = r
-                    c = near_cent[i] - r  # the first of least surface distance, as below
-                    nearer = c < sensed_clear
-                    sensed_clear = c if nearer else sensed_clear
-                    nearest = i if nearer else nearest
+                    copied = True  # exact sensing: the robot believes it is where it is; _field
+                    # finds its discs in terms' rows
+                else:
+                    sensed_clear = math.inf
+                    for i in range(k):
+                        r = terms[5, i] + keep  # grown by keep
+                        sensed[i, 0] = terms[3, i]
+                        sensed[i, 1] = terms[4, i]
+                        sensed[i, 2] = r
+                        c = near_cent[i] - r  # the first of least surface distance, as below
+                        nearer = c < sensed_clear
+                        sensed_clear = c if nearer else sensed_clear
+                        nearest = i if nearer else nearest
             elif sensor == DISC and not noisy:  # the loop below without its branches
                 m = 0
                 sensed_clear = math.inf
