@@ -68,17 +68,20 @@ def test_chunked_evaluation_on_the_cluster_equals_in_process(client, barn_path):
 
 def test_a_race_on_the_cluster_equals_the_race_in_process(client, barn_path):
     scenes = load_scenes(barn_path)[:40]
-    setting = Setting(
-        scenes, 0.2, 0.2, escape=Escape(), max_steps=300, failure_tolerance=0.2, racing=True
-    )
-    assert len(setting.rounds()) == 3
+
+    def setting():  # a fresh one each: a race's rounds follow the failures it saw before
+        return Setting(
+            scenes, 0.2, 0.2, escape=Escape(), max_steps=300, failure_tolerance=0.2, racing=True
+        )
+
+    assert len(setting().rounds()) == 3
     rng = np.random.default_rng(1)
     params = np.column_stack(
         [rng.uniform(0.1, 1, 12), rng.uniform(0.02, 0.5, 12), np.full(12, 0.05)]
     )
-    here = setting.race(params)
+    here = setting().race(params)
     with using(client) as evaluator:
-        there = setting.race(params)
+        there = setting().race(params)
     assert evaluator.tasks >= 4  # two rounds at least, one chunk per worker each
     for name in ("d", "alphapath", "min_safe", "failed", "violation"):
         np.testing.assert_array_equal(getattr(here, name), getattr(there, name))

@@ -51,6 +51,8 @@ def test_racing_leaves_every_feasible_candidate_bit_for_bit(barn, monkeypatch):
     setting = _setting(barn, 0.15)
     assert setting.allowed_failures() == 7  # 7 / 47 <= 0.15 < 8 / 47
     assert [r.size for r in setting.rounds()] == [16, 16, 15]
+    for r, scenes in enumerate(setting.rounds()):  # none raced yet: the spread over the file
+        np.testing.assert_array_equal(scenes, np.arange(r, 47, 3))
     params = _params(0, 40)
     moves = _counting(monkeypatch)
     full = score(setting.evaluate(params), failure_tolerance=0.15)
@@ -71,11 +73,11 @@ def test_a_raced_out_candidate_scores_over_the_scenes_it_ran_on(barn):
     setting = _setting(barn, 0.15)
     params = _params(0, 40)
     full = score(setting.evaluate(params), failure_tolerance=0.15)
+    first = setting.rounds()[0]  # before the race: the rounds follow the failures it sees
     raced = setting.race(params)
     out = ~full.feasible
     assert np.all(raced.violation[out] > 0.0)  # never as good as a feasible candidate
     # dropped after the first round: G = max(failed - t, collided) over its 16 scenes
-    first = setting.rounds()[0]
     early = setting.evaluate(params, first)
     fails = (early.status != 0).sum(axis=1)
     gone = (fails > setting.allowed_failures()) | (early.status == 1).any(axis=1)
@@ -129,26 +131,85 @@ def test_racing_off_by_default_and_the_problem_races_when_on(barn, monkeypatch):
     X = np.column_stack(
         [params[:, 0], params[:, 1], np.searchsorted([0.04, 0.1, 0.2], params[:, 2])]
     )
+    # unless the optimiser says which candidates are moot, the problem drops none
     out = problem.evaluate(X, return_as_dictionary=True)
+    assert len(moves) == 1
+    for name, col in (("d", 0), ("alphapath", 1)):
+        np.testing.assert_array_equal(out["F"][:, col], getattr(full, name))
+    np.testing.assert_array_equal(out["G"][:, 0], full.violation)
+    moves.clear()
+    on = _setting(barn, 0.15)
+    problem = VOPFProblem(on, [0.04, 0.1, 0.2])
+    out = problem.evaluate(X, return_as_dictionary=True, moot=np.ones(len(X), dtype=bool))
     assert len(moves) == 3  # the rounds of a race
-    np.testing.assert_array_equal(out["G"][:, 0], on.race(params).violation)
+    np.testing.assert_array_equal(out["G"][:, 0], _setting(barn, 0.15).race(params).violation)
 
 
-def test_a_study_races_only_when_its_file_says_so(tmp_path):
-    from vopf_study.studies.compute import setting_of, spec_of
-    from vopf_study.studies.config import load_study
+def test_only_the_moot_candidates_are_dropped(barn):
+    setting = _setting(barn, 0.15)
+    params = _params(0, 40)
+    full = setting.score(setting.evaluate(params))
+    moot = np.arange(40) % 2 == 0
+    raced = setting.race(params, moot)
+    keep = ~moot | full.feasible  # run on every scene: the full evaluation's values
+    assert (~moot & ~full.feasible).sum() >= 3
+    for name in FIELDS:
+        np.testing.assert_array_equal(getattr(raced, name)[keep], getattr(full, name)[keep])
+    dropped = moot & ~full.feasible
+    assert np.all(raced.violation[dropped] > 0.0)
+    assert np.any(raced.violation[dropped] != full.violation[dropped])  # some ran on fewer
+    with pytest.raises(ValueError, match=r"`moot` must hold one flag per candidate \(40\); got"):
+        setting.race(params, moot[:3])
 
-    text = (
-        '[study]\nkind = "pareto"\nname = "r"\n[[robot]]\nlabel = "a"\n'
-        "robot_diameter = 0.4\n[rollout]\nfailure_tolerance = 0.1\n"
-    )
-    plain, raced = tmp_path / "plain.toml", tmp_path / "raced.toml"
-    plain.write_text(text)
-    raced.write_text(text + "race = true\n")
-    a, b = load_study(plain), load_study(raced)
-    assert (a.rollout.race, b.rollout.race) == (False, True)
-    assert "race" not in a.to_json()["rollout"]  # studies before racing keep their hash
-    assert b.to_json()["rollout"]["race"] is True and a.sha256() != b.sha256()
-    scenes = [paper_figure2()]
-    assert setting_of(b, scenes, b.robots[0], spec_of(b)).racing is True
-    assert setting_of(a, scenes, a.robots[0], spec_of(a)).racing is False
+
+def test_the_rounds_follow_the_failures_a_race_saw(barn, monkeypatch):
+    params = _params(0, 40)
+    fresh = _setting(barn, 0.15)
+    moves = _counting(monkeypatch)
+    first = fresh.race(params)  # the spread's rounds
+    fresh_moves = sum(m for *_, m in moves)
+    fresh_alive = moves[1][0]  # candidates left after the first round
+    setting = _setting(barn, 0.15)
+    full = setting.race(params, np.zeros(40, dtype=bool))  # none moot: every scene, one call
+    failed = (~setting.successes(setting.evaluate(params))).sum(axis=0)
+    # the scenes most failed on come first, ties in the spread's order
+    order = setting.scene_order()
+    spread = np.concatenate([np.arange(r, 47, 3) for r in range(3)])
+    np.testing.assert_array_equal(order, spread[np.argsort(-failed[spread], kind="stable")])
+    assert failed[order[0]] == failed.max() and np.all(np.diff(failed[order]) <= 0)
+    assert set(setting.rounds()[0]) == set(order[:16])
+    np.testing.assert_array_equal(np.sort(setting.rounds()[0]), setting.rounds()[0])
+    moves.clear()
+    second = setting.race(params)
+    # the same feasible candidates and values, reached with fewer moves
+    np.testing.assert_array_equal(second.feasible, full.feasible)
+    np.testing.assert_array_equal(first.feasible, full.feasible)
+    for name in FIELDS:
+        np.testing.assert_array_equal(
+            getattr(second, name)[full.feasible], getattr(full, name)[full.feasible]
+        )
+    # the first round, on the scenes failed on most, drops more candidates than the spread's
+    assert moves[1][0] < fresh_alive
+    assert sum(m for *_, m in moves) < fresh_moves
+
+
+def test_a_raced_optimisation_ends_with_the_fronts_of_the_unraced_one(barn, monkeypatch):
+    """Only candidates moot if infeasible are dropped (the survival says which), so the
+    optimiser's populations, and the fronts, are the unraced run's, bit for bit."""
+    from vopf_study.optimize.algorithms import NSGASettings, run_algorithm1
+
+    steps = [0.04, 0.1, 0.2]
+    nsga = NSGASettings(pop_size=24, n_gen=10)
+    bounds = {"lambda_bounds": (0.01, 0.99), "eta_bounds": (0.02, 0.5)}
+    moves = _counting(monkeypatch)
+    plain = run_algorithm1(_setting(barn, 0.15, racing=False), steps, nsga, 3, **bounds)
+    plain_moves = sum(m for *_, m in moves)
+    moves.clear()
+    raced = run_algorithm1(_setting(barn, 0.15), steps, nsga, 3, **bounds)
+    raced_moves = sum(m for *_, m in moves)
+    assert plain.evaluations == raced.evaluations
+    for a, b in zip(plain.fronts, raced.fronts, strict=True):
+        assert len(a) > 0
+        for name in ("lam", "eta", "d", "alphapath", "min_safe"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert raced_moves < plain_moves  # and some candidates were dropped

@@ -160,10 +160,7 @@ class StepNichedSurvival(Survival):
         X = np.asarray(X, dtype=np.float64)
         F = np.asarray(F, dtype=np.float64)
         CV = np.zeros(len(X)) if cv is None else np.asarray(cv, dtype=np.float64)
-        if X.shape[1] > self.level_column:
-            levels = np.rint(X[:, self.level_column]).astype(np.int64)
-        else:  # one step level: the problem has (lam, eta) alone
-            levels = np.zeros(len(X), dtype=np.int64)
+        levels = self._levels(X)
         uniq = np.unique(levels)
         members = [np.flatnonzero(levels == u) for u in uniq]
         quota = shares(n_survive, [m.size for m in members])
@@ -181,6 +178,34 @@ class StepNichedSurvival(Survival):
                 chosen.extend(order[: q - len(chosen)].tolist())
             survivors.extend(chosen)
         return np.asarray(survivors, dtype=np.int64), rank, crowd
+
+    def moot(
+        self, X: np.ndarray, cv: np.ndarray, children: np.ndarray, n_survive: int
+    ) -> np.ndarray:
+        """Per child: its level's feasible parents fill the level's share of the
+        ``n_survive`` survivors (:func:`shares` of the parents and children per level), so
+        :meth:`select` takes no infeasible member of that level: an infeasible child there
+        cannot survive, whatever its objectives and violation
+        (:class:`~vopf_study.optimize.columns.Survival`)."""
+        X = np.asarray(X, dtype=np.float64)
+        children = np.asarray(children, dtype=np.float64)
+        if children.shape[0] == 0:
+            return np.zeros(0, dtype=bool)
+        levels = self._levels(np.concatenate([X, children]))
+        parents, young = levels[: len(X)], levels[len(X) :]
+        uniq = np.unique(levels)
+        quota = shares(n_survive, [int(np.sum(levels == u)) for u in uniq])
+        feasible = np.asarray(cv, dtype=np.float64) <= 0.0
+        full = {
+            int(u): int(np.sum(feasible & (parents == u))) >= int(q)
+            for u, q in zip(uniq, quota, strict=True)
+        }
+        return np.array([full[int(u)] for u in young], dtype=bool)
+
+    def _levels(self, X: np.ndarray) -> np.ndarray:
+        if X.shape[1] > self.level_column:
+            return np.rint(X[:, self.level_column]).astype(np.int64)
+        return np.zeros(len(X), dtype=np.int64)  # one step level: (lam, eta) alone
 
     def _rank_and_crowd(
         self,

@@ -231,6 +231,14 @@ class RankAndCrowdingSurvival:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return rank_and_crowding(F, cv, n_survive, rng, self.nds, self.crowding)
 
+    def moot(
+        self, X: np.ndarray, cv: np.ndarray, children: np.ndarray, n_survive: int
+    ) -> np.ndarray:
+        """Every child at once: the parents (``X``, violations ``cv``) hold ``n_survive``
+        feasible members, so the survival of parents and children takes no infeasible
+        one (see :meth:`Survival.moot`)."""
+        return np.full(len(children), int(np.sum(np.asarray(cv) <= 0.0)) >= n_survive)
+
 
 def _randomized_argsort(A: np.ndarray, rng: Any) -> np.ndarray:
     """pymoo's ``randomized_argsort(A, order="descending", method="numpy")``."""
@@ -288,7 +296,15 @@ def _members(X: np.ndarray, F: np.ndarray, G: np.ndarray) -> Members:
 
 
 class Survival(Protocol):
-    """A survival as a function of the columns: (survivors in order, rank, crowding)."""
+    """A survival as a function of the columns: (survivors in order, rank, crowding).
+
+    A survival may also say, before the children are evaluated, which of them are
+    *moot if infeasible*: ``moot(X, cv, children, n_survive)`` (the parents' variables
+    and violations, the children's variables) is True for a child that, if it turns out
+    infeasible, cannot survive whatever its objectives and violation, because enough
+    feasible parents outrank it. Only its feasibility then matters, and a race may stop
+    evaluating it once that is settled (:meth:`vopf_study.optimize.problem.Setting.race`).
+    """
 
     def select(
         self, X: np.ndarray, F: np.ndarray, cv: np.ndarray | None, n_survive: int, rng: Any
@@ -390,7 +406,7 @@ class ColumnNSGA2:
                 self._done = True
                 merged = self.pop
             else:
-                merged = _concat(self.pop, self._evaluated(children))
+                merged = _concat(self.pop, self._evaluated(children, self._moot(children)))
             n_survive = self.pop_size
         self.pop = self._survive(merged, n_survive)
         assert self.n_gen is not None
@@ -403,10 +419,21 @@ class ColumnNSGA2:
     def _repaired(self, X: np.ndarray) -> np.ndarray:
         return X if self.repair is None else self.repair(self.problem, X)
 
-    def _evaluated(self, X: np.ndarray) -> Members:
+    def _moot(self, children: np.ndarray) -> np.ndarray | None:
+        """Which children are moot if infeasible (:class:`Survival`), None if the survival
+        does not say or the problem has no constraints."""
+        moot = getattr(self.survival, "moot", None)
+        if moot is None or self.pop is None or not self.problem.has_constraints():
+            return None
+        n_survive = min(self.pop_size, len(self.pop) + len(children))  # as _survive's
+        return np.asarray(moot(self.pop.X, self.pop.cv, children, n_survive), dtype=bool)
+
+    def _evaluated(self, X: np.ndarray, moot: np.ndarray | None = None) -> Members:
+        extra = {} if moot is None else {"moot": moot}  # to the problem's _evaluate
         out = self.problem.evaluate(
-            X, return_values_of=["F", "G", "H"], return_as_dictionary=True, algorithm=self
-        )
+            X, return_values_of=["F", "G", "H"], return_as_dictionary=True, algorithm=self,
+            **extra,
+        )  # fmt: skip
         self.evaluator.n_eval += len(X)
         G = out.get("G")
         if G is None:

@@ -25,17 +25,21 @@ its partial path; they are never NaN.
 
 With ``Setting(racing=True)`` (a study's ``[rollout] race = true``), a population
 on several scenes is *raced* (:meth:`Setting.race`): it runs in
-rounds of about :data:`RACE_SCENES` scenes, and a candidate that is infeasible
-for certain after a round (more failures than the tolerance allows on all the
-scenes, or a collision) runs on no further scene. Its G is then the same formula
-over the scenes it ran on, still > 0 and larger the faster it failed; every other
-candidate runs on every scene and scores exactly as without racing (docs/studies.md).
+rounds of about :data:`RACE_SCENES` scenes, the scenes failed on most so far first, and
+a candidate that is infeasible for certain after a round (more failures than the
+tolerance allows on all the scenes, or a collision) runs on no further scene, if the
+optimiser's survival says it is *moot if infeasible*: an infeasible child that enough
+feasible parents outrank, whatever its values (:class:`VOPFProblem`). Its G is then the
+same formula over the scenes it ran on, still > 0; every other candidate runs on every
+scene and scores exactly as without racing, so a raced optimisation ends with the
+unraced one's fronts, bit for bit (docs/studies.md).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
+from itertools import pairwise
 from typing import Any
 
 import numba
@@ -98,6 +102,9 @@ class Setting:
     def __post_init__(self) -> None:
         object.__setattr__(self, "packed", PackedScenes.of(list(self.scenes)))
         object.__setattr__(self, "_subsets", {})
+        # failures seen per scene over this setting's races: a race's scene order, so that
+        # its rounds meet a candidate's failures early (the work, never a result, depends on it)
+        object.__setattr__(self, "_failures", np.zeros(self.packed.n_scenes, dtype=np.int64))
 
     def evaluate(
         self, params: np.ndarray, scenes: Sequence[int] | None = None, *, batch: int | None = None
@@ -141,9 +148,24 @@ class Setting:
         return cache[key]
 
     def rounds(self) -> list[np.ndarray]:
-        """The scene indices of each round of a race: ceil(k / RACE_SCENES) rounds,
-        round r holding every scene j with j = r modulo the number of rounds (a
-        spread over the file's order, BARN's rough order of difficulty)."""
+        """The scene indices of each round of a race, each in ascending order:
+        ceil(k / RACE_SCENES) rounds of consecutive scenes in :meth:`scene_order`, round
+        r as large as the spread's round r (below)."""
+        spread = self._spread()
+        order = self.scene_order()
+        bounds = np.cumsum([0] + [r.size for r in spread])
+        return [np.sort(order[a:b]) for a, b in pairwise(bounds)]
+
+    def scene_order(self) -> np.ndarray:
+        """The scenes, the most failed on in this setting's races so far first; ties (and
+        every scene of an unraced setting) in the spread's order: round r of the spread
+        holds every scene j with j = r modulo the number of rounds, a spread over the
+        file's order, BARN's rough order of difficulty."""
+        spread = np.concatenate(self._spread())
+        failures: np.ndarray = self.__dict__["_failures"]
+        return spread[np.argsort(-failures[spread], kind="stable")]
+
+    def _spread(self) -> list[np.ndarray]:
         k = self.packed.n_scenes
         n_rounds = max(1, -(-k // RACE_SCENES))
         return [np.arange(r, k, n_rounds, dtype=np.int64) for r in range(n_rounds)]
@@ -158,24 +180,38 @@ class Setting:
                 allowed = f
         return allowed
 
-    def race(self, params: np.ndarray) -> Scored:
+    def race(self, params: np.ndarray, moot: np.ndarray | None = None) -> Scored:
         """The scores of ``params`` on every scene, raced (:attr:`racing`; else one call).
 
-        Every candidate runs on the first round of scenes; one that has then failed
-        on more scenes than :meth:`allowed_failures`, or (with a tolerance > 0)
-        collided on one, is infeasible whatever the other scenes give, and runs on
-        no further round. The survivors run on every scene and score bit for bit as
-        :func:`score` of a full evaluation (their columns are assembled in scene
-        order). A dropped candidate scores by :func:`score` over the scenes it ran
-        on: G = max(failed - t, collided) there, > 0 (its failures exceed t of all
-        the scenes, so of fewer) and larger the faster it failed; pymoo ranks every
-        infeasible candidate by G alone.
+        ``moot`` (m,) bool, from the optimiser's survival
+        (:class:`~vopf_study.optimize.columns.Survival`): the candidates whose values, if
+        they are infeasible, cannot change the survival; only they may be dropped, and
+        the others run on every scene. None: every candidate may be dropped.
+
+        Every candidate runs on the first round of scenes; one that may be dropped and
+        has then failed on more scenes than :meth:`allowed_failures`, or (with a
+        tolerance > 0) collided on one, is infeasible whatever the other scenes give,
+        and runs on no further round. Every other candidate runs on every scene and
+        scores bit for bit as :func:`score` of a full evaluation (its columns are
+        assembled in scene order). A dropped candidate scores by :func:`score` over the
+        scenes it ran on: G = max(failed - t, collided) there, > 0 (its failures exceed
+        t of all the scenes, so of fewer) and larger the faster it failed. The rounds
+        follow :meth:`scene_order`, which every race updates with the failures it saw.
         """
         params = np.atleast_2d(np.asarray(params, dtype=np.float64))
-        rounds = self.rounds()
         m = params.shape[0]
-        if not self.racing or len(rounds) < 2 or m == 0:
-            return self.score(self.evaluate(params))
+        droppable = np.ones(m, dtype=bool) if moot is None else np.asarray(moot, dtype=bool)
+        if droppable.shape != (m,):
+            raise ValueError(
+                f"Setting.race: `moot` must hold one flag per candidate ({m}); "
+                f"got shape {droppable.shape}"
+            )
+        rounds = self.rounds()
+        failures_seen: np.ndarray = self.__dict__["_failures"]
+        if not self.racing or len(rounds) < 2 or m == 0 or not droppable.any():
+            res = self.evaluate(params)
+            failures_seen += (~self.successes(res)).sum(axis=0)
+            return self.score(res)
         k = self.packed.n_scenes
         t = self.failure_tolerance
         allowed = self.allowed_failures()
@@ -192,11 +228,14 @@ class Setting:
                 if name not in full:
                     full[name] = np.zeros((m, k), dtype=part.dtype)
                 full[name][np.ix_(alive, scenes)] = part
-            failures[alive] += (~self.successes(res)).sum(axis=1)
+            failed = ~self.successes(res)
+            failures_seen[scenes] += failed.sum(axis=0)
+            failures[alive] += failed.sum(axis=1)
             collided[alive] |= (res.status == COLLISION).any(axis=1)
             out = failures[alive] > allowed
             if t > 0.0:
                 out |= collided[alive]
+            out &= droppable[alive]
             dropped[alive[out]] = r
             alive = alive[~out]
             if alive.size == 0:
@@ -323,7 +362,11 @@ class VOPFProblem(Problem):
 
     ``step_sizes`` are the levels [m]; with one level the variables are (lam, eta).
     Each ``_evaluate`` is one :func:`vopf_study.evaluate_batch` call for the whole
-    population, or one per round of its race on several scenes (:meth:`Setting.race`).
+    population, or one per round of its race on several scenes (:meth:`Setting.race`),
+    where the optimiser passes ``moot`` (its survival's
+    :meth:`~vopf_study.optimize.columns.Survival.moot`, as
+    :class:`~vopf_study.optimize.columns.ColumnNSGA2` does): only those candidates may
+    be dropped. Without it (pymoo's own algorithms) none is.
     """
 
     def __init__(
@@ -355,7 +398,8 @@ class VOPFProblem(Problem):
         self.multi_level = steps.size > 1
         xl = [lo, elo] + ([0.0] if self.multi_level else [])
         xu = [hi, ehi] + ([float(steps.size - 1)] if self.multi_level else [])
-        super().__init__(n_var=len(xl), n_obj=2, n_ieq_constr=1, xl=xl, xu=xu)
+        # requires_kwargs: pymoo passes the optimiser's `moot` on to _evaluate
+        super().__init__(n_var=len(xl), n_obj=2, n_ieq_constr=1, xl=xl, xu=xu, requires_kwargs=True)
 
     def params(self, X: np.ndarray) -> np.ndarray:
         """Rows (lam, eta, step [m]) of the decision vectors ``X``."""
@@ -372,8 +416,14 @@ class VOPFProblem(Problem):
     def steps_of(self, X: np.ndarray) -> np.ndarray:
         return self.step_sizes[self.levels_of(X)]
 
-    def _evaluate(self, X: np.ndarray, out: dict[str, Any], *args: Any, **kwargs: Any) -> None:
-        s = self.setting.race(self.params(X))
+    def _evaluate(
+        self, X: np.ndarray, out: dict[str, Any], *args: Any, moot: Any = None, **kwargs: Any
+    ) -> None:
+        """``moot``: from the optimiser, which candidates a race may drop
+        (:meth:`Setting.race`); None: none (every candidate on every scene)."""
+        if moot is None:
+            moot = np.zeros(np.atleast_2d(X).shape[0], dtype=bool)
+        s = self.setting.race(self.params(X), moot)
         out["F"] = np.column_stack([s.d, s.alphapath])
         out["G"] = s.violation[:, None]
 
