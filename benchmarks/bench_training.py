@@ -4,11 +4,12 @@ held-out success of the table each one exports.
 One process runs the study of ``--study`` (default: benchmarks/barn_train_size.toml,
 population 100, 50 generations, 140 BARN worlds, one 0.4 m robot) once per mode and
 seed, the modes interleaved: ``full`` (``[rollout] race = false``: every candidate on
-every world) and ``raced`` (``race = true``: a candidate infeasible for certain stops,
-see docs/studies.md). It counts the moves of every rollout the study simulates, and the
-moves of the rollouts that did not reach the goal, then validates each run's table
-(policy min-F) on the worlds the study's split holds out (``vopf validate``, disc
-sensing as trained).
+every world) and ``raced`` (``race = true``: a candidate infeasible for certain stops
+where its values cannot matter, see docs/studies.md; the two write the same
+``pareto.json``, whose sha256 it prints). It counts the moves of every rollout the study
+simulates, and the moves of the rollouts that did not reach the goal, then validates each
+run's table (policy min-F) on the worlds the study's split holds out (``vopf validate``,
+disc sensing as trained).
 
 The held-out success is `vopf validate`'s default: an arrival counts only with the
 robot's 0.10 m margin kept all the way (the study trains without a kept clearance).
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import hashlib
 import json
 import subprocess
 import sys
@@ -117,26 +119,28 @@ def main() -> None:
                 run_study(s, out, seed=seed, force=True, checkpoint=False)
                 wall, cpu = time.perf_counter() - t0, time.process_time() - c0
                 ok = success(out / "table.json", held, Path(tmp) / f"val-{mode}-{seed}", diameter)
+                front = hashlib.sha256((out / "pareto.json").read_bytes()).hexdigest()[:12]
                 rows.append((seed, mode, wall, cpu, counter.moves, counter.failed_moves,
-                             counter.rollouts, ok))  # fmt: skip
+                             counter.rollouts, ok, front))  # fmt: skip
                 print(f"seed {seed} {mode}: {wall:.1f} s wall, {cpu:.1f} s CPU, "
                       f"{counter.moves:,} moves ({counter.failed_moves:,} in failed rollouts; "
                       f"{counter.infeasible_moves:,} of candidates infeasible on a call over "
                       f"every scene), {counter.rollouts:,} rollouts, held-out success "
-                      f"{100 * ok:.1f} %", flush=True)  # fmt: skip
+                      f"{100 * ok:.1f} %, pareto.json sha256 {front}...", flush=True)  # fmt: skip
     print("\n| seed | mode | wall [s] | CPU [s] | moves | of which failed rollouts | rollouts "
-          "| held-out success |")  # fmt: skip
-    print("|---:|---|---:|---:|---:|---:|---:|---:|")
-    for seed, mode, wall, cpu, moves, failed, n, ok in rows:
+          "| held-out success | pareto.json sha256 |")  # fmt: skip
+    print("|---:|---|---:|---:|---:|---:|---:|---:|---|")
+    for seed, mode, wall, cpu, moves, failed, n, ok, front in rows:
         print(f"| {seed} | {mode} | {wall:.1f} | {cpu:.1f} | {moves:,} | {failed:,} | {n:,} "
-              f"| {100 * ok:.1f} % |")  # fmt: skip
+              f"| {100 * ok:.1f} % | `{front}...` |")  # fmt: skip
     by = {(r[0], r[1]): r for r in rows}
     for seed in args.seeds:
         if (seed, "full") in by and (seed, "raced") in by:
             f, r = by[(seed, "full")], by[(seed, "raced")]
             print(
                 f"seed {seed}: full / raced: wall {f[2] / r[2]:.2f}x, CPU {f[3] / r[3]:.2f}x, "
-                f"moves {f[4] / r[4]:.2f}x; held-out success {100 * (r[7] - f[7]):+.1f} points"
+                f"moves {f[4] / r[4]:.2f}x; held-out success {100 * (r[7] - f[7]):+.1f} points; "
+                f"the same fronts: {f[8] == r[8]}"
             )
 
 

@@ -29,6 +29,7 @@ from vopf_runtime.policy import CLEARANCE
 from vopf_runtime.sensing import DISC, FULL, LIDAR
 from vopf_study.engine._borrow import borrowed, hold
 from vopf_study.engine._cache import invalidate_stale_kernels
+from vopf_study.engine._simd import LANES, compress8, kept8
 from vopf_study.engine.law import (
     advance,
     beam_directions,
@@ -159,10 +160,13 @@ def _gather(
     test of every listed obstacle, read from the index's structure of arrays
     (``list_x``, ``list_y``, ``list_r``: :attr:`GridIndex.listed`) in one loop
     without a dependence or a branch, which the compiler vectorises; then the kept
-    ones' positions in those arrays (``at``, unsigned: no negative-index fix-up when
-    a caller reads them) and squared distances (without ``rows``, also their coordinates,
-    into the rows 3-5 of ``soa``, as :func:`_field` reads them), written at k and kept
-    if near. ``dist2`` and ``flag`` are scratch at least as long as the longest list.
+    ones, in order. With ``rows``, their positions in those arrays (``at``, unsigned: no
+    negative-index fix-up when a caller reads them) and squared distances, written at k
+    and kept if near. Without ``rows`` (the exact disc sensor's), their squared
+    distances and coordinates, the coordinates into the rows 3-5 of ``soa`` as
+    :func:`_field` reads them, packed eight at a time (:func:`~vopf_study.engine._simd.compress8`,
+    AVX-512's compress where the machine has it). ``dist2`` and ``flag`` are scratch at
+    least as long as the longest list.
     """
     k = 0
     nearest = math.inf
@@ -181,13 +185,23 @@ def _gather(
             dist2[t] = c2
             flag[t] = not c2 > lim * lim * LOOSE
         if not rows:  # the exact disc sensor's: the coordinates for _field instead
-            for t in range(n_list):  # the kept ones, in order, without a branch
-                at[k] = lo + t
-                cent[k] = dist2[t]
-                soa[3, k] = list_x[lo + t]
-                soa[4, k] = list_y[lo + t]
-                soa[5, k] = list_r[lo + t]
-                k += flag[t]
+            sx = soa[3]
+            sy = soa[4]
+            sr = soa[5]
+            t = 0
+            while t + LANES <= n_list:  # eight at a time, packed (k <= t: within the rows)
+                compress8(cent, k, dist2, t, flag, t)
+                compress8(sx, k, list_x, lo + t, flag, t)
+                compress8(sy, k, list_y, lo + t, flag, t)
+                compress8(sr, k, list_r, lo + t, flag, t)
+                k += kept8(flag, t)
+                t += LANES
+            for s in range(t, n_list):  # the rest, in order, without a branch
+                cent[k] = dist2[s]
+                sx[k] = list_x[lo + s]
+                sy[k] = list_y[lo + s]
+                sr[k] = list_r[lo + s]
+                k += flag[s]
         else:
             for t in range(n_list):
                 at[k] = lo + t
@@ -641,11 +655,10 @@ def rollout(
                 m = 0
                 sensed_clear = math.inf
                 for i in range(k):
-                    if direct:  # read straight from the index's arrays
-                        u = at[i]
-                        ox = list_x[u]
-                        oy = list_y[u]
-                        r0 = list_r[u]
+                    if direct:  # the gathered discs, which the gather left in terms' rows 3-5
+                        ox = terms[3, i]
+                        oy = terms[4, i]
+                        r0 = terms[5, i]
                     else:
                         ox = near[i, 0]
                         oy = near[i, 1]

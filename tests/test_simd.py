@@ -1,0 +1,56 @@
+"""The eight-lane compaction (vopf_study.engine._simd) against numpy's boolean indexing."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numba import njit
+
+from vopf_study.engine._simd import LANES, compress8, kept8
+
+
+@njit(cache=True)
+def _compact(src, start, flags, out):
+    """src[start:start + len(flags)] where flags, packed into out: eights, then the rest."""
+    n = flags.shape[0]
+    k = 0
+    t = 0
+    while t + LANES <= n:
+        compress8(out, k, src, start + t, flags, t)
+        k += kept8(flags, t)
+        t += LANES
+    for s in range(t, n):
+        out[k] = src[start + s]
+        k += flags[s]
+    return k
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    n=st.integers(0, 70),
+    start=st.integers(0, 9),
+    density=st.floats(0.0, 1.0),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_compress8_keeps_the_flagged_values_in_order(n, start, density, seed):
+    rng = np.random.default_rng(seed)
+    src = rng.normal(size=start + n + 3)
+    src[rng.random(src.size) < 0.1] = np.inf  # any value, moved bit for bit
+    flags = rng.random(n) < density
+    out = np.full(n + 1, np.nan)
+    k = _compact(src, start, flags, out)
+    assert k == int(flags.sum())
+    kept = src[start : start + n][flags]
+    np.testing.assert_array_equal(out[:k].view(np.uint64), kept.view(np.uint64))
+
+
+def test_kept8_counts_a_lane_set_whatever_its_byte():
+    flags = np.zeros(16, dtype=np.bool_)
+    flags[[0, 3, 7, 8, 15]] = True
+
+    @njit
+    def both(f):
+        return kept8(f, 0), kept8(f, 8), kept8(f, 4)
+
+    assert both(flags) == (3, 2, 2)
