@@ -25,7 +25,11 @@ Needs Linux `perf` (Debian: `apt-get install linux-perf`), binutils' `nm` (each
 function's extent, from its compiled object) and the right to sample a process of
 the same user (`kernel.perf_event_paranoid` <= 2).
 
-Run: python benchmarks/perf_rollout.py [--seconds 12] [--noise] [--batch]
+With ``--annotate N``, also the N hottest 64-byte windows of the busiest function (the
+rollout), instruction by instruction, from ``objdump`` of its compiled object: where
+inside the inlined loops the time goes (docs/performance.md, "Packing eight at a time").
+
+Run: python benchmarks/perf_rollout.py [--seconds 12] [--noise] [--batch] [--annotate 12]
 """
 
 from __future__ import annotations
@@ -88,27 +92,27 @@ for d in dispatchers:
         if isinstance(o, CPUDispatcher) and all(o is not e for e in dispatchers):
             dispatchers.append(o)
 seen = set()
-with tempfile.TemporaryDirectory() as tmp:
-    for d in dispatchers:
-        for cres in d.overloads.values():
-            name = cres.fndesc.llvm_func_name
-            if name in seen:
-                continue
-            seen.add(name)
-            obj = f"{tmp}/f.o"
-            with open(obj, "wb") as f:
-                f.write(cres.library._get_compiled_object())
-            out = subprocess.run(["nm", "-S", "--defined-only", obj], capture_output=True,
-                                 text=True).stdout
-            for line in out.splitlines():  # offset size type name: the function's extent
-                p = line.split()
-                if len(p) == 4 and p[2] in "tT" and p[3] == name:
-                    print("FN", hex(engine.get_function_address(name)), int(p[1], 16), name,
-                          flush=True)
+keep = sys.argv[4]  # where each function's object stays, for --annotate
+for d in dispatchers:
+    for cres in d.overloads.values():
+        name = cres.fndesc.llvm_func_name
+        if name in seen:
+            continue
+        seen.add(name)
+        obj = f"{keep}/{len(seen)}.o"
+        with open(obj, "wb") as f:
+            f.write(cres.library._get_compiled_object())
+        out = subprocess.run(["nm", "-S", "--defined-only", obj], capture_output=True,
+                             text=True).stdout
+        for line in out.splitlines():  # offset size type name: the function's extent
+            p = line.split()
+            if len(p) == 4 and p[2] in "tT" and p[3] == name:
+                print("FN", hex(engine.get_function_address(name)), int(p[1], 16), name, obj,
+                      int(p[0], 16), flush=True)
 for name in ("NRT_incref", "NRT_decref"):  # numba's reference counts, compiled in the engine
     address = engine.get_function_address(name)
     if address:
-        print("FN", hex(address), 32, name, flush=True)
+        print("FN", hex(address), 32, name, "-", 0, flush=True)
 print("READY", flush=True)
 end = time.time() + float(sys.argv[2])
 while time.time() < end:
@@ -142,27 +146,38 @@ def main() -> None:
         action="store_true",
         help="the training batch (Setting.evaluate) instead of single rollouts",
     )
+    parser.add_argument(
+        "--annotate",
+        type=int,
+        default=0,
+        metavar="N",
+        help="also list the N hottest 64-byte windows of the busiest function, instruction "
+        "by instruction (objdump of its compiled object)",
+    )
     args = parser.parse_args()
-    for tool, package in (("perf", "linux-perf"), ("nm", "binutils")):
+    for tool, package in (("perf", "linux-perf"), ("nm", "binutils"), ("objdump", "binutils")):
         if shutil.which(tool) is None:
             raise SystemExit(f"perf_rollout: needs `{tool}` on PATH (Debian: {package})")
     study = REPO / "benchmarks" / ("barn_train_size_noise.toml" if args.noise
                                    else "barn_train_size.toml")  # fmt: skip
     cache = tempfile.TemporaryDirectory()
+    objects = tempfile.TemporaryDirectory()
     env = dict(os.environ, PYTHONPATH=str(REPO), NUMBA_NUM_THREADS="1", NUMBA_CACHE_DIR=cache.name)
     child = subprocess.Popen(
         [sys.executable, "-c", CHILD, str(study), str(args.seconds + 30.0),
-         "batch" if args.batch else "single"],
+         "batch" if args.batch else "single", objects.name],
         stdout=subprocess.PIPE, text=True, env=env,
     )  # fmt: skip
     assert child.stdout is not None
     functions: list[tuple[int, int, str]] = []
+    where: dict[int, tuple[str, int]] = {}  # function start: its object and offset there
     for line in child.stdout:
         if line.startswith("READY"):
             break
         if line.startswith("FN "):
-            _, address, size, name = line.split()
+            _, address, size, name, obj, offset = line.split()
             functions.append((int(address, 16), int(size), readable(name)))
+            where[int(address, 16)] = (obj, int(offset))
     time.sleep(1.0)  # past the first calls
     with tempfile.TemporaryDirectory() as tmp:
         data = Path(tmp) / "perf.data"
@@ -177,6 +192,7 @@ def main() -> None:
     functions.sort()
     starts = [a for a, _, _ in functions]
     counts: collections.Counter[str] = collections.Counter()
+    at_ip: collections.Counter[int] = collections.Counter()  # samples per compiled address
     total = 0
     for line in script.splitlines():
         fields = line.split()
@@ -187,6 +203,7 @@ def main() -> None:
         i = bisect.bisect_right(starts, ip) - 1
         if i >= 0 and ip - starts[i] < functions[i][1]:  # inside a compiled function
             counts[functions[i][2]] += 1
+            at_ip[ip] += 1
         else:
             known = len(fields) > 1 and fields[1] != "[unknown]"
             counts[fields[1] if known else "(unresolved: other jitted code)"] += 1
@@ -195,6 +212,40 @@ def main() -> None:
     print("|---:|---|")
     for name, n in counts.most_common(15):
         print(f"| {100.0 * n / total:.1f} % | `{name}` |")
+    if args.annotate > 0:
+        annotate(functions, where, at_ip, total, args.annotate)
+    objects.cleanup()
+
+
+def annotate(functions, where, at_ip, total, n_windows):  # type: ignore[no-untyped-def]
+    """The busiest compiled function's hottest 64-byte windows, with each instruction's
+    samples (objdump of the object the child kept)."""
+    busiest = collections.Counter()
+    for ip, n in at_ip.items():
+        i = bisect.bisect_right([a for a, _, _ in functions], ip) - 1
+        busiest[functions[i][0]] += n
+    start, _ = busiest.most_common(1)[0]
+    size, name = next((sz, nm) for a, sz, nm in functions if a == start)
+    obj, offset = where[start]
+    listing = subprocess.run(["objdump", "-d", "--no-show-raw-insn", obj], check=True,
+                             capture_output=True, text=True).stdout  # fmt: skip
+    code: dict[int, str] = {}
+    for line in listing.splitlines():
+        head, _, text = line.partition(":")
+        if text and re.fullmatch(r"\s*[0-9a-f]+", head):
+            code[int(head, 16)] = " ".join(text.split())
+    own = {ip - start + offset: n for ip, n in at_ip.items() if start <= ip < start + size}
+    windows: collections.Counter[int] = collections.Counter()
+    for address, n in own.items():
+        windows[address // 64 * 64] += n
+    print(
+        f"\n`{name}`: {100.0 * sum(own.values()) / total:.1f} % of the samples; "
+        f"its {n_windows} hottest 64-byte windows (offsets in its object):"
+    )
+    for window, n in windows.most_common(n_windows):
+        print(f"\n{100.0 * n / total:.1f} % at {window:#x}")
+        for address in sorted(a for a in code if window <= a < window + 64):
+            print(f"  {own.get(address, 0):6d}  {address:#8x}  {code[address][:80]}")
 
 
 if __name__ == "__main__":
