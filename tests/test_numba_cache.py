@@ -148,3 +148,29 @@ def test_every_runtime_module_the_kernels_compile_is_in_the_fingerprint():
     compiled = set(re.findall(r"^from vopf_runtime import (\w+) as _", source, re.M))
     assert compiled >= {"law", "kinematics", "dwa"}
     assert {f"{m}.py" for m in compiled} <= set(_cache._SOURCES)
+
+
+def test_every_intrinsic_module_the_kernels_import_is_in_the_fingerprint():
+    """The kernel compiles in the intrinsics of vopf_study.engine's private modules
+    (numba keys its cache on the kernel's own file): each one it imports is fingerprinted,
+    and an edit of one changes the fingerprint."""
+    import re
+
+    engine = Path(_cache.__file__).parent
+    source = (engine / "kernel.py").read_text(encoding="utf-8")
+    imported = set(re.findall(r"^from vopf_study\.engine\.(_\w+) import", source, re.M))
+    assert imported >= {"_borrow", "_simd"}
+    assert {f"{m}.py" for m in imported if m != "_cache"} <= set(_cache._INTRINSICS)
+
+
+def test_an_edit_of_an_intrinsic_changes_the_fingerprint(monkeypatch, tmp_path):
+    engine = Path(_cache.__file__).parent
+    before = _cache.fingerprint()
+    real = Path.read_bytes
+
+    def edited(self):  # type: ignore[no-untyped-def]
+        data = real(self)
+        return data + b"\n# edited\n" if self == engine / "_simd.py" else data
+
+    monkeypatch.setattr(Path, "read_bytes", edited)
+    assert _cache.fingerprint() != before

@@ -213,3 +213,18 @@ def test_a_raced_optimisation_ends_with_the_fronts_of_the_unraced_one(barn, monk
         for name in ("lam", "eta", "d", "alphapath", "min_safe"):
             np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
     assert raced_moves < plain_moves  # and some candidates were dropped
+
+
+def test_a_setting_keeps_its_last_subsets_only(barn, monkeypatch):
+    setting = _setting(barn, 0.15)
+    monkeypatch.setattr(problem_mod, "SUBSETS_KEPT", 3)
+    first = setting.subset([0, 1])
+    assert setting.subset([0, 1]) is first  # packed once
+    for j in range(2, 5):
+        setting.subset([j])
+    assert len(setting.__dict__["_subsets"]) == 3
+    assert setting.subset([0, 1]) is not first  # the oldest went
+    setting.subset([3])  # used again: now the newest
+    setting.subset([5])
+    kept = setting.__dict__["_subsets"]
+    assert (3,) in kept and (4,) not in kept  # the least recently used went

@@ -54,3 +54,19 @@ def test_kept8_counts_a_lane_set_whatever_its_byte():
         return kept8(f, 0), kept8(f, 8), kept8(f, 4)
 
     assert both(flags) == (3, 2, 2)
+
+
+def test_the_kernel_packs_only_where_numba_compiles_for_avx512(monkeypatch):
+    import llvmlite.binding as ll
+    from numba.core import config
+
+    from vopf_study.engine import _simd
+
+    host = bool(ll.get_host_cpu_features().get("avx512f", False))
+    monkeypatch.setattr(config, "CPU_NAME", None)
+    assert _simd.compiles_for_avx512() is host
+    monkeypatch.setattr(config, "CPU_NAME", "haswell")
+    monkeypatch.setattr(config, "CPU_FEATURES", "")
+    assert _simd.compiles_for_avx512() is False
+    monkeypatch.setattr(config, "CPU_FEATURES", "+avx2,+avx512f,+fma")
+    assert _simd.compiles_for_avx512() is True

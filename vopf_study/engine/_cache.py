@@ -20,8 +20,10 @@ directory serves instead.
 **In step.** numba keys a cached function on its own source file only. The
 kernels in :mod:`vopf_study.engine.kernel` inline functions of :mod:`vopf_runtime`
 (law, sensing, escape, policy, noise, monitor, kinematics), so an edit there
-would leave stale kernels in the cache. The folder's name carries a fingerprint
-of those sources (and the stamp file inside it the whole of it): an edit gives a new, empty folder.
+would leave stale kernels in the cache; so would an edit of the numba intrinsics
+the kernels compile in (:mod:`vopf_study.engine._borrow`, :mod:`vopf_study.engine._simd`).
+The folder's name carries a fingerprint of those sources (and the stamp file inside it
+the whole of it): an edit gives a new, empty folder.
 Folders of other fingerprints left unused for :data:`PRUNE_AFTER_DAYS` days are
 removed when a new folder is made.
 """
@@ -55,6 +57,8 @@ _SOURCES = (
     "kinematics.py",
     "dwa.py",
 )
+# numba intrinsics of vopf_study.engine, compiled into the kernels that call them
+_INTRINSICS = ("_borrow.py", "_simd.py")
 _STAMP = "vopf-runtime-sources.sha256"
 _PREFIX = "vopf-"
 PRUNE_AFTER_DAYS = 30
@@ -62,12 +66,16 @@ _NUMBA_SUFFIXES = (".nbi", ".nbc")
 
 
 def fingerprint() -> str:
-    """sha256 of the runtime sources the kernels inline."""
+    """sha256 of the runtime sources the kernels inline, and of the intrinsics."""
     root = Path(vopf_runtime.__file__).parent
     h = hashlib.sha256()
     for name in _SOURCES:
         h.update(name.encode())
         h.update((root / name).read_bytes())
+    engine = Path(__file__).parent
+    for name in _INTRINSICS:
+        h.update(name.encode())
+        h.update((engine / name).read_bytes())
     return h.hexdigest()
 
 

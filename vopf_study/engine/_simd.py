@@ -1,14 +1,33 @@
-"""Eight lanes at once where the compiler will not: a compaction by AVX-512's compress."""
+"""Eight lanes at once where the compiler will not: a compaction by AVX-512's compress.
+
+:func:`compress8` packs the flagged lanes of eight doubles through LLVM's generic
+``llvm.experimental.vector.compress``: one ``vcompresspd`` (its register form) where the
+code is compiled for AVX-512, a sequence of shuffles and stores elsewhere, which is
+slower than a scalar loop (0.71x per training move, compiled for ``haswell``:
+docs/performance.md). :data:`PACKED` says whether numba compiles for AVX-512; the
+kernel packs only then.
+"""
 
 from __future__ import annotations
 
 from typing import Any
 
+import llvmlite.binding as ll
 from llvmlite import ir
 from numba import types
-from numba.core import cgutils
+from numba.core import cgutils, config
 from numba.extending import intrinsic
 
+
+def compiles_for_avx512() -> bool:
+    """Whether numba compiles for a CPU with AVX-512F: the host's features, or with
+    ``NUMBA_CPU_NAME`` set, those ``NUMBA_CPU_FEATURES`` lists."""
+    if config.CPU_NAME is None:
+        return bool(ll.get_host_cpu_features().get("avx512f", False))
+    return "+avx512f" in (config.CPU_FEATURES or "").split(",")
+
+
+PACKED = compiles_for_avx512()  # frozen into the kernels; numba's cache is per CPU
 LANES = 8
 _F64 = ir.VectorType(ir.DoubleType(), LANES)
 _I8 = ir.VectorType(ir.IntType(8), LANES)

@@ -29,7 +29,7 @@ from vopf_runtime.policy import CLEARANCE
 from vopf_runtime.sensing import DISC, FULL, LIDAR
 from vopf_study.engine._borrow import borrowed, hold
 from vopf_study.engine._cache import invalidate_stale_kernels
-from vopf_study.engine._simd import LANES, compress8, kept8
+from vopf_study.engine._simd import LANES, PACKED, compress8, kept8
 from vopf_study.engine.law import (
     advance,
     beam_directions,
@@ -164,9 +164,9 @@ def _gather(
     negative-index fix-up when a caller reads them) and squared distances, written at k
     and kept if near. Without ``rows`` (the exact disc sensor's), their squared
     distances and coordinates, the coordinates into the rows 3-5 of ``soa`` as
-    :func:`_field` reads them, packed eight at a time (:func:`~vopf_study.engine._simd.compress8`,
-    AVX-512's compress where the machine has it). ``dist2`` and ``flag`` are scratch at
-    least as long as the longest list.
+    :func:`_field` reads them, packed eight at a time where numba compiles for AVX-512
+    (:func:`~vopf_study.engine._simd.compress8`, :data:`~vopf_study.engine._simd.PACKED`).
+    ``dist2`` and ``flag`` are scratch at least as long as the longest list.
     """
     k = 0
     nearest = math.inf
@@ -189,7 +189,7 @@ def _gather(
             sy = soa[4]
             sr = soa[5]
             t = 0
-            while t + LANES <= n_list:  # eight at a time, packed (k <= t: within the rows)
+            while PACKED and t + LANES <= n_list:  # eight at a time (k <= t: in the rows)
                 compress8(cent, k, dist2, t, flag, t)
                 compress8(sx, k, list_x, lo + t, flag, t)
                 compress8(sy, k, list_y, lo + t, flag, t)

@@ -64,6 +64,7 @@ from vopf_study.scenes.format import Scene
 SERIAL_BELOW = 2048  # rollouts: smaller batches run on one numba thread
 BIG = 1e12  # stands in for a non-finite objective of a failed rollout (never NaN)
 RACE_SCENES = 16  # scenes per round of a race (Setting.race)
+SUBSETS_KEPT = 32  # packed scene subsets a Setting keeps (Setting.subset)
 
 
 def step_levels(robot_radius: float, n_levels: int = 10) -> np.ndarray:
@@ -140,11 +141,16 @@ class Setting:
             numba.set_num_threads(previous)
 
     def subset(self, scenes: Sequence[int]) -> PackedScenes:
-        """The scenes of index ``scenes``, packed once and kept."""
+        """The scenes of index ``scenes``, packed once and kept (the last
+        :data:`SUBSETS_KEPT` of them: a race's rounds change as it learns its scenes)."""
         key = tuple(int(j) for j in scenes)
         cache: dict[tuple[int, ...], PackedScenes] = self.__dict__["_subsets"]
-        if key not in cache:
+        if key in cache:
+            cache[key] = cache.pop(key)  # the most recently used last
+        else:
             cache[key] = self.packed.subset(key)
+            while len(cache) > SUBSETS_KEPT:
+                del cache[next(iter(cache))]
         return cache[key]
 
     def rounds(self) -> list[np.ndarray]:
