@@ -193,19 +193,22 @@ def test_the_rounds_follow_the_failures_a_race_saw(barn, monkeypatch):
     assert sum(m for *_, m in moves) < fresh_moves
 
 
-def test_a_raced_optimisation_ends_with_the_fronts_of_the_unraced_one(barn, monkeypatch):
-    """Only candidates moot if infeasible are dropped (the survival says which), so the
-    optimiser's populations, and the fronts, are the unraced run's, bit for bit."""
-    from vopf_study.optimize.algorithms import NSGASettings, run_algorithm1
+@pytest.mark.parametrize("method", ["algorithm-1", "per-level"])
+def test_a_raced_optimisation_ends_with_the_fronts_of_the_unraced_one(barn, monkeypatch, method):
+    """Only candidates moot if infeasible are dropped (the survival says which: Algorithm
+    1's step-niched one, or pymoo's rank and crowding per level), so the optimiser's
+    populations, and the fronts, are the unraced run's, bit for bit."""
+    from vopf_study.optimize.algorithms import NSGASettings, run_algorithm1, run_per_level
 
     steps = [0.04, 0.1, 0.2]
     nsga = NSGASettings(pop_size=24, n_gen=10)
     bounds = {"lambda_bounds": (0.01, 0.99), "eta_bounds": (0.02, 0.5)}
+    run_algorithm = run_algorithm1 if method == "algorithm-1" else run_per_level
     moves = _counting(monkeypatch)
-    plain = run_algorithm1(_setting(barn, 0.15, racing=False), steps, nsga, 3, **bounds)
+    plain = run_algorithm(_setting(barn, 0.15, racing=False), steps, nsga, 3, **bounds)
     plain_moves = sum(m for *_, m in moves)
     moves.clear()
-    raced = run_algorithm1(_setting(barn, 0.15), steps, nsga, 3, **bounds)
+    raced = run_algorithm(_setting(barn, 0.15), steps, nsga, 3, **bounds)
     raced_moves = sum(m for *_, m in moves)
     assert plain.evaluations == raced.evaluations
     for a, b in zip(plain.fronts, raced.fronts, strict=True):
