@@ -158,7 +158,7 @@ class Setting:
         ceil(k / RACE_SCENES) rounds of consecutive scenes in :meth:`scene_order`, round
         r as large as the spread's round r (below)."""
         spread = self._spread()
-        order = self.scene_order()
+        order = self._by_failures(np.concatenate(spread))
         bounds = np.cumsum([0] + [r.size for r in spread])
         return [np.sort(order[a:b]) for a, b in pairwise(bounds)]
 
@@ -167,9 +167,11 @@ class Setting:
         every scene of an unraced setting) in the spread's order: round r of the spread
         holds every scene j with j = r modulo the number of rounds, a spread over the
         file's order, BARN's rough order of difficulty."""
-        spread = np.concatenate(self._spread())
+        return self._by_failures(np.concatenate(self._spread()))
+
+    def _by_failures(self, scenes: np.ndarray) -> np.ndarray:
         failures: np.ndarray = self.__dict__["_failures"]
-        return spread[np.argsort(-failures[spread], kind="stable")]
+        return scenes[np.argsort(-failures[scenes], kind="stable")]
 
     def _spread(self) -> list[np.ndarray]:
         k = self.packed.n_scenes
@@ -212,9 +214,11 @@ class Setting:
                 f"Setting.race: `moot` must hold one flag per candidate ({m}); "
                 f"got shape {droppable.shape}"
             )
+        if not self.racing or m == 0:
+            return self.score(self.evaluate(params))
         rounds = self.rounds()
         failures_seen: np.ndarray = self.__dict__["_failures"]
-        if not self.racing or len(rounds) < 2 or m == 0 or not droppable.any():
+        if len(rounds) < 2 or not droppable.any():  # every scene at once, seen for later
             res = self.evaluate(params)
             failures_seen += (~self.successes(res)).sum(axis=0)
             return self.score(res)
