@@ -70,3 +70,31 @@ def test_the_kernel_packs_only_where_numba_compiles_for_avx512(monkeypatch):
     assert _simd.compiles_for_avx512() is False
     monkeypatch.setattr(config, "CPU_FEATURES", "+avx2,+avx512f,+fma")
     assert _simd.compiles_for_avx512() is True
+
+
+def test_compress8_without_llvms_compress_keeps_the_same_values(monkeypatch):
+    """Where LLVM predates llvm.experimental.vector.compress (19), compress8 is eight
+    stores; the kernel does not pack then (PACKED), but the code must still compile and
+    be right."""
+    from vopf_study.engine import _simd
+
+    monkeypatch.setattr(_simd, "NATIVE_COMPRESS", False)
+
+    @njit  # compiled now, with the flag off (no cache)
+    def compact(src, flags, out):
+        k = 0
+        t = 0
+        while t + LANES <= flags.shape[0]:
+            compress8(out, k, src, t, flags, t)
+            k += kept8(flags, t)
+            t += LANES
+        return k
+
+    rng = np.random.default_rng(3)
+    src = rng.normal(size=64)
+    flags = rng.random(64) < 0.5
+    out = np.full(65, np.nan)
+    k = compact(src, flags, out)
+    assert k == int(flags.sum())
+    np.testing.assert_array_equal(out[:k].view(np.uint64), src[flags].view(np.uint64))
+    assert "vcompresspd" not in compact.inspect_asm(compact.signatures[0])

@@ -4,8 +4,8 @@
 ``llvm.experimental.vector.compress``: one ``vcompresspd`` (its register form) where the
 code is compiled for AVX-512, a sequence of shuffles and stores elsewhere, which is
 slower than a scalar loop (0.71x per training move, compiled for ``haswell``:
-docs/performance.md). :data:`PACKED` says whether numba compiles for AVX-512; the
-kernel packs only then.
+docs/performance.md). :data:`PACKED` says whether numba compiles for AVX-512 with an
+LLVM that has the intrinsic (19 or later); the kernel packs only then.
 """
 
 from __future__ import annotations
@@ -18,6 +18,10 @@ from numba import types
 from numba.core import cgutils, config
 from numba.extending import intrinsic
 
+# llvm.experimental.vector.compress came with LLVM 19; before it, compress8 is eight
+# stores (correct, not faster than the kernel's scalar loop, so PACKED is then off)
+NATIVE_COMPRESS = ll.llvm_version_info >= (19,)
+
 
 def compiles_for_avx512() -> bool:
     """Whether numba compiles for a CPU with AVX-512F: the host's features, or with
@@ -27,7 +31,7 @@ def compiles_for_avx512() -> bool:
     return "+avx512f" in (config.CPU_FEATURES or "").split(",")
 
 
-PACKED = compiles_for_avx512()  # frozen into the kernels; numba's cache is per CPU
+PACKED = NATIVE_COMPRESS and compiles_for_avx512()  # frozen in; numba's cache is per CPU
 LANES = 8
 _F64 = ir.VectorType(ir.DoubleType(), LANES)
 _I8 = ir.VectorType(ir.IntType(8), LANES)
@@ -79,13 +83,21 @@ def compress8(typingctx: Any, dst: Any, k: Any, src: Any, i: Any, flags: Any, j:
         source = _lane_pointer(context, builder, src, src_v, i_v)
         lanes = builder.load(builder.bitcast(source, _F64.as_pointer()), align=8, typ=_F64)
         mask = _mask(context, builder, flags, flags_v, j_v)
+        target = _lane_pointer(context, builder, dst, dst_v, k_v)
+        if not NATIVE_COMPRESS:  # lane l at the count of set lanes before it
+            at = ir.Constant(ir.IntType(64), 0)
+            for lane in range(LANES):
+                value = builder.extract_element(lanes, ir.Constant(ir.IntType(32), lane))
+                builder.store(value, builder.gep(target, [at]))
+                kept = builder.extract_element(mask, ir.Constant(ir.IntType(32), lane))
+                at = builder.add(at, builder.zext(kept, ir.IntType(64)))
+            return context.get_dummy_value()
         fn = cgutils.get_or_insert_function(
             builder.module,
             ir.FunctionType(_F64, [_F64, _MASK, _F64]),
             "llvm.experimental.vector.compress.v8f64",
         )
         packed = builder.call(fn, [lanes, mask, ir.Constant(_F64, ir.Undefined)])
-        target = _lane_pointer(context, builder, dst, dst_v, k_v)
         builder.store(packed, builder.bitcast(target, _F64.as_pointer()), align=8)
         return context.get_dummy_value()
 
