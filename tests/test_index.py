@@ -234,13 +234,16 @@ def test_index_cache_builds_a_scene_once_and_stays_bounded(monkeypatch):
 
 def test_default_takes_the_index_from_the_threshold_on(monkeypatch):
     calls = []
-    real = rollout_mod.cached_index
 
-    def spy(obs, reach):  # called exactly when the rollout goes through the index
-        calls.append(obs.shape[0])
-        return real(obs, reach)
+    def spy(real):  # called exactly when the rollout goes through the index
+        def called(obs, reach):
+            calls.append(obs.shape[0])
+            return real(obs, reach)
 
-    monkeypatch.setattr(rollout_mod, "cached_index", spy)
+        return called
+
+    monkeypatch.setattr(rollout_mod, "cached_index", spy(rollout_mod.cached_index))  # batch
+    monkeypatch.setattr(rollout_mod, "scene_index", spy(rollout_mod.scene_index))  # simulate
     rng = np.random.default_rng(9)
     k = rollout_mod.INDEX_FROM
     big = _field(rng, 4 * k, 12.0)

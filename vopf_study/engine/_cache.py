@@ -57,8 +57,8 @@ _SOURCES = (
     "kinematics.py",
     "dwa.py",
 )
-# numba intrinsics of vopf_study.engine, compiled into the kernels that call them
-_INTRINSICS = ("_borrow.py", "_simd.py")
+# vopf_study.engine modules compiled into the kernels that call them (intrinsics, cell fills)
+_INTRINSICS = ("_borrow.py", "_cells.py", "_simd.py")
 _STAMP = "vopf-runtime-sources.sha256"
 _PREFIX = "vopf-"
 PRUNE_AFTER_DAYS = 30

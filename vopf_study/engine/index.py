@@ -31,6 +31,13 @@ obstacle order), and each uncovered cell finds its nearest candidates by a ring
 search over buckets of obstacle centres, outward until no farther bucket can
 hold a candidate (docs/performance.md). :func:`cached_index` keeps the indexes
 of recently seen scenes, so repeated calls on one scene build it once.
+
+One path on a scene seen for the first time visits a few hundred of its cells:
+:class:`LazyIndex` keeps only the grid and the obstacles bucketed by centre (one
+pass over the obstacles), and the rollout fills a cell's lists when it first
+enters it, by the same tests (:mod:`vopf_study.engine._cells`). :func:`scene_index`
+(``simulate``'s) takes the lazy index for a scene's first call and the cached full
+index from its second.
 """
 
 from __future__ import annotations
@@ -43,13 +50,29 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from vopf_study.engine import _cache
+from vopf_study.engine._cells import (
+    _SLACK,
+    LAZY_META,
+    bounds,
+    covers,
+    inner_reach,
+    near_cell,
+    reaches,
+    small_and_large,
+    sort_run,
+    span,
+)
+
+_cache.configure()  # numba's cache outside the install tree, before the first njit below
+
 GROW = 2.0  # the grid covers the obstacles' bounding box grown by GROW * reach
 SUBDIVISIONS = 2  # cells per reach: smaller cells hug the disc of influence more tightly,
 # at more list items to build (docs/performance.md: 2 against 4, the same cost per step)
 MAX_CELLS = 1 << 20  # cap on the grid's size; cells grow instead
-_SLACK = 1e-9  # relative allowance for rounding in the cell tests
 CACHE_ENTRIES = 512  # scenes whose index cached_index keeps ...
 CACHE_BYTES = 256 << 20  # ... within this many bytes of index arrays
+SEEN_ENTRIES = 4096  # scenes scene_index remembers having seen (digests only)
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,6 +103,10 @@ class GridIndex:
         return sum(a.nbytes for a in (self.meta, self.start, self.items, self.listed,
                                       self.near_start, self.near_items))  # fmt: skip
 
+    def kernel_args(self) -> tuple[np.ndarray, ...]:
+        """The six index arguments of :func:`vopf_study.engine.kernel.rollout`."""
+        return self.meta, self.start, self.items, self.listed, self.near_start, self.near_items
+
 
 def build_index(
     obstacles: np.ndarray, reach: float, *, subdivisions: int | None = None
@@ -90,15 +117,79 @@ def build_index(
     while the grid would exceed :data:`MAX_CELLS`.
     """
     obs = _writeable(obstacles)
-    n = obs.shape[0]
-    if n == 0:
+    if obs.shape[0] == 0:
         return plain()
     reach = float(reach)
-    x, y, r = obs[:, 0], obs[:, 1], obs[:, 2]
-    lo_x = float(np.min(x - r)) - GROW * reach
-    lo_y = float(np.min(y - r)) - GROW * reach
-    hi_x = float(np.max(x + r)) + GROW * reach
-    hi_y = float(np.max(y + r)) + GROW * reach
+    lo_x, lo_y, cell, nx, ny, slack, per_bucket, r_max = _grid(obs, reach, subdivisions)
+    b_start, b_items = _buckets(obs, lo_x, lo_y, cell * per_bucket, nx, ny, per_bucket)
+    start, items, covered = _cell_lists(obs, b_items, lo_x, lo_y, cell, nx, ny, reach, slack)
+    near_start, near_items = _nearest_lists(
+        obs, b_start, b_items, covered, lo_x, lo_y, cell, nx, ny, per_bucket, slack, r_max
+    )
+    meta = np.array([lo_x, lo_y, cell, float(nx), float(ny)])
+    listed = _listed(obs, items)
+    return GridIndex(meta, start, items, listed, near_start, near_items)
+
+
+@dataclass(frozen=True, eq=False)
+class LazyIndex:
+    """The grid of :class:`GridIndex` without its lists: the obstacles bucketed by
+    centre, from which the rollout fills a cell's lists on its first visit of the cell
+    (:func:`vopf_study.engine._cells.fill_cell`, the build's own tests: the same lists,
+    the same paths). Built in one pass over the obstacles and one over the buckets.
+
+    ``meta`` holds :attr:`GridIndex.meta`'s five numbers, then the rounding allowance,
+    the buckets' width [m], columns and rows, cells per bucket, the largest radius of
+    the bucketed obstacles and the largest of all [m] (``vopf_study.engine._cells``:
+    ``X0`` .. ``R_MAX``); bucket b holds ``items[start[b]:start[b + 1]]``, ascending;
+    ``large`` the obstacles wider than a bucket, which every cell tests.
+    """
+
+    meta: np.ndarray  # (LAZY_META,) float64
+    start: np.ndarray  # (bx * by + 1,) int64
+    items: np.ndarray  # (n,) int64
+    large: np.ndarray  # (L,) int64
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in (self.meta, self.start, self.items, self.large))
+
+    def kernel_args(self) -> tuple[np.ndarray, ...]:
+        """The six index arguments of :func:`vopf_study.engine.kernel.rollout`."""
+        return self.meta, self.start, self.items, _NO_LISTED, self.large, _NO_ITEMS
+
+
+def lazy_index(
+    obstacles: np.ndarray, reach: float, *, subdivisions: int | None = None
+) -> LazyIndex | GridIndex:
+    """:func:`build_index`'s grid for ``obstacles`` and ``reach`` [m], its lists left for
+    the rollout to fill as it goes (:class:`LazyIndex`; an empty index without obstacles)."""
+    obs = _writeable(obstacles)
+    if obs.shape[0] == 0:
+        return plain()
+    reach = float(reach)
+    lo_x, lo_y, cell, nx, ny, slack, per_bucket, r_max = _grid(obs, reach, subdivisions)
+    bw = cell * per_bucket
+    b_start, b_items = _buckets(obs, lo_x, lo_y, bw, nx, ny, per_bucket)
+    r_small, large = small_and_large(obs, bw)
+    bx = (nx + per_bucket - 1) // per_bucket
+    by = (ny + per_bucket - 1) // per_bucket
+    meta = np.array([lo_x, lo_y, cell, float(nx), float(ny), slack, bw, float(bx), float(by),
+                     float(per_bucket), r_small, r_max])  # fmt: skip
+    assert meta.size == LAZY_META
+    return LazyIndex(meta, b_start, b_items, large)
+
+
+def _grid(
+    obs: np.ndarray, reach: float, subdivisions: int | None
+) -> tuple[float, float, float, int, int, float, int, float]:
+    """The grid over ``obs`` for ``reach``: (x0, y0, cell, nx, ny, slack, per_bucket,
+    r_max), as module docstring and :func:`build_index` say."""
+    min_x, min_y, max_x, max_y, r_max = bounds(obs)
+    lo_x = min_x - GROW * reach
+    lo_y = min_y - GROW * reach
+    hi_x = max_x + GROW * reach
+    hi_y = max_y + GROW * reach
     cell = reach / (subdivisions or SUBDIVISIONS)
     while True:
         nx = int(np.floor((hi_x - lo_x) / cell)) + 1
@@ -109,14 +200,7 @@ def build_index(
     scale = max(1.0, abs(lo_x), abs(lo_y), abs(hi_x), abs(hi_y))
     slack = _SLACK * scale + _SLACK * reach
     per_bucket = max(1, round(reach / cell))  # buckets of centres about reach wide
-    b_start, b_items = _buckets(obs, lo_x, lo_y, cell * per_bucket, nx, ny, per_bucket)
-    start, items, covered = _cell_lists(obs, b_items, lo_x, lo_y, cell, nx, ny, reach, slack)
-    near_start, near_items = _nearest_lists(
-        obs, b_start, b_items, covered, lo_x, lo_y, cell, nx, ny, per_bucket, slack
-    )
-    meta = np.array([lo_x, lo_y, cell, float(nx), float(ny)])
-    listed = _listed(obs, items)
-    return GridIndex(meta, start, items, listed, near_start, near_items)
+    return lo_x, lo_y, cell, nx, ny, slack, per_bucket, r_max
 
 
 def _writeable(obstacles: np.ndarray) -> np.ndarray:
@@ -136,16 +220,6 @@ def _listed(obs, items):
         out[m + t] = obs[i, 1]
         out[2 * m + t] = obs[i, 2]
     return out
-
-
-@njit(cache=True)
-def _span(v, lim, lo, cell, n):
-    """First and last cell index (clamped to 0 .. n-1) of the interval v -+ lim."""
-    a = math.floor((v - lim - lo) / cell)
-    b = math.floor((v + lim - lo) / cell)
-    a = 0 if a < 0 else (n - 1 if a > n - 1 else a)
-    b = 0 if b < 0 else (n - 1 if b > n - 1 else b)
-    return int(a), int(b)
 
 
 @njit(cache=True)
@@ -177,15 +251,16 @@ def _cell_lists(obs, order, lo_x, lo_y, cell, nx, ny, reach, slack):
     """Every cell's list of the obstacles within ``reach`` of it, ascending; which cells
     some listed obstacle covers whole (within reach of every point of the cell).
 
-    Two passes over the obstacles' candidate cells: count, then fill. The obstacles
-    go in ``order`` (by bucket), so that consecutive ones fill nearby cells (memory
-    stays local); each list is then put in ascending order (short: an insertion sort).
+    Two passes over the obstacles' candidate cells (:func:`~vopf_study.engine._cells.span`,
+    tested by :func:`~vopf_study.engine._cells.reaches`): count, then fill. The
+    obstacles go in ``order`` (by bucket), so that consecutive ones fill nearby cells
+    (memory stays local); each list is then put in ascending order.
     """
     n = obs.shape[0]
     n_cells = nx * ny
     start = np.zeros(n_cells + 1, dtype=np.int64)
     covered = np.zeros(n_cells, dtype=np.bool_)
-    inner = reach * (1.0 - 1e-9)
+    inner = inner_reach(reach)
     for rep in range(2):
         if rep == 1:
             for c in range(n_cells):  # counts to starts
@@ -201,15 +276,13 @@ def _cell_lists(obs, order, lo_x, lo_y, cell, nx, ny, reach, slack):
             y = obs[i, 1]
             r = obs[i, 2]
             lim = reach + r + slack  # a disc within reach of a cell comes this close to it
-            ix0, ix1 = _span(x, lim, lo_x, cell, nx)
-            iy0, iy1 = _span(y, lim, lo_y, cell, ny)
+            ix0, ix1 = span(x, lim, lo_x, cell, nx)
+            iy0, iy1 = span(y, lim, lo_y, cell, ny)
             for cy in range(iy0, iy1 + 1):
                 ry0 = lo_y + cy * cell
-                gy = max(max(ry0 - y, y - (ry0 + cell)), 0.0)
                 for cx in range(ix0, ix1 + 1):
                     rx0 = lo_x + cx * cell
-                    gx = max(max(rx0 - x, x - (rx0 + cell)), 0.0)
-                    if gx * gx + gy * gy > lim * lim:
+                    if not reaches(x, y, lim, rx0, ry0, cell):
                         continue
                     c = cy * nx + cx
                     if rep == 0:
@@ -218,129 +291,34 @@ def _cell_lists(obs, order, lo_x, lo_y, cell, nx, ny, reach, slack):
                         items[fill[c]] = i
                         fill[c] += 1
                         if not covered[c]:
-                            fx = max(abs(x - rx0), abs(x - (rx0 + cell)))
-                            fy = max(abs(y - ry0), abs(y - (ry0 + cell)))
-                            if math.sqrt(fx * fx + fy * fy) - r <= inner:
-                                covered[c] = True
+                            covered[c] = covers(x, y, r, rx0, ry0, cell, inner)
     for c in range(n_cells):
-        _sort_run(items, start[c], start[c + 1])
+        sort_run(items, start[c], start[c + 1])
     return start, items, covered
 
 
 @njit(cache=True)
-def _sort_run(a, lo, hi):
-    """Sort ``a[lo:hi]`` in place, ascending (an insertion sort: the runs are short)."""
-    for t in range(lo + 1, hi):
-        v = a[t]
-        u = t - 1
-        while u >= lo and a[u] > v:
-            a[u + 1] = a[u]
-            u -= 1
-        a[u + 1] = v
-
-
-@njit(cache=True)
-def _rect_span(x, y, r, rx0, ry0, cell):
-    """Least and greatest surface distance from disc (x, y, r) to the cell at (rx0, ry0)."""
-    gx = max(max(rx0 - x, x - (rx0 + cell)), 0.0)
-    gy = max(max(ry0 - y, y - (ry0 + cell)), 0.0)
-    fx = max(abs(x - rx0), abs(x - (rx0 + cell)))
-    fy = max(abs(y - ry0), abs(y - (ry0 + cell)))
-    return math.sqrt(gx * gx + gy * gy) - r, math.sqrt(fx * fx + fy * fy) - r
-
-
-@njit(cache=True)
-def _nearest_lists(obs, b_start, b_items, covered, lo_x, lo_y, cell, nx, ny, per_bucket, slack):
-    """For every uncovered cell, the obstacles that can be nearest to some point of it.
-
-    Exactly those whose least surface distance to the cell is at most the least,
-    over all obstacles, of their greatest surface distance to it (with an allowance
-    for rounding). Found by a ring search over buckets of obstacle centres: ring k
-    around the cell's bucket holds only centres at least (k - 1) buckets away, so
-    the search stops once that, less the largest radius, exceeds the bound found.
-    """
+def _nearest_lists(obs, b_start, b_items, covered, lo_x, lo_y, cell, nx, ny, per_bucket, slack,
+                   r_max):  # fmt: skip
+    """For every uncovered cell, the obstacles that can be nearest to some point of it
+    (:func:`~vopf_study.engine._cells.near_cell`)."""
     n = obs.shape[0]
     n_cells = nx * ny
-    bw = cell * per_bucket
-    bx = (nx + per_bucket - 1) // per_bucket
-    by = (ny + per_bucket - 1) // per_bucket
-    lo = min(lo_x, lo_y)
-    r_max = 0.0
-    for i in range(n):
-        if obs[i, 2] > r_max:
-            r_max = obs[i, 2]
     near_start = np.zeros(n_cells + 1, dtype=np.int64)
-    out = np.empty(max(16, n), dtype=np.int64)
+    out = np.empty(max(16, 2 * n), dtype=np.int64)
     n_out = 0
     cand = np.empty(n, dtype=np.int64)
     lows = np.empty(n, dtype=np.float64)
-    tol = slack + 1e-9 * (abs(lo) + bw)  # rounding in the bucket of a centre
     for c in range(n_cells):
         near_start[c + 1] = n_out
         if covered[c]:
             continue
-        cx = c % nx
-        cy = c // nx
-        rx0 = lo_x + cx * cell
-        ry0 = lo_y + cy * cell
-        jx = cx // per_bucket
-        jy = cy // per_bucket
-        bound = math.inf
-        m = 0
-        k = 0
-        seen = 0
-        while True:
-            # ring k: buckets at Chebyshev distance k from (jx, jy)
-            for qy in range(max(jy - k, 0), min(jy + k, by - 1) + 1):
-                edge = qy == jy - k or qy == jy + k
-                step = 1 if edge else 2 * k
-                qx = jx - k
-                while qx <= jx + k:
-                    if 0 <= qx < bx:
-                        b = qy * bx + qx
-                        for t in range(b_start[b], b_start[b + 1]):
-                            i = b_items[t]
-                            least, most = _rect_span(
-                                obs[i, 0], obs[i, 1], obs[i, 2], rx0, ry0, cell
-                            )
-                            if most < bound:
-                                bound = most
-                            cand[m] = i
-                            lows[m] = least
-                            m += 1
-                        seen += 1
-                    if k == 0:
-                        break
-                    qx += step
-            # the cell lies in bucket (jx, jy): a centre in ring k + 1 or beyond is at
-            # least k buckets from it
-            if k >= bx and k >= by:
-                break
-            if k * bw - r_max - tol > bound + _SLACK * (1.0 + abs(bound)):
-                break
-            k += 1
-            if seen + 8 * k > 2 * n + 64:  # sparse: scanning every obstacle is cheaper
-                m = 0
-                bound = math.inf
-                for i in range(n):
-                    least, most = _rect_span(obs[i, 0], obs[i, 1], obs[i, 2], rx0, ry0, cell)
-                    if most < bound:
-                        bound = most
-                    cand[m] = i
-                    lows[m] = least
-                    m += 1
-                break
-        lim = bound + _SLACK * (1.0 + abs(bound))
-        begin = n_out
-        for t in range(m):
-            if lows[t] <= lim:
-                if n_out == out.size:
-                    bigger = np.empty(2 * out.size, dtype=np.int64)
-                    bigger[:n_out] = out[:n_out]
-                    out = bigger
-                out[n_out] = cand[t]
-                n_out += 1
-        _sort_run(out, begin, n_out)
+        if out.size < n_out + n:  # room for every obstacle past n_out
+            bigger = np.empty(2 * out.size, dtype=np.int64)
+            bigger[:n_out] = out[:n_out]
+            out = bigger
+        n_out = near_cell(obs, b_start, b_items, c, lo_x, lo_y, cell, nx, ny, per_bucket, slack,
+                          r_max, cand, lows, out, n_out)  # fmt: skip
         near_start[c + 1] = n_out
     return near_start, out[:n_out].copy()
 
@@ -356,12 +334,11 @@ def cached_index(obstacles: np.ndarray, reach: float) -> GridIndex:
     obs = _writeable(obstacles)
     if obs.shape[0] == 0:
         return _PLAIN
-    key = (obs.shape[0], float(reach), int(_digest(obs.reshape(-1).view(np.uint64))))
+    key = _key(obs, reach)
     with _LOCK:
-        hit = _CACHE.get(key)
-        if hit is not None and np.array_equal(hit[0], obs):
-            _CACHE.move_to_end(key)
-            return hit[1]
+        hit = _hit(key, obs)
+    if hit is not None:
+        return hit
     grid = build_index(obs, reach)
     with _LOCK:
         global _CACHED_BYTES
@@ -376,21 +353,78 @@ def cached_index(obstacles: np.ndarray, reach: float) -> GridIndex:
     return grid
 
 
+def scene_index(obstacles: np.ndarray, reach: float) -> GridIndex | LazyIndex:
+    """The index of one rollout on ``obstacles`` for ``reach`` [m] (:func:`simulate`'s):
+    the scene's cached full index if it has one (:func:`cached_index`); else, the first
+    time the scene is seen, a :class:`LazyIndex`, which fills only the cells the robot
+    visits; from the second time on, the full index, built once and cached.
+
+    The same paths either way: a lazy index fills each cell's lists as the full build
+    does. Which scenes were seen is kept for the last :data:`SEEN_ENTRIES`, by digest.
+    """
+    obs = _writeable(obstacles)
+    if obs.shape[0] == 0:
+        return _PLAIN
+    key = _key(obs, reach)
+    with _LOCK:
+        hit = _hit(key, obs)
+        if hit is not None:
+            return hit
+        again = key in _SEEN
+        _SEEN[key] = None
+        _SEEN.move_to_end(key)
+        while len(_SEEN) > SEEN_ENTRIES:
+            _SEEN.popitem(last=False)
+    if again:
+        return cached_index(obs, reach)
+    return lazy_index(obs, reach)
+
+
+def _key(obs: np.ndarray, reach: float) -> tuple[int, float, int]:
+    return (obs.shape[0], float(reach), int(_digest(obs.reshape(-1).view(np.uint64))))
+
+
+def _hit(key: tuple[int, float, int], obs: np.ndarray) -> GridIndex | None:
+    """The cached index under ``key`` if its obstacles are ``obs`` (call under _LOCK)."""
+    hit = _CACHE.get(key)
+    if hit is None or not np.array_equal(hit[0], obs):
+        return None
+    _CACHE.move_to_end(key)
+    return hit[1]
+
+
 def clear_cache() -> None:
-    """Forget every cached index."""
+    """Forget every cached index, and which scenes :func:`scene_index` has seen."""
     global _CACHED_BYTES
     with _LOCK:
         _CACHE.clear()
+        _SEEN.clear()
         _CACHED_BYTES = 0
 
 
 @njit(cache=True)
 def _digest(words):
-    """A 64-bit FNV-1a digest of the obstacles' bit patterns (a cache key, not a proof)."""
-    h = np.uint64(14695981039346656037)
+    """A 64-bit digest of the obstacles' bit patterns (a cache key, not a proof): FNV-1a
+    over four interleaved lanes (four independent multiplications in flight), folded."""
     prime = np.uint64(1099511628211)
-    for w in words:
-        h = (h ^ w) * prime
+    h0 = np.uint64(14695981039346656037)
+    h1 = h0 ^ np.uint64(1)
+    h2 = h0 ^ np.uint64(2)
+    h3 = h0 ^ np.uint64(3)
+    n = words.shape[0]
+    t = 0
+    while t + 4 <= n:
+        h0 = (h0 ^ words[t]) * prime
+        h1 = (h1 ^ words[t + 1]) * prime
+        h2 = (h2 ^ words[t + 2]) * prime
+        h3 = (h3 ^ words[t + 3]) * prime
+        t += 4
+    while t < n:
+        h0 = (h0 ^ words[t]) * prime
+        t += 1
+    h = h0
+    for lane in (h1, h2, h3):
+        h = (h ^ lane) * prime
     return h
 
 
@@ -402,6 +436,9 @@ def plain() -> GridIndex:
 
 
 _PLAIN = plain()
+_NO_LISTED = np.zeros(0)
+_NO_ITEMS = np.zeros(0, np.int64)
 _CACHE: OrderedDict[tuple[int, float, int], tuple[np.ndarray, GridIndex]] = OrderedDict()
+_SEEN: OrderedDict[tuple[int, float, int], None] = OrderedDict()
 _CACHED_BYTES = 0
 _LOCK = threading.Lock()

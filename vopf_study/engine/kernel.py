@@ -29,6 +29,19 @@ from vopf_runtime.policy import CLEARANCE
 from vopf_runtime.sensing import DISC, FULL, LIDAR
 from vopf_study.engine._borrow import borrowed, hold
 from vopf_study.engine._cache import invalidate_stale_kernels
+from vopf_study.engine._cells import (
+    CELL,
+    GRID_META,
+    NX,
+    NY,
+    PER_BUCKET,
+    R_MAX,
+    SLACK,
+    X0,
+    Y0,
+    fill_cell,
+    near_cell,
+)
 from vopf_study.engine._simd import LANES, PACKED, compress8, kept8
 from vopf_study.engine.law import (
     advance,
@@ -102,6 +115,21 @@ def nearest_surface(qx, qy, obstacles):
 
 
 @njit(cache=True, error_model="numpy")
+def first_nearest(qx, qy, obstacles):
+    """``(i, rho)``: the first obstacle at the least surface distance from ``(qx, qy)``,
+    ``hypot(dx, dy) - r`` [m] as numpy's ``hypot`` takes it (a caller's check of a start,
+    one pass, no temporaries); ``(-1, inf)`` without obstacles."""
+    best = math.inf
+    first = -1
+    for i in range(obstacles.shape[0]):
+        rho = math.hypot(obstacles[i, 0] - qx, obstacles[i, 1] - qy) - obstacles[i, 2]
+        if rho < best:
+            best = rho
+            first = i
+    return first, best
+
+
+@njit(cache=True, error_model="numpy")
 def _cell_of(qx, qy, grid_meta):
     """Cell holding ``(qx, qy)``, clamped to the grid, and whether it lies inside."""
     x0 = grid_meta[0]
@@ -117,6 +145,50 @@ def _cell_of(qx, qy, grid_meta):
     return iy * nx + ix, inside
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _listing(qx, qy, lazy, grid_meta, nb_start, nb_items, large, reach, obstacles, slot, items,
+             xs, ys, rs):  # fmt: skip
+    """``(lo, n, cell, inside)``: the list of the cell holding ``(qx, qy)``, ``lo`` ..
+    ``lo + n`` of the index's arrays, or, with a lazy index, ``0 .. n`` of ``items``,
+    ``xs``, ``ys``, ``rs``, which hold the list of cell ``slot[0]`` (``slot[1]`` long,
+    ``slot[2]`` whether covered) and are filled here when the point has left that cell
+    (:func:`vopf_study.engine._cells.fill_cell`)."""
+    here, inside = _cell_of(qx, qy, grid_meta)
+    if not lazy:
+        lo = nb_start[here]
+        return lo, nb_start[here + 1] - lo, here, inside
+    if here != slot[0]:  # first visit (or a return): filled here
+        k, covered = fill_cell(obstacles, here, grid_meta, nb_start, nb_items, large, reach,
+                               items, xs, ys, rs)  # fmt: skip
+        slot[0] = here
+        slot[1] = k
+        slot[2] = covered
+        slot[3] = -1  # its nearest candidates not made yet
+    return 0, slot[1], here, inside
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _nearest_at(qx, qy, obstacles, lazy, grid_meta, nb_start, nb_items, near_start, near_items,
+                here, inside, slot, cand, lows, near):  # fmt: skip
+    """:func:`nearest_surface` at ``(qx, qy)`` in cell ``here`` through the index: its
+    nearest-candidate list, or, with a lazy index, the candidates of cell ``slot[0]``
+    (= ``here``: :func:`_listing` filled it) in ``near[:slot[4]]``, made here at the first
+    call in the cell (:func:`vopf_study.engine._cells.near_cell`)."""
+    if not lazy:
+        return nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items)
+    if slot[3] != here:
+        slot[4] = 0
+        if slot[2] == 0:  # not covered
+            slot[4] = near_cell(
+                obstacles, nb_start, nb_items, here, grid_meta[X0], grid_meta[Y0],
+                grid_meta[CELL], int(grid_meta[NX]), int(grid_meta[NY]),
+                int(grid_meta[PER_BUCKET]), grid_meta[SLACK], grid_meta[R_MAX], cand, lows,
+                near, 0,
+            )  # fmt: skip
+        slot[3] = here
+    return nearest_listed(qx, qy, obstacles, inside, 0, slot[4], near)
+
+
 @njit(cache=True, error_model="numpy")
 def nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items):
     """:func:`nearest_surface` through the index's nearest-candidate lists.
@@ -126,8 +198,14 @@ def nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items):
     without a list, scans every obstacle.
     """
     c, inside = _cell_of(qx, qy, grid_meta)
-    lo = near_start[c]
-    hi = near_start[c + 1]
+    return nearest_listed(qx, qy, obstacles, inside, near_start[c], near_start[c + 1], near_items)
+
+
+@njit(cache=True, error_model="numpy")
+def nearest_listed(qx, qy, obstacles, inside, lo, hi, near_items):
+    """:func:`nearest_surface` over the candidates ``near_items[lo:hi]`` of the cell
+    holding ``(qx, qy)``; over every obstacle if the point lies outside the grid
+    (``inside`` False) or the cell has no candidates (a covered cell)."""
     if not inside or hi == lo:
         return nearest_surface(qx, qy, obstacles)
     best = math.inf
@@ -142,7 +220,7 @@ def nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _gather(
-    qx, qy, obstacles, use_index, grid_meta, nb_start, nb_items, list_x, list_y, list_r, reach,
+    qx, qy, obstacles, use_index, lo, n_list, nb_items, list_x, list_y, list_r, reach,
     rows, out, ids, cent, dist2, flag, at, soa, within,
 ):  # fmt: skip
     """The obstacles whose surface may lie within ``reach``, in order: their centre
@@ -156,7 +234,8 @@ def _gather(
     many of them lie farther than ``within`` [m] (a sensing range). Without the index
     every obstacle is a candidate, and the rows are always written.
 
-    With the index, two passes over the cell's list: the squared distances and the
+    With the index, the cell's list is ``lo`` .. ``lo + n_list`` of ``nb_items`` and of
+    ``list_x``, ``list_y``, ``list_r``; two passes over it: the squared distances and the
     test of every listed obstacle, read from the index's structure of arrays
     (``list_x``, ``list_y``, ``list_r``: :attr:`GridIndex.listed`) in one loop
     without a dependence or a branch, which the compiler vectorises; then the kept
@@ -173,10 +252,7 @@ def _gather(
     first = -1
     unseen = 0
     if use_index:
-        c, _ = _cell_of(qx, qy, grid_meta)
-        lo = nb_start[c]
         lo = lo if lo > 0 else 0  # known >= 0: the loads below need no negative-index fix-up
-        n_list = nb_start[c + 1] - lo
         for t in range(n_list):  # vectorised: every listed obstacle, no branch
             dx = qx - list_x[lo + t]
             dy = qy - list_y[lo + t]
@@ -306,6 +382,43 @@ def _field(qx, qy, gx, gy, src, m, terms, lam, eta, zeta, rho0, virtual, cent, k
     return compose(qx, qy, gx, gy, rx, ry, rho_min, lam, eta, zeta, rho0, virtual)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _near_leader(
+    cx, cy, obstacles, use_index, lazy, grid_meta, nb_start, nb_items, near_start, near_items,
+    reach, keep, slot, items, xs, ys, rs, cand, lows, near_list, out, ids, cent, dist2, flag,
+    at, soa,
+):  # fmt: skip
+    """``(m, clear)``: with full sensing, the obstacles near the unicycle's leader at
+    ``(cx, cy)`` into ``out[:m]`` (grown by ``keep``), as :func:`_gather` finds them
+    (the index: the leader's own cell), and the least surface distance from the leader to
+    every obstacle [m], less ``keep``: what the plain loop's law, over every obstacle,
+    sees there."""
+    lo = 0
+    n_list = 0
+    here = 0
+    inside = False
+    if use_index:
+        lo, n_list, here, inside = _listing(
+            cx, cy, lazy, grid_meta, nb_start, nb_items, near_start, reach, obstacles, slot,
+            items, xs, ys, rs,
+        )  # fmt: skip
+    m, clear, _, _ = _gather(
+        cx, cy, obstacles, use_index, lo, n_list, items, xs, ys, rs, reach, True, out, ids,
+        cent, dist2, flag, at, soa, math.inf,
+    )  # fmt: skip
+    if not clear <= reach and obstacles.shape[0] > 0:
+        if use_index:
+            clear = _nearest_at(
+                cx, cy, obstacles, lazy, grid_meta, nb_start, nb_items, near_start, near_items,
+                here, inside, slot, cand, lows, near_list,
+            )  # fmt: skip
+        else:
+            clear = nearest_surface(cx, cy, obstacles)
+    for i in range(m):
+        out[i, 2] += keep
+    return m, clear - keep
+
+
 @njit(cache=True, error_model="numpy")
 def rollout(
     sx, sy, gx, gy, obstacles, lam, eta, step, robot_radius, zeta, rho0, virtual, max_steps,
@@ -336,7 +449,11 @@ def rollout(
 
     With ``use_index``, ``grid_meta``, ``nb_start``, ``nb_items`` and ``nb_listed`` are
     the scene's :class:`~vopf_study.engine.index.GridIndex` (``meta``, ``start``,
-    ``items``, ``listed``), ``near_start`` and ``near_items`` its nearest-candidate lists.
+    ``items``, ``listed``), ``near_start`` and ``near_items`` its nearest-candidate lists;
+    or, where ``grid_meta`` is a :class:`~vopf_study.engine.index.LazyIndex`'s (longer
+    than ``GRID_META``), ``nb_start`` and ``nb_items`` are its buckets and ``near_start``
+    its large obstacles (``LazyIndex.kernel_args``), and the rollout fills each cell's
+    lists on its first visit, as the full build makes them (the same path).
 
     ``keep`` [m] >= 0: the clearance the controller keeps (docs/model.md):
     every sensed obstacle is grown by it before the law, the escape and the landing
@@ -398,10 +515,46 @@ def rollout(
     near_ids = np.empty(n_obs if n_obs > 0 else 1, dtype=np.int64)
     near_cent = np.empty(n_obs if n_obs > 0 else 1)  # their centre distances from the robot
     dist2 = np.empty(n_obs if n_obs > 0 else 1)  # _gather's scratch: a list has <= n_obs
-    n_items = nb_items.shape[0]
-    list_x = nb_listed[0:n_items]  # the index's structure of arrays, GridIndex.listed
-    list_y = nb_listed[n_items : 2 * n_items]
-    list_r = nb_listed[2 * n_items : 3 * n_items]
+    # a lazy index (LazyIndex): the rollout fills the lists of the cell it is in, on its
+    # first visit, here (fill_cell, near_cell); nb_start and nb_items are the buckets
+    lazy = use_index and grid_meta.shape[0] > GRID_META
+    lazy_cap = n_obs if lazy and n_obs > 0 else 1
+    lazy_listed = np.empty(3 * lazy_cap)  # x, y, r of the robot's cell's list
+    lazy_items = np.empty(lazy_cap, dtype=np.int64)  # the robot's cell's list
+    lazy_near = np.empty(lazy_cap, dtype=np.int64)  # the robot's cell's nearest candidates
+    lazy_cand = np.empty(lazy_cap, dtype=np.int64)  # near_cell's scratch
+    lazy_lows = np.empty(lazy_cap)
+    # with full sensing the unicycle's leader senses every obstacle near it, as the plain
+    # loop's law does: its own cell's list (a lazy index: its own slot)
+    unicycle = kinematics[0] == UNICYCLE
+    leading = unicycle and sensor == FULL and not plain
+    lead_cap = lazy_cap if leading else 1
+    lead_listed = np.empty(3 * lead_cap)
+    lead_items = np.empty(lead_cap, dtype=np.int64)
+    lead_near = np.empty(lead_cap, dtype=np.int64)
+    slots = np.full((2, 5), -1, dtype=np.int64)  # the robot's and the leader's (_listing)
+    if lazy:
+        n_items = lazy_cap
+        listed = lazy_listed
+        cell_items = lazy_items
+    else:
+        n_items = nb_items.shape[0]
+        listed = nb_listed  # the index's structure of arrays, GridIndex.listed
+        cell_items = nb_items
+    list_x = listed[0:n_items]
+    list_y = listed[n_items : 2 * n_items]
+    list_r = listed[2 * n_items : 3 * n_items]
+    if lazy:
+        n_lead = lead_cap
+        lead_all = lead_listed
+        lead_ids = lead_items
+    else:
+        n_lead = n_items
+        lead_all = listed
+        lead_ids = cell_items
+    lead_x = lead_all[0:n_lead]
+    lead_y = lead_all[n_lead : 2 * n_lead]
+    lead_r = lead_all[2 * n_lead : 3 * n_lead]
     flag = np.empty(n_obs if n_obs > 0 else 1, dtype=np.bool_)
     at = np.empty(n_obs if n_obs > 0 else 1, dtype=np.uint64)  # positions in list_x ...
     # the exact disc sensor reads the near discs straight from the index's arrays
@@ -425,7 +578,8 @@ def rollout(
     # counts at its calls. The scratch is held in `owned` until the rollout returns; the
     # arguments are the caller's, alive for the call.
     owned = (tracks, taken, near, near_ids, near_cent, dist2, flag, at, sensed, terms, last,
-             ranges, ux, uy, state, progress_state)  # fmt: skip
+             ranges, ux, uy, state, progress_state, lazy_listed, lazy_items, lazy_near,
+             lazy_cand, lazy_lows, lead_listed, lead_items, lead_near, slots)  # fmt: skip
     obstacles = borrowed(obstacles)
     escape_params = borrowed(escape_params)
     levels = borrowed(levels)
@@ -446,6 +600,17 @@ def rollout(
     list_x = borrowed(list_x)
     list_y = borrowed(list_y)
     list_r = borrowed(list_r)
+    cell_items = borrowed(cell_items)
+    lazy_near = borrowed(lazy_near)
+    lazy_cand = borrowed(lazy_cand)
+    lazy_lows = borrowed(lazy_lows)
+    lead_x = borrowed(lead_x)
+    lead_y = borrowed(lead_y)
+    lead_r = borrowed(lead_r)
+    lead_ids = borrowed(lead_ids)
+    lead_near = borrowed(lead_near)
+    robot_slot = borrowed(slots[0])
+    lead_slot = borrowed(slots[1])
     tracks = borrowed(tracks)
     taken = borrowed(taken)
     near = borrowed(near)
@@ -470,7 +635,6 @@ def rollout(
     n = 0
     arrived = False
     by_clearance = policy[0] == CLEARANCE
-    unicycle = kinematics[0] == UNICYCLE
     v_max = kinematics[1]
     w_max = kinematics[2]
     a_max = kinematics[3]
@@ -567,14 +731,23 @@ def rollout(
             ly = by
             if smoothing and moves > 0:  # blended with the pose its last move predicts
                 bx, by = memory_believe(bx, by, pred_x, pred_y, pose_gain)
+            lo = 0  # the robot's cell's list: lo .. lo + n_list of list_x .., cell_items
+            n_list = 0
+            here = 0
+            inside = False
+            if use_index:
+                lo, n_list, here, inside = _listing(
+                    qx, qy, lazy, grid_meta, nb_start, nb_items, near_start, reach, obstacles,
+                    robot_slot, cell_items, list_x, list_y, list_r,
+                )  # fmt: skip
             k, true_clear, first, unseen = _gather(
                 qx,
                 qy,
                 obstacles,
                 use_index,
-                grid_meta,
-                nb_start,
-                nb_items,
+                lo,
+                n_list,
+                cell_items,
                 list_x,
                 list_y,
                 list_r,
@@ -592,9 +765,10 @@ def rollout(
             gathered_clear = true_clear  # [m] the nearest gathered surface (inf if none)
             if not true_clear <= reach and n_obs > 0:
                 if use_index:
-                    true_clear = nearest_indexed(
-                        qx, qy, obstacles, grid_meta, near_start, near_items
-                    )
+                    true_clear = _nearest_at(
+                        qx, qy, obstacles, lazy, grid_meta, nb_start, nb_items, near_start,
+                        near_items, here, inside, robot_slot, lazy_cand, lazy_lows, lazy_near,
+                    )  # fmt: skip
                 else:
                     true_clear = nearest_surface(qx, qy, obstacles)
             if sensor == FULL:
@@ -736,11 +910,20 @@ def rollout(
                     cx = bx
                     cy = by
                 lead = not home and math.hypot(cx - bx, cy - by) <= leash(step_k, v)
+                if lead and leading:  # full sensing: the obstacles near the leader
+                    m, lead_clear = _near_leader(
+                        cx, cy, obstacles, use_index, lazy, grid_meta, nb_start, nb_items,
+                        near_start, near_items, reach, keep, lead_slot, lead_ids, lead_x,
+                        lead_y, lead_r, lazy_cand, lazy_lows, lead_near, near, near_ids,
+                        near_cent, dist2, flag, at, terms,
+                    )  # fmt: skip
                 if lead:
-                    fx, fy, rx, ry, lead_clear = _field(
+                    fx, fy, rx, ry, field_clear = _field(
                         cx, cy, gx, gy, src, m, terms, lam_k, eta_k, zeta, rho0, virtual,
                         near_cent, False,
                     )  # fmt: skip
+                    if not leading or field_clear <= reach:
+                        lead_clear = field_clear
             else:
                 step_k, lam_k, eta_k = _schedule(
                     sensed_clear, robot_radius, step, lam, eta, policy, levels, n_levels

@@ -25,7 +25,7 @@ from vopf_runtime.noise import Noise, scene_seed
 from vopf_runtime.policy import StepPolicy
 from vopf_runtime.sensing import Sensor
 from vopf_study.engine import kernel
-from vopf_study.engine.index import GridIndex, cached_index
+from vopf_study.engine.index import GridIndex, cached_index, scene_index
 from vopf_study.engine.index import plain as plain_index
 from vopf_study.engine.objectives import (
     SEC_3_2,
@@ -108,20 +108,23 @@ def obstacle_array(where: str, obstacles: Any) -> np.ndarray:
                 f"{where}: `obstacles` must be an (n, 3) array of (x, y, radius); "
                 f"got shape {arr.shape}"
             )
-        bad = np.argwhere(~np.isfinite(arr))
-        if bad.size:
-            i, c = bad[0]
-            raise ValueError(
-                f"{where}: `obstacles[{i}][{c}]` must be a finite number; got {float(arr[i, c])!r}"
-            )
-        big = np.argwhere(np.abs(arr) > _checks.COORD_MAX)
-        if big.size:
-            i, c = big[0]
+        # one reduction each on the common path (NaN fails both comparisons); where one
+        # fails, the first offending entry is named
+        extent = float(np.max(np.abs(arr)))
+        if not extent <= _checks.COORD_MAX:
+            bad = np.argwhere(~np.isfinite(arr))
+            if bad.size:
+                i, c = bad[0]
+                raise ValueError(
+                    f"{where}: `obstacles[{i}][{c}]` must be a finite number; "
+                    f"got {float(arr[i, c])!r}"
+                )
+            i, c = np.argwhere(np.abs(arr) > _checks.COORD_MAX)[0]
             _checks.coordinate(where, f"obstacles[{i}][{c}]", float(arr[i, c]))
-        neg = np.flatnonzero(arr[:, 2] < 0)
-        if neg.size:
+        if not float(np.min(arr[:, 2])) >= 0.0:
+            i = int(np.flatnonzero(arr[:, 2] < 0)[0])
             raise ValueError(
-                f"{where}: `obstacles[{neg[0]}]` radius must be >= 0; got {float(arr[neg[0], 2])!r}"
+                f"{where}: `obstacles[{i}]` radius must be >= 0; got {float(arr[i, 2])!r}"
             )
         return _writeable(arr)
     return np.array(_checks.discs(where, "obstacles", obstacles), dtype=np.float64).reshape(-1, 3)
@@ -364,8 +367,10 @@ def simulate(
     (:class:`vopf_runtime.escape.Escape`; ``True`` for its defaults); ``index``
     visits only nearby obstacles through a spatial index, with a path
     bit-for-bit that of the plain loop: ``True`` or ``False`` forces it either
-    way, ``None`` (default) takes it from :data:`INDEX_FROM` obstacles on. The
-    index of a scene is built once and kept (:func:`~vopf_study.engine.index.cached_index`).
+    way, ``None`` (default) takes it from :data:`INDEX_FROM` obstacles on. A
+    scene's first call fills only the cells the robot visits (a lazy index, built in
+    one pass over the obstacles); from its second call on, the full index is built once
+    and kept (:func:`~vopf_study.engine.index.scene_index`).
     ``policy`` chooses the step size at
     each move (default: ``step`` throughout); ``levels``, rows (step, lam, eta)
     with strictly increasing steps, replace ``lam`` and ``eta`` by the values
@@ -404,12 +409,11 @@ def simulate(
     step = _checks.positive(where, "step", step)
     robot_radius, zeta, rho0, max_steps = _common(where, robot_radius, zeta, rho0, max_steps)
     if obs.shape[0]:
-        rho = np.hypot(obs[:, 0] - sx, obs[:, 1] - sy) - obs[:, 2]
-        i = int(np.argmin(rho))
-        if rho[i] < robot_radius:
+        i, rho = kernel.first_nearest(sx, sy, obs)
+        if rho < robot_radius:
             raise ValueError(
                 f"{where}: `start` {(sx, sy)} overlaps obstacle {i} {tuple(obs[i].tolist())}: "
-                f"surface distance {rho[i]:.6g} m < robot_radius {robot_radius:.6g} m"
+                f"surface distance {rho:.6g} m < robot_radius {robot_radius:.6g} m"
             )
     keep = _checks.non_negative(where, "keep", keep)
     options = _options(where, sensor, escape, robot_radius, keep)
@@ -419,15 +423,14 @@ def simulate(
     kin = kinematics_array(where, kinematics)
     dwa_row = dwa_array(where, dwa, 1, kinematics)[0]
     index = use_index(where, index, obs.shape[0])
-    grid = cached_index(obs, max(rho0, robot_radius) + keep) if index else _PLAIN
+    grid = scene_index(obs, max(rho0, robot_radius) + keep) if index else _PLAIN
     path = np.empty((max_steps + 1, 2))
     clearance = np.empty(max_steps + 1)
     n, status, escapes = kernel.rollout(
         sx, sy, gx, gy, obs, lam, eta, step, robot_radius, zeta, rho0, bool(virtual), max_steps,
-        *options, table, table.shape[0], pol, bool(index), grid.meta, grid.start, grid.items,
-        grid.listed, grid.near_start,
-        grid.near_items, noise_row, _NO_DRAWS, 0, keep, memory_array(where, memory, sensor),
-        watch_array(options, stop_stuck), kin, dwa_row, path, clearance,
+        *options, table, table.shape[0], pol, bool(index), *grid.kernel_args(), noise_row,
+        _NO_DRAWS, 0, keep, memory_array(where, memory, sensor), watch_array(options, stop_stuck),
+        kin, dwa_row, path, clearance,
     )  # fmt: skip
     return Rollout(path[:n].copy(), clearance[:n].copy(), STATUS_NAMES[status], int(escapes))
 
