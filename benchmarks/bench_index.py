@@ -26,8 +26,9 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from vopf_study import PackedScenes, evaluate_batch, load_scenes, simulate
-from vopf_study.engine.index import build_index, clear_cache
+from vopf_runtime.sensing import Sensor
+from vopf_study import PackedScenes, Scene, evaluate_batch, load_scenes, simulate
+from vopf_study.engine.index import build_index, clear_cache, lazy_index
 from vopf_study.engine.kernel import rollout
 from vopf_study.engine.rollout import INDEX_FROM
 from vopf_study.scenes.bundled import bundled_path
@@ -147,11 +148,12 @@ def part_moves(repeat: int) -> list[tuple[int, float, float, float, bool]]:
     print(f"\nsimulate() with default arguments (index by INDEX_FROM = {INDEX_FROM}), "
           f"{BUILD_DENSITY} obstacles/m^2, a path of {moves} moves across 90 % of the field "
           f"(step 0.9 side / {moves}), least of {repeat}\n")  # fmt: skip
-    print("| obstacles | index | first call ns/move (build included) | ratio to 100 "
-          "| repeated call ns/move (cached) | ratio to 100 | plain loop ns/move |")  # fmt: skip
-    print("|---:|---|---:|---:|---:|---:|---:|")
+    print("| obstacles | index | first call ns/move (lazy index, build included) | ratio to 100 "
+          "| repeated call ns/move (full index, cached) | ratio to 100 | plain loop ns/move "
+          "| lazy index build [µs] | full index build [µs] |")  # fmt: skip
+    print("|---:|---|---:|---:|---:|---:|---:|---:|---:|")
     rows = []
-    for n in (100, 300, 1000, 3000, 10000):
+    for n in (100, 300, 1000, 3000, 10000, 30000, 100000):
         side = np.sqrt(n / BUILD_DENSITY)
         obs = random_field(n, BUILD_DENSITY, seed=1)
         lane = np.abs(obs[:, 1] - side / 2) > 0.6  # a free lane for the robot
@@ -168,24 +170,36 @@ def part_moves(repeat: int) -> list[tuple[int, float, float, float, bool]]:
         first, _ = _best(cold, repeat)
         again, _ = _best(lambda args=args, kw=kw: simulate(*args, **kw), repeat)
         plain, _ = _best(lambda args=args, kw=kw: simulate(*args, **kw, index=False), repeat)
+        lazy_build, _ = _best(lambda obs=obs: lazy_index(obs, 2.0), repeat)
+        full_build, _ = _best(lambda obs=obs: build_index(obs, 2.0), repeat)
         rows.append((n, first / moves, again / moves, plain / moves, n >= INDEX_FROM))
         f0, a0 = rows[0][1], rows[0][2]
         used = "yes" if obs.shape[0] >= INDEX_FROM else "no"
         print(f"| {obs.shape[0]} | {used} | {first / moves * 1e9:.0f} "
               f"| {first / moves / f0:.2f} | {again / moves * 1e9:.0f} | {again / moves / a0:.2f} "
-              f"| {plain / moves * 1e9:.0f} |", flush=True)  # fmt: skip
+              f"| {plain / moves * 1e9:.0f} | {lazy_build * 1e6:.0f} | {full_build * 1e6:.0f} |",
+              flush=True)  # fmt: skip
     return rows
 
 
 def part_threshold(repeat: int) -> None:
-    """Plain against indexed per move, small scenes: where the index starts to pay."""
-    print("\nwhere the index pays: BARN-like density (5 obstacles/m^2) and issue 14's 0.25, "
-          f"one rollout of 2000 moves through simulate(), least of {repeat}\n")  # fmt: skip
+    """Plain against indexed per move, small scenes: where the index starts to pay.
+
+    Through ``simulate`` (one path of 2000 moves, every obstacle known), and through
+    ``evaluate_batch`` (40 candidates on 8 scenes, disc sensing and the escape, as the
+    studies run), at a dense (BARN-like) and a sparse density.
+    """
+    print("\nwhere the index pays: BARN-like density (5 obstacles/m^2) and issue 14's 0.25; "
+          f"simulate(): one rollout of 2000 moves; batch: 40 candidates x 8 scenes, disc "
+          f"sensing (2 m) and the escape, at most 1500 moves; least of {repeat}\n")  # fmt: skip
     print("| density | obstacles | plain ns/move | indexed, cached ns/move | indexed, first call "
-          "ns/move | plain / cached | plain / first call |")  # fmt: skip
-    print("|---:|---:|---:|---:|---:|---:|---:|")
+          "ns/move | plain / cached | plain / first call | batch: plain / indexed |")  # fmt: skip
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|")
+    rng = np.random.default_rng(0)
+    params = np.column_stack([rng.uniform(0.2, 1.5, 40), rng.uniform(0.01, 2.0, 40),
+                              rng.choice([0.05, 0.1, 0.2], 40)])  # fmt: skip
     for density in (5.0, 0.25):
-        for n in (10, 25, 50, 100, 200, 400):
+        for n in (10, 25, 40, 60, 100, 200, 400):
             obs = random_field(n, density, seed=2)
             side = np.sqrt(n / density)
             obs = np.ascontiguousarray(obs[np.abs(obs[:, 1] - side / 2) > 0.3])
@@ -200,9 +214,21 @@ def part_threshold(repeat: int) -> None:
 
             first, _ = _best(cold, repeat)
             m = simulate(*args, **kw).n_moves
+            scenes = []
+            for seed in range(8):
+                o = random_field(n, density, seed=10 + seed)
+                o = np.ascontiguousarray(o[np.abs(o[:, 1] - side / 2) > 0.4])
+                scenes.append(Scene(f"s{seed}", (0.0, side / 2), (side, side / 2), o))
+            packed = PackedScenes.of(scenes)
+            bk = {"robot_radius": 0.1, "margin": 0.05, "max_steps": 1500,
+                  "sensor": Sensor.disc(2.0), "escape": True}  # fmt: skip
+            bp, _ = _best(lambda k=bk, p=packed: evaluate_batch(params, p, index=False, **k),
+                          repeat)  # fmt: skip
+            bi, _ = _best(lambda k=bk, p=packed: evaluate_batch(params, p, index=True, **k),
+                          repeat)  # fmt: skip
             print(f"| {density} | {obs.shape[0]} | {plain / m * 1e9:.0f} | {cached / m * 1e9:.0f} "
-                  f"| {first / m * 1e9:.0f} | {plain / cached:.2f} | {plain / first:.2f} |",
-                  flush=True)  # fmt: skip
+                  f"| {first / m * 1e9:.0f} | {plain / cached:.2f} | {plain / first:.2f} "
+                  f"| {bp / bi:.2f} |", flush=True)  # fmt: skip
 
 
 def main() -> None:
@@ -232,8 +258,8 @@ def main() -> None:
         a.set_ylabel("build_index [ms]")
         a.legend()
         n = [r[0] for r in moved]
-        b.loglog(n, [r[1] * 1e9 for r in moved], "o-", label="first call (build included)")
-        b.loglog(n, [r[2] * 1e9 for r in moved], "s-", label="repeated call (cached index)")
+        b.loglog(n, [r[1] * 1e9 for r in moved], "o-", label="first call (lazy, build included)")
+        b.loglog(n, [r[2] * 1e9 for r in moved], "s-", label="repeated call (full, cached)")
         b.loglog(n, [r[3] * 1e9 for r in moved], "^:", label="plain loop (index=False)")
         b.set_xlabel("obstacles")
         b.set_ylabel("simulate() ns per move, 2000 moves")

@@ -40,7 +40,7 @@ STATUS_NAMES = kernel.STATUS_NAMES
 MAX_STEPS_DEFAULT = 2000
 # obstacles: scenes of at least this many go through the spatial index unless `index=`
 # says otherwise (measured by benchmarks/bench_index.py --part threshold; docs/performance.md)
-INDEX_FROM = 150
+INDEX_FROM = 25
 # The sensing draws of a noisy batch (:meth:`PackedScenes.draws`): drawn once per scene and
 # move for every candidate when a call has at least DRAWS_FROM candidates (or the table is
 # already built), for the first moves that fit in DRAWS_BYTES; the later moves draw their
