@@ -79,10 +79,11 @@ def sort_run(a, lo, hi):
 
 
 @njit(cache=True, inline="always")
-def _bucket_of(v, lo, bw, n):
-    """The bucket column (or row) of coordinate ``v``, clamped to 0 .. n-1, as the
-    bucketing of the centres computes it."""
-    return int(min(max(math.floor((v - lo) / bw), 0), n - 1))
+def bucket_of(v, lo, inv, n):
+    """The bucket column (or row) of coordinate ``v`` [m], clamped to 0 .. n-1, for
+    buckets ``1 / inv`` wide from ``lo``: monotone in ``v``, the one formula of the
+    centres' bucketing and of the cells' bucket ranges."""
+    return int(min(max(math.floor((v - lo) * inv), 0), n - 1))
 
 
 @njit(cache=True)
@@ -113,23 +114,22 @@ def fill_cell(obs, c, meta, b_start, b_items, large, reach, ids, xs, ys, rs):
     rx0 = lo_x + cx * cell
     ry0 = lo_y + cy * cell
     pad = reach + r_small + 2.0 * slack
-    jx0 = _bucket_of(rx0 - pad, lo_x, bw, bx)
-    jx1 = _bucket_of(rx0 + cell + pad, lo_x, bw, bx)
-    jy0 = _bucket_of(ry0 - pad, lo_y, bw, by)
-    jy1 = _bucket_of(ry0 + cell + pad, lo_y, bw, by)
+    inv = 1.0 / bw
+    jx0 = bucket_of(rx0 - pad, lo_x, inv, bx)
+    jx1 = bucket_of(rx0 + cell + pad, lo_x, inv, bx)
+    jy0 = bucket_of(ry0 - pad, lo_y, inv, by)
+    jy1 = bucket_of(ry0 + cell + pad, lo_y, inv, by)
     k = 0
-    for jy in range(jy0, jy1 + 1):
-        for jx in range(jx0, jx1 + 1):
-            b = jy * bx + jx
-            for t in range(b_start[b], b_start[b + 1]):
-                i = b_items[t]
-                r = obs[i, 2]
-                if r > r_small:
-                    continue  # a large obstacle: tested below
-                if _listed(obs[i, 0], obs[i, 1], r, cx, cy, rx0, ry0, lo_x, lo_y, cell, nx,
-                           ny, reach, slack):  # fmt: skip
-                    ids[k] = i
-                    k += 1
+    for jy in range(jy0, jy1 + 1):  # a row's buckets jx0 .. jx1 are one run of b_items
+        for t in range(b_start[jy * bx + jx0], b_start[jy * bx + jx1 + 1]):
+            i = b_items[t]
+            r = obs[i, 2]
+            if r > r_small:
+                continue  # a large obstacle: tested below
+            if _listed(obs[i, 0], obs[i, 1], r, cx, cy, rx0, ry0, lo_x, lo_y, cell, nx, ny,
+                       reach, slack):  # fmt: skip
+                ids[k] = i
+                k += 1
     for t in range(large.shape[0]):
         i = large[t]
         if _listed(obs[i, 0], obs[i, 1], obs[i, 2], cx, cy, rx0, ry0, lo_x, lo_y, cell, nx,
@@ -157,13 +157,13 @@ def _listed(x, y, r, cx, cy, rx0, ry0, lo_x, lo_y, cell, nx, ny, reach, slack):
     """Whether the build lists disc ``(x, y, r)`` in cell ``(cx, cy)``: the cell lies in
     the disc's span and within its reach (:func:`span`, :func:`reaches`)."""
     lim = reach + r + slack
+    if not reaches(x, y, lim, rx0, ry0, cell):  # the cheap test first: most fail it
+        return False
     ix0, ix1 = span(x, lim, lo_x, cell, nx)
     if cx < ix0 or cx > ix1:
         return False
     iy0, iy1 = span(y, lim, lo_y, cell, ny)
-    if cy < iy0 or cy > iy1:
-        return False
-    return reaches(x, y, lim, rx0, ry0, cell)
+    return iy0 <= cy <= iy1
 
 
 @njit(cache=True)

@@ -42,7 +42,6 @@ index from its second.
 
 from __future__ import annotations
 
-import math
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass
@@ -55,6 +54,7 @@ from vopf_study.engine._cells import (
     _SLACK,
     LAZY_META,
     bounds,
+    bucket_of,
     covers,
     inner_reach,
     near_cell,
@@ -231,13 +231,15 @@ def _buckets(obs, lo_x, lo_y, bw, nx, ny, per_bucket):
     by = (ny + per_bucket - 1) // per_bucket
     b_start = np.zeros(bx * by + 1, dtype=np.int64)
     b_of = np.empty(n, dtype=np.int64)
+    inv = 1.0 / bw  # a product, not a division, per centre (fill_cell's bucket_of alike)
     for i in range(n):
-        jx = int(min(max(math.floor((obs[i, 0] - lo_x) / bw), 0), bx - 1))
-        jy = int(min(max(math.floor((obs[i, 1] - lo_y) / bw), 0), by - 1))
-        b_of[i] = jy * bx + jx
+        b_of[i] = bucket_of(obs[i, 1], lo_y, inv, by) * bx + bucket_of(obs[i, 0], lo_x, inv, bx)
+    for i in range(n):
         b_start[b_of[i] + 1] += 1
-    for b in range(bx * by):
-        b_start[b + 1] += b_start[b]
+    total = 0
+    for b in range(bx * by):  # counts to starts, the running sum in a register
+        total += b_start[b + 1]
+        b_start[b + 1] = total
     b_items = np.empty(n, dtype=np.int64)
     fill = b_start[:-1].copy()
     for i in range(n):
@@ -263,8 +265,10 @@ def _cell_lists(obs, order, lo_x, lo_y, cell, nx, ny, reach, slack):
     inner = inner_reach(reach)
     for rep in range(2):
         if rep == 1:
-            for c in range(n_cells):  # counts to starts
-                start[c + 1] += start[c]
+            total = 0
+            for c in range(n_cells):  # counts to starts, the running sum in a register
+                total += start[c + 1]
+                start[c + 1] = total
             items = np.empty(start[n_cells], dtype=np.int64)
             fill = start[:n_cells].copy()
         else:

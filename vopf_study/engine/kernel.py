@@ -92,13 +92,36 @@ TURN_SQUARED, TURN_PENALISED = 0, 1
 
 
 @njit(cache=True, error_model="numpy")
+def out_of_range(obstacles, largest):
+    """``(bad, r_min)``: whether some value of the (n, 3) obstacles is not a number of
+    magnitude at most ``largest`` (NaN and infinities included), and the smallest radius
+    [m] (inf without obstacles). One pass, for a caller's validation."""
+    bad = False
+    r_min = math.inf
+    for i in range(obstacles.shape[0]):
+        for c in range(3):
+            bad |= not abs(obstacles[i, c]) <= largest
+        r_min = min(r_min, obstacles[i, 2])
+    return bad, r_min
+
+
+@njit(cache=True, error_model="numpy")
 def nearest_surface(qx, qy, obstacles):
     """Smallest surface distance from ``(qx, qy)`` to any obstacle [m]; inf if none.
 
     The same arithmetic as :func:`vopf_runtime.law.repulsion`, so the value is
     bit-for-bit the one the plain loop finds.
     """
+    return first_nearest(qx, qy, obstacles)[1]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def first_nearest(qx, qy, obstacles):
+    """``(i, rho)``: the first obstacle at the least surface distance from ``(qx, qy)``
+    [m] (:func:`nearest_surface`'s value; ``(-1, inf)`` without obstacles). A square
+    root only for an obstacle that may come nearer than the best so far."""
     best = math.inf
+    first = -1
     for i in range(obstacles.shape[0]):
         dx = qx - obstacles[i, 0]
         dy = qy - obstacles[i, 1]
@@ -109,20 +132,6 @@ def nearest_surface(qx, qy, obstacles):
             if reach >= 0.0 and c2 > reach * reach * LOOSE:
                 continue  # farther than the best so far: no square root
         rho = math.sqrt(c2) - r
-        if rho < best:
-            best = rho
-    return best
-
-
-@njit(cache=True, error_model="numpy")
-def first_nearest(qx, qy, obstacles):
-    """``(i, rho)``: the first obstacle at the least surface distance from ``(qx, qy)``,
-    ``hypot(dx, dy) - r`` [m] as numpy's ``hypot`` takes it (a caller's check of a start,
-    one pass, no temporaries); ``(-1, inf)`` without obstacles."""
-    best = math.inf
-    first = -1
-    for i in range(obstacles.shape[0]):
-        rho = math.hypot(obstacles[i, 0] - qx, obstacles[i, 1] - qy) - obstacles[i, 2]
         if rho < best:
             best = rho
             first = i

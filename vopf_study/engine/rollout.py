@@ -108,10 +108,11 @@ def obstacle_array(where: str, obstacles: Any) -> np.ndarray:
                 f"{where}: `obstacles` must be an (n, 3) array of (x, y, radius); "
                 f"got shape {arr.shape}"
             )
-        # one reduction each on the common path (NaN fails both comparisons); where one
-        # fails, the first offending entry is named
-        extent = float(np.max(np.abs(arr)))
-        if not extent <= _checks.COORD_MAX:
+        arr = _writeable(arr)
+        # one compiled pass on the common path; where it fails, the first offending
+        # entry is named
+        out, r_min = kernel.out_of_range(arr, _checks.COORD_MAX)
+        if out:
             bad = np.argwhere(~np.isfinite(arr))
             if bad.size:
                 i, c = bad[0]
@@ -121,7 +122,7 @@ def obstacle_array(where: str, obstacles: Any) -> np.ndarray:
                 )
             i, c = np.argwhere(np.abs(arr) > _checks.COORD_MAX)[0]
             _checks.coordinate(where, f"obstacles[{i}][{c}]", float(arr[i, c]))
-        if not float(np.min(arr[:, 2])) >= 0.0:
+        if not r_min >= 0.0:
             i = int(np.flatnonzero(arr[:, 2] < 0)[0])
             raise ValueError(
                 f"{where}: `obstacles[{i}]` radius must be >= 0; got {float(arr[i, 2])!r}"
