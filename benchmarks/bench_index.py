@@ -150,8 +150,9 @@ def part_moves(repeat: int) -> list[tuple[int, float, float, float, bool]]:
           f"(step 0.9 side / {moves}), least of {repeat}\n")  # fmt: skip
     print("| obstacles | index | first call ns/move (lazy index, build included) | ratio to 100 "
           "| repeated call ns/move (full index, cached) | ratio to 100 | plain loop ns/move "
-          "| lazy index build [µs] | full index build [µs] |")  # fmt: skip
-    print("|---:|---|---:|---:|---:|---:|---:|---:|---:|")
+          "| lazy index build [µs] | full index build [µs] "
+          "| one-move first call [µs] |")  # fmt: skip
+    print("|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     rows = []
     for n in (100, 300, 1000, 3000, 10000, 30000, 100000):
         side = np.sqrt(n / BUILD_DENSITY)
@@ -172,13 +173,19 @@ def part_moves(repeat: int) -> list[tuple[int, float, float, float, bool]]:
         plain, _ = _best(lambda args=args, kw=kw: simulate(*args, **kw, index=False), repeat)
         lazy_build, _ = _best(lambda obs=obs: lazy_index(obs, 2.0), repeat)
         full_build, _ = _best(lambda obs=obs: build_index(obs, 2.0), repeat)
+
+        def one_move(args=args, kw=kw) -> None:  # type: ignore[no-untyped-def]
+            clear_cache()  # what a call costs besides its moves: validation, build, setup
+            simulate(*args, **{**kw, "max_steps": 1})
+
+        fixed, _ = _best(one_move, repeat)
         rows.append((n, first / moves, again / moves, plain / moves, n >= INDEX_FROM))
         f0, a0 = rows[0][1], rows[0][2]
         used = "yes" if obs.shape[0] >= INDEX_FROM else "no"
         print(f"| {obs.shape[0]} | {used} | {first / moves * 1e9:.0f} "
               f"| {first / moves / f0:.2f} | {again / moves * 1e9:.0f} | {again / moves / a0:.2f} "
-              f"| {plain / moves * 1e9:.0f} | {lazy_build * 1e6:.0f} | {full_build * 1e6:.0f} |",
-              flush=True)  # fmt: skip
+              f"| {plain / moves * 1e9:.0f} | {lazy_build * 1e6:.0f} | {full_build * 1e6:.0f} "
+              f"| {fixed * 1e6:.0f} |", flush=True)  # fmt: skip
     return rows
 
 
