@@ -11,6 +11,7 @@ from vopf_runtime.sensing import Sensor
 from vopf_study import Scene, evaluate_batch, simulate
 from vopf_study.engine import index as index_mod
 from vopf_study.engine import rollout as rollout_mod
+from vopf_study.engine._cells import NEAR_CAP
 from vopf_study.engine.index import SUBDIVISIONS, build_index, cached_index
 
 
@@ -171,7 +172,9 @@ def _reference_index(obs, reach, subdivisions):
         if not np.any(far[listed] <= reach * (1.0 - 1e-9)):
             least = np.sqrt(gx * gx + gy * gy) - r
             bound = far.min()
-            near_items += np.flatnonzero(least <= bound + 1e-9 * (1.0 + abs(bound))).tolist()
+            near = np.flatnonzero(least <= bound + 1e-9 * (1.0 + abs(bound)))
+            cap = max(NEAR_CAP, obs.shape[0] // 2)
+            near_items += near.tolist() if near.size <= cap else []  # else: scan all
         near_starts.append(len(near_items))
     return np.array([lo_x, lo_y, cell, nx, ny]), starts, items, near_starts, near_items
 

@@ -112,6 +112,7 @@ CASES = {
     "disc-memory": {"sensor": Sensor.disc(1.5), "memory": Memory()},
     "lidar": {"sensor": Sensor.lidar(beams=90, range=2.0)},
     "unicycle": {"kinematics": Unicycle()},
+    "unicycle-keep": {"kinematics": Unicycle(), "keep": 0.05, "escape": True},
 }
 
 
@@ -169,3 +170,21 @@ def test_scene_index_builds_the_full_index_at_the_second_sighting(monkeypatch):
     assert len(index_mod._SEEN) == 2
     clear_cache()
     assert not index_mod._SEEN and not index_mod._CACHE
+
+
+def test_a_tight_cluster_is_scanned_not_listed_in_every_cell():
+    # 200 coincident discs and 10 others: every far cell could name all 200 as its nearest;
+    # such a cell keeps no list (it scans every obstacle), so the build stays small
+    from vopf_study.engine.kernel import nearest_indexed, nearest_surface
+
+    rng = np.random.default_rng(3)
+    obs = np.vstack([np.tile([0.0, 0.0, 0.3], (200, 1)),
+                     np.column_stack([rng.uniform(-30, 30, (10, 2)), np.full(10, 0.1)])])  # fmt: skip
+    g = build_index(obs, 2.0)
+    assert g.near_items.size < 10 * g.n_cells  # not 200 a cell
+    assert np.diff(g.near_start).max() <= obs.shape[0] // 2
+    _assert_same_cells(obs, 2.0)
+    for qx, qy in rng.uniform(-35, 35, (300, 2)):
+        assert nearest_indexed(qx, qy, obs, g.meta, g.near_start, g.near_items) == (
+            nearest_surface(qx, qy, obs)
+        )

@@ -32,6 +32,11 @@ _SLACK = 1e-9  # relative allowance for rounding in the cell tests
 X0, Y0, CELL, NX, NY, SLACK, BUCKET, BX, BY, PER_BUCKET, R_SMALL, R_MAX = range(12)
 LAZY_META = 12
 GRID_META = 5  # a full index's meta: x0, y0, cell, nx, ny
+# a cell where more than max(NEAR_CAP, n / 2) of the n obstacles can be the nearest keeps
+# no nearest list and scans every obstacle instead, at about the list's cost: n coincident
+# discs would otherwise list all n in every cell (BARN's longest lists: 120, 0.48 n)
+NEAR_CAP = 64
+BUCKETS_PER_OBSTACLE = 4  # the buckets grow (in whole cells) until at most this many a disc
 
 
 @njit(cache=True)
@@ -190,9 +195,10 @@ def _candidate(obs, i, rx0, ry0, cell, bound, cand, lows, m):
 def near_cell(obs, b_start, b_items, c, lo_x, lo_y, cell, nx, ny, per_bucket, slack, r_max,
               cand, lows, out, begin):  # fmt: skip
     """The obstacles that can be nearest to some point of cell ``c``, ascending, into
-    ``out[begin:end]``; returns ``end``. ``out`` has room for every obstacle past
-    ``begin``; ``cand`` and ``lows`` are scratch as long as the obstacles; ``r_max`` is
-    the largest radius.
+    ``out[begin:end]``; returns ``end`` (``begin``, no list, where more than
+    max(:data:`NEAR_CAP`, n / 2) obstacles can: a cell far from a tight cluster, say). ``out`` has
+    room for every obstacle past ``begin``; ``cand`` and ``lows`` are scratch as long as
+    the obstacles; ``r_max`` is the largest radius.
 
     Exactly those whose least surface distance to the cell is at most the least,
     over all obstacles, of their greatest surface distance to it (with an allowance
@@ -251,6 +257,8 @@ def near_cell(obs, b_start, b_items, c, lo_x, lo_y, cell, nx, ny, per_bucket, sl
         if lows[t] <= lim:
             out[end] = cand[t]
             end += 1
+    if end - begin > max(NEAR_CAP, n // 2):
+        return begin  # no list: the cell scans every obstacle (exact, and no dearer)
     sort_run(out, begin, end)
     return end
 

@@ -52,6 +52,7 @@ from numba import njit
 from vopf_study.engine import _cache
 from vopf_study.engine._cells import (
     _SLACK,
+    BUCKETS_PER_OBSTACLE,
     LAZY_META,
     bounds,
     bucket_of,
@@ -69,7 +70,9 @@ _cache.configure()  # numba's cache outside the install tree, before the first n
 GROW = 2.0  # the grid covers the obstacles' bounding box grown by GROW * reach
 SUBDIVISIONS = 2  # cells per reach: smaller cells hug the disc of influence more tightly,
 # at more list items to build (docs/performance.md: 2 against 4, the same cost per step)
-MAX_CELLS = 1 << 20  # cap on the grid's size; cells grow instead
+MAX_CELLS = 1 << 20  # cap on the grid's size; cells grow instead ...
+CELLS_PER_OBSTACLE = 64  # ... and beyond this many cells a disc (a sparse or spread-out
+CELLS_FLOOR = 4096  # scene: the build stays linear in the obstacles), past this floor
 CACHE_ENTRIES = 512  # scenes whose index cached_index keeps ...
 CACHE_BYTES = 256 << 20  # ... within this many bytes of index arrays
 SEEN_ENTRIES = 4096  # scenes scene_index remembers having seen (digests only)
@@ -113,8 +116,9 @@ def build_index(
 ) -> GridIndex:
     """The index of ``obstacles`` ((n, 3) array of x, y, radius [m]) for ``reach`` [m] > 0.
 
-    Cells of side ``reach / subdivisions`` (default :data:`SUBDIVISIONS`), grown
-    while the grid would exceed :data:`MAX_CELLS`.
+    Cells of side ``reach / subdivisions`` (default :data:`SUBDIVISIONS`), doubled
+    while the grid would exceed :data:`MAX_CELLS`, or :data:`CELLS_PER_OBSTACLE` cells a
+    disc past :data:`CELLS_FLOOR` (the lists of larger cells are longer, the same paths).
     """
     obs = _writeable(obstacles)
     if obs.shape[0] == 0:
@@ -191,15 +195,19 @@ def _grid(
     hi_x = max_x + GROW * reach
     hi_y = max_y + GROW * reach
     cell = reach / (subdivisions or SUBDIVISIONS)
+    most = min(MAX_CELLS, CELLS_PER_OBSTACLE * obs.shape[0] + CELLS_FLOOR)
     while True:
         nx = int(np.floor((hi_x - lo_x) / cell)) + 1
         ny = int(np.floor((hi_y - lo_y) / cell)) + 1
-        if nx * ny <= MAX_CELLS:
+        if nx * ny <= most:
             break
         cell *= 2.0
     scale = max(1.0, abs(lo_x), abs(lo_y), abs(hi_x), abs(hi_y))
     slack = _SLACK * scale + _SLACK * reach
-    per_bucket = max(1, round(reach / cell))  # buckets of centres about reach wide
+    per_bucket = max(1, round(reach / cell))  # buckets of centres about reach wide ...
+    limit = BUCKETS_PER_OBSTACLE * obs.shape[0] + 64  # ... fewer where the grid is sparse
+    while -(-nx // per_bucket) * -(-ny // per_bucket) > limit:
+        per_bucket *= 2
     return lo_x, lo_y, cell, nx, ny, slack, per_bucket, r_max
 
 
