@@ -34,7 +34,7 @@ LAZY_META = 12
 GRID_META = 5  # a full index's meta: x0, y0, cell, nx, ny
 # a cell where more than max(NEAR_CAP, n / 2) of the n obstacles can be the nearest keeps
 # no nearest list and scans every obstacle instead, at about the list's cost: n coincident
-# discs would otherwise list all n in every cell (BARN's longest lists: 120, 0.48 n)
+# discs would otherwise list all n in every cell (a BARN world's keep theirs)
 NEAR_CAP = 64
 BUCKETS_PER_OBSTACLE = 4  # the buckets grow (in whole cells) until at most this many a disc
 
