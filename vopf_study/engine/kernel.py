@@ -528,20 +528,36 @@ def rollout(
     # first visit, here (fill_cell, near_cell); nb_start and nb_items are the buckets
     lazy = use_index and grid_meta.shape[0] > GRID_META
     lazy_cap = n_obs if lazy and n_obs > 0 else 1
-    lazy_listed = np.empty(3 * lazy_cap)  # x, y, r of the robot's cell's list
-    lazy_items = np.empty(lazy_cap, dtype=np.int64)  # the robot's cell's list
-    lazy_near = np.empty(lazy_cap, dtype=np.int64)  # the robot's cell's nearest candidates
-    lazy_cand = np.empty(lazy_cap, dtype=np.int64)  # near_cell's scratch
-    lazy_lows = np.empty(lazy_cap)
     # with full sensing the unicycle's leader senses every obstacle near it, as the plain
     # loop's law does: its own cell's list (a lazy index: its own slot)
     unicycle = kinematics[0] == UNICYCLE
     leading = unicycle and sensor == FULL and not plain
-    lead_cap = lazy_cap if leading else 1
-    lead_listed = np.empty(3 * lead_cap)
-    lead_items = np.empty(lead_cap, dtype=np.int64)
-    lead_near = np.empty(lead_cap, dtype=np.int64)
-    slots = np.full((2, 5), -1, dtype=np.int64)  # the robot's and the leader's (_listing)
+    # the scratch of either, allocated only when used (else views of dist2 and near_ids:
+    # no allocation at every rollout of a batch)
+    if lazy:
+        lazy_listed = np.empty(3 * lazy_cap)  # x, y, r of the robot's cell's list
+        lazy_items = np.empty(lazy_cap, dtype=np.int64)  # the robot's cell's list
+        lazy_near = np.empty(lazy_cap, dtype=np.int64)  # its nearest candidates
+        lazy_cand = np.empty(lazy_cap, dtype=np.int64)  # near_cell's scratch
+        lazy_lows = np.empty(lazy_cap)
+    else:
+        lazy_listed = dist2[0:1]
+        lazy_items = near_ids[0:1]
+        lazy_near = near_ids[0:1]
+        lazy_cand = near_ids[0:1]
+        lazy_lows = dist2[0:1]
+    if leading and lazy:
+        lead_listed = np.empty(3 * lazy_cap)
+        lead_items = np.empty(lazy_cap, dtype=np.int64)
+        lead_near = np.empty(lazy_cap, dtype=np.int64)
+    else:
+        lead_listed = dist2[0:1]
+        lead_items = near_ids[0:1]
+        lead_near = near_ids[0:1]
+    if lazy:  # the robot's and the leader's cell, length, covered, ... (_listing)
+        slots = np.full(10, -1, dtype=np.int64)
+    else:
+        slots = near_ids[0:1]  # unused without a lazy index
     if lazy:
         n_items = lazy_cap
         listed = lazy_listed
@@ -554,7 +570,7 @@ def rollout(
     list_y = listed[n_items : 2 * n_items]
     list_r = listed[2 * n_items : 3 * n_items]
     if lazy:
-        n_lead = lead_cap
+        n_lead = lazy_cap if leading else 1
         lead_all = lead_listed
         lead_ids = lead_items
     else:
@@ -618,8 +634,8 @@ def rollout(
     lead_r = borrowed(lead_r)
     lead_ids = borrowed(lead_ids)
     lead_near = borrowed(lead_near)
-    robot_slot = borrowed(slots[0])
-    lead_slot = borrowed(slots[1])
+    robot_slot = borrowed(slots[0:5])
+    lead_slot = borrowed(slots[5:10])
     tracks = borrowed(tracks)
     taken = borrowed(taken)
     near = borrowed(near)
