@@ -349,8 +349,11 @@ def cached_index(obstacles: np.ndarray, reach: float) -> GridIndex:
     key = _key(obs, reach)
     with _LOCK:
         hit = _hit(key, obs)
-    if hit is not None:
-        return hit
+    return hit if hit is not None else _built(obs, key, reach)
+
+
+def _built(obs: np.ndarray, key: tuple[int, float, int], reach: float) -> GridIndex:
+    """:func:`build_index` of ``obs``, kept in the cache under ``key``."""
     grid = build_index(obs, reach)
     with _LOCK:
         global _CACHED_BYTES
@@ -387,9 +390,7 @@ def scene_index(obstacles: np.ndarray, reach: float) -> GridIndex | LazyIndex:
         _SEEN.move_to_end(key)
         while len(_SEEN) > SEEN_ENTRIES:
             _SEEN.popitem(last=False)
-    if again:
-        return cached_index(obs, reach)
-    return lazy_index(obs, reach)
+    return _built(obs, key, reach) if again else lazy_index(obs, reach)
 
 
 def _key(obs: np.ndarray, reach: float) -> tuple[int, float, int]:
