@@ -127,7 +127,7 @@ def obstacle_array(where: str, obstacles: Any) -> np.ndarray:
             raise ValueError(
                 f"{where}: `obstacles[{i}]` radius must be >= 0; got {float(arr[i, 2])!r}"
             )
-        return _writeable(arr)
+        return arr
     return np.array(_checks.discs(where, "obstacles", obstacles), dtype=np.float64).reshape(-1, 3)
 
 
