@@ -343,13 +343,21 @@ def cached_index(obstacles: np.ndarray, reach: float) -> GridIndex:
     :data:`CACHE_BYTES`, the least recently used dropped first. Thread-safe. The
     arrays of a cached index are shared between calls: read them, do not write them.
     """
+    obs, key, hit = _lookup(obstacles, reach)
+    return hit if hit is not None else _built(obs, key, reach)
+
+
+def _lookup(
+    obstacles: np.ndarray, reach: float
+) -> tuple[np.ndarray, tuple[int, float, int], GridIndex | None]:
+    """``(obs, key, hit)``: the obstacles as the kernels take them, their cache key, and
+    their cached index (the empty one without obstacles; None if not cached)."""
     obs = _writeable(obstacles)
     if obs.shape[0] == 0:
-        return _PLAIN
+        return obs, (0, float(reach), 0), _PLAIN
     key = _key(obs, reach)
     with _LOCK:
-        hit = _hit(key, obs)
-    return hit if hit is not None else _built(obs, key, reach)
+        return obs, key, _hit(key, obs)
 
 
 def _built(obs: np.ndarray, key: tuple[int, float, int], reach: float) -> GridIndex:
@@ -377,14 +385,10 @@ def scene_index(obstacles: np.ndarray, reach: float) -> GridIndex | LazyIndex:
     The same paths either way: a lazy index fills each cell's lists as the full build
     does. Which scenes were seen is kept for the last :data:`SEEN_ENTRIES`, by digest.
     """
-    obs = _writeable(obstacles)
-    if obs.shape[0] == 0:
-        return _PLAIN
-    key = _key(obs, reach)
+    obs, key, hit = _lookup(obstacles, reach)
+    if hit is not None:
+        return hit
     with _LOCK:
-        hit = _hit(key, obs)
-        if hit is not None:
-            return hit
         again = key in _SEEN
         _SEEN[key] = None
         _SEEN.move_to_end(key)

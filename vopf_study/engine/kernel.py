@@ -183,8 +183,9 @@ def _nearest_at(qx, qy, obstacles, lazy, grid_meta, nb_start, nb_items, near_sta
     nearest-candidate list, or, with a lazy index, the candidates of cell ``slot[0]``
     (= ``here``: :func:`_listing` filled it) in ``near[:slot[4]]``, made here at the first
     call in the cell (:func:`vopf_study.engine._cells.near_cell`)."""
-    if not lazy:
-        return nearest_indexed(qx, qy, obstacles, grid_meta, near_start, near_items)
+    if not lazy:  # the cell is known: nearest_indexed without finding it again
+        return nearest_listed(qx, qy, obstacles, inside, near_start[here], near_start[here + 1],
+                              near_items)  # fmt: skip
     if slot[3] != here:
         slot[4] = 0
         if slot[2] == 0:  # not covered
